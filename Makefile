@@ -1,0 +1,50 @@
+# rotorstab — the whole set-up is `make demo` and `make test` on a machine with Python >= 3.11.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+
+.DEFAULT_GOAL := help
+.PHONY: help demo test test-all lint fmt bench examples clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@rm -f $(VENV)/.installed-* && touch $@
+
+demo: $(STAMP)  ## create .venv, install, run a real sweep on configs/smoke.yaml
+	$(BIN)/rotorstab --version
+	$(BIN)/rotorstab sweep configs/smoke.yaml --out results/smoke
+	@echo "demo outputs in results/smoke/ (points.csv, boundary.csv, boundary.png, run.json)"
+
+test: $(STAMP)  ## run the test suite (without the tests marked slow)
+	$(BIN)/python -m pytest -m "not slow" -q
+
+test-all: $(STAMP)  ## run every test, the slow ones too
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)  ## ruff format --check and ruff check
+	$(BIN)/ruff format --check rotorstab tests benchmarks
+	$(BIN)/ruff check rotorstab tests benchmarks
+
+fmt: $(STAMP)  ## format the code and apply safe fixes
+	$(BIN)/ruff format rotorstab tests benchmarks
+	$(BIN)/ruff check --fix rotorstab tests benchmarks
+
+bench: $(STAMP)  ## Floquet method benchmarks (seed 000 Table 1-2 style), writes benchmarks/results.md
+	$(BIN)/python benchmarks/bench_floquet.py
+
+examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/
+	for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6; do \
+	  $(BIN)/rotorstab sweep configs/$$c.yaml --out results/$$c --quiet || exit 1; \
+	  cp results/$$c/*.png examples/ 2>/dev/null; \
+	  for f in results/$$c/boundary.png results/$$c/exponents.png; do \
+	    test -f $$f && cp $$f examples/$$c.png; done; \
+	done
+
+clean:  ## remove the virtual environment and results
+	rm -rf $(VENV) results .pytest_cache .ruff_cache

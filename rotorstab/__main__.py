@@ -1,0 +1,5 @@
+"""``python -m rotorstab`` runs the command-line tool."""
+
+from rotorstab.cli import main
+
+main()

@@ -1,0 +1,103 @@
+"""Generic numerics of linear periodic systems: transition matrices and Floquet exponents.
+
+This layer knows nothing of rotors. ``METHODS`` is the one registry of Floquet methods;
+:func:`floquet` is the driver every caller uses.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.base import FloquetMethod, FloquetResult, Transition, analyse
+from rotorstab.floquet.cheb import ChebAuto, ChebDirect, ChebStateSpace
+from rotorstab.floquet.fourier import FourierSeries
+from rotorstab.floquet.integrators import BDF, DOP853, LSODA, RK45, Radau, tolerances_for
+from rotorstab.floquet.system import PeriodicSystem
+
+__all__ = [
+    "METHODS",
+    "FloquetMethod",
+    "FloquetResult",
+    "FourierSeries",
+    "PeriodicSystem",
+    "Transition",
+    "floquet",
+    "method_names",
+    "tolerances_for",
+]
+
+#: Every Floquet method, by name. ``cheb`` is the default.
+METHODS: dict[str, type[FloquetMethod]] = {
+    cls.name: cls for cls in (ChebAuto, ChebStateSpace, ChebDirect, RK45, DOP853, Radau, BDF, LSODA)
+}
+
+
+def method_names() -> list[str]:
+    """Registered method names, default first."""
+    return list(METHODS)
+
+
+def get_method(method: str | type[FloquetMethod] | FloquetMethod, **options: Any) -> FloquetMethod:
+    """Instantiate a method by name (or accept a user's own subclass or instance)."""
+    if isinstance(method, FloquetMethod):
+        if options:
+            raise FloquetInputError("options cannot be given with a method instance")
+        return method
+    if isinstance(method, type) and issubclass(method, FloquetMethod):
+        return method(**options)
+    try:
+        cls = METHODS[str(method)]
+    except KeyError:
+        raise FloquetInputError(
+            f"unknown Floquet method {method!r}; valid methods: {', '.join(METHODS)}"
+        ) from None
+    return cls(**options)
+
+
+def floquet(
+    system: PeriodicSystem,
+    method: str | type[FloquetMethod] | FloquetMethod = "cheb",
+    tol: float = 1e-10,
+    **options: Any,
+) -> FloquetResult:
+    """Floquet transition matrix and characteristic exponents of a periodic system.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system, period T.
+    method : str or FloquetMethod
+        A name from :data:`METHODS` (default ``"cheb"``) or a method subclass/instance.
+    tol : float
+        Target absolute error in the real parts of the exponents (same time unit as
+        T: per rev when T = 2π in azimuth radians).
+    **options
+        Method options (e.g. ``passes="n"`` for integrators, ``terms=24`` for the
+        Chebyshev methods); unknown ones are refused.
+
+    Returns
+    -------
+    FloquetResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotorstab import PeriodicSystem, floquet
+    >>> sys = PeriodicSystem.from_second_order(np.eye(1), [[0.2]], [[1.0]], 2 * np.pi)
+    >>> round(floquet(sys).max_real_exponent, 6)
+    -0.1
+    """
+    if not isinstance(system, PeriodicSystem):
+        raise FloquetInputError(f"system must be a PeriodicSystem, got {type(system).__name__}")
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        raise FloquetInputError(f"tol must be a number, got {tol!r}") from None
+    if not (math.isfinite(tol) and 0 < tol < 1):
+        raise FloquetInputError(f"tol must be in (0, 1), got {tol!r}")
+    solver = get_method(method, **options)
+    t_end = system.period / system.repeats
+    transition = solver.transition(system, t_end, tol)
+    return analyse(system, transition, solver.name, tol)
