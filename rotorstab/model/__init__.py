@@ -1,0 +1,69 @@
+"""The rotor model: parameters, trim, perturbation matrices, multi-blade transform.
+
+The physics is ``MODEL.md`` (the baseline "kk" model of Kaza & Kvaternik, seed 003):
+an isolated, centrally hinged, spring-restrained rigid blade with flap β and lag ζ,
+quasi-steady strip aerodynamics, uniform momentum inflow and a moment trim.
+
+Typical use::
+
+    params = RotorParameters(mu=0.3, blades=4)
+    system = build_system(params)          # a PeriodicSystem for rotorstab.floquet
+"""
+
+from __future__ import annotations
+
+from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.model.multiblade import mbc_coordinates, mbc_system
+from rotorstab.model.parameters import LIFT_SLOPE, PARAMETERS, ParameterSpec, RotorParameters
+from rotorstab.model.perturbation import blade_matrices, blade_system
+from rotorstab.model.trim import TrimState, inflow_ratio, trim
+
+__all__ = [
+    "LIFT_SLOPE",
+    "PARAMETERS",
+    "ParameterSpec",
+    "RotorParameters",
+    "TrimState",
+    "blade_matrices",
+    "blade_system",
+    "build_system",
+    "inflow_ratio",
+    "mbc_coordinates",
+    "mbc_system",
+    "trim",
+]
+
+
+def build_system(
+    params: RotorParameters, trim_state: TrimState | None = None, *, full_mbc: bool = True
+) -> PeriodicSystem:
+    """The perturbation system whose Floquet exponents decide the stability of a point.
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The operating point.
+    trim_state : TrimState, optional
+        Computed by :func:`trim` when omitted.
+    full_mbc : bool
+        For b ≥ 2: build the 2b-DOF nonrotating multi-blade system (True), or return
+        the single-blade system (False). The blades are identical and uncoupled (no
+        hub motion, no inflow dynamics), so the multi-blade transition matrix is
+        similar to the block-diagonal one of the blades: its multipliers are the
+        single blade's, each repeated b times, and the stability verdict and the
+        distinct exponents are the same. The MBC system is the physically fixed-frame
+        view (and the check that the transformation is right); the blade system is
+        b-times smaller and cheaper.
+
+    Returns
+    -------
+    PeriodicSystem
+        Second order, period 2π (ψ in rad), mass the identity. b = 1 (or
+        ``full_mbc=False``): n = 2, state (Δβ, Δζ, Δβ', Δζ'). Otherwise n = 2b, state
+        (Q, Q') in the order of :func:`mbc_coordinates`.
+    """
+    if trim_state is None:
+        trim_state = trim(params)
+    if params.blades == 1 or not full_mbc:
+        return blade_system(params, trim_state)
+    return mbc_system(params, trim_state)

@@ -1,0 +1,231 @@
+r"""Kinematics, section forces, aerodynamic moments and equations of motion (MODEL.md).
+
+Every function is numpy-vectorized: its array arguments broadcast against each other
+(typically a grid of azimuths ψ against a stack of states), and every operation is
+analytic, so complex arguments give exact complex-step derivatives.
+
+Both velocity components are linear in the span station r,
+
+.. math:: U_T = a_T r + b_T, \qquad U_P = a_P r + b_P,
+
+so the span integrals of the (quadratic) section forces weighted by r^k are done in
+closed form, exactly:
+:math:`\int_0^1 r^k U_X U_Y\,dr = a_X a_Y/(k+3) + (a_X b_Y + b_X a_Y)/(k+2) + b_X b_Y/(k+1)`.
+
+The ``params`` arguments are duck-typed: anything with the attributes of
+:class:`~rotorstab.model.parameters.RotorParameters` used here (``hinge``, ``mu``,
+``gamma``, ``p``, ``omega_zeta``, ``zeta_beta``, ``zeta_zeta``, ``drag_ratio``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rotorstab.model.parameters import LIFT_SLOPE
+
+__all__ = [
+    "aerodynamic_moments",
+    "force_integrals",
+    "pitch",
+    "residual",
+    "thrust_integral",
+    "velocity_coefficients",
+]
+
+Array = NDArray[Any]
+
+
+def pitch(psi: ArrayLike, theta0: ArrayLike, theta1c: ArrayLike, theta1s: ArrayLike) -> Array:
+    """Blade pitch θ(ψ) = θ₀ + θ₁c cos ψ + θ₁s sin ψ (rad)."""
+    psi = np.asarray(psi)
+    return theta0 + theta1c * np.cos(psi) + theta1s * np.sin(psi)
+
+
+def velocity_coefficients(
+    hinge: str,
+    beta: ArrayLike,
+    zeta: ArrayLike,
+    dbeta: ArrayLike,
+    dzeta: ArrayLike,
+    psi: ArrayLike,
+    mu: ArrayLike,
+    inflow: ArrayLike,
+) -> tuple[Array, Array, Array, Array]:
+    """Span-linear coefficients of the tangential and normal velocities.
+
+    Seed 003 eqs. 21b, 21c (flap-lag) and 22b, 22c (lag-flap), divided by ΩR.
+
+    Parameters
+    ----------
+    hinge : {"flap-lag", "lag-flap"}
+        Hinge sequence.
+    beta, zeta : array_like
+        Flap and lag angles (rad), broadcastable.
+    dbeta, dzeta : array_like
+        Their azimuth rates β', ζ' (rad/rad).
+    psi : array_like
+        Azimuth ψ (rad).
+    mu : array_like
+        Advance ratio.
+    inflow : array_like
+        Inflow ratio λ (positive up; negative in normal thrusting flight).
+
+    Returns
+    -------
+    a_T, b_T, a_P, b_P : ndarray
+        U_T = a_T r + b_T and U_P = a_P r + b_P, broadcast shape of the inputs.
+    """
+    cb, sb = np.cos(beta), np.sin(beta)
+    cz, sz = np.cos(zeta), np.sin(zeta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    if hinge == "flap-lag":
+        a_t = dzeta + cb
+        b_t = mu * cp * cb * sz + mu * sp * cz + inflow * sb * sz
+        a_p = dbeta * cz + sb * sz
+        b_p = mu * cp * sb - inflow * cb
+    elif hinge == "lag-flap":
+        a_t = (dzeta + 1.0) * cb
+        b_t = mu * (cp * sz + sp * cz)
+        a_p = dbeta + 0.0 * cb
+        b_p = mu * cp * sb * cz - inflow * cb - mu * sp * sb * sz
+    else:  # RotorParameters validates; this guards direct callers
+        raise ValueError(f"unknown hinge sequence {hinge!r}")
+    return a_t, b_t, a_p, b_p
+
+
+def _span(k: int, a1: Array, b1: Array, a2: Array, b2: Array) -> Array:
+    """∫₀¹ r^k (a1 r + b1)(a2 r + b2) dr, exact."""
+    return a1 * a2 / (k + 3) + (a1 * b2 + b1 * a2) / (k + 2) + b1 * b2 / (k + 1)
+
+
+def force_integrals(
+    k: int,
+    theta: ArrayLike,
+    drag_ratio: ArrayLike,
+    coefficients: tuple[Array, Array, Array, Array],
+) -> tuple[Array, Array]:
+    """Span integrals ∫₀¹ r^k F_z dr and ∫₀¹ r^k F_y dr of the section forces.
+
+    F_z = U_T(θ U_T − U_P) + d U_T U_P and F_y = −[U_P(θ U_T − U_P) + d U_T²], per unit
+    span and divided by ½ρac(ΩR)² (MODEL.md, "Aerodynamics").
+
+    Parameters
+    ----------
+    k : int
+        Power of r in the weight (0 for the thrust, 1 for the hinge moments).
+    theta : array_like
+        Pitch θ at each azimuth (rad).
+    drag_ratio : array_like
+        d = C_d0 / a.
+    coefficients : tuple of ndarray
+        (a_T, b_T, a_P, b_P) from :func:`velocity_coefficients`.
+
+    Returns
+    -------
+    fz, fy : ndarray
+        The two integrals, broadcast shape.
+    """
+    a_t, b_t, a_p, b_p = coefficients
+    tt = _span(k, a_t, b_t, a_t, b_t)
+    tp = _span(k, a_t, b_t, a_p, b_p)
+    pp = _span(k, a_p, b_p, a_p, b_p)
+    fz = theta * tt - (1.0 - drag_ratio) * tp
+    fy = pp - theta * tp - drag_ratio * tt
+    return fz, fy
+
+
+def aerodynamic_moments(
+    params: Any,
+    beta: ArrayLike,
+    zeta: ArrayLike,
+    dbeta: ArrayLike,
+    dzeta: ArrayLike,
+    psi: ArrayLike,
+    theta: ArrayLike,
+    inflow: ArrayLike,
+) -> tuple[Array, Array]:
+    """Flap and lag aerodynamic moments M_β, M_ζ about the hinges, divided by IΩ².
+
+    Seed 003 eqs. 29 (flap-lag: M_β = (γ/2)∫ r cos ζ F_z, M_ζ = (γ/2)∫ r F_y) and 30
+    (lag-flap: M_β = (γ/2)∫ r F_z, M_ζ = (γ/2)∫ r cos β F_y).
+
+    Parameters
+    ----------
+    params : RotorParameters or compatible
+        Uses ``hinge``, ``mu``, ``gamma`` and ``drag_ratio``.
+    beta, zeta, dbeta, dzeta, psi, theta : array_like
+        Flap, lag, their rates, azimuth and pitch (rad), broadcastable.
+    inflow : array_like
+        Inflow ratio λ.
+
+    Returns
+    -------
+    M_beta, M_zeta : ndarray
+        Broadcast shape of the inputs.
+    """
+    coeffs = velocity_coefficients(params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow)
+    fz, fy = force_integrals(1, theta, params.drag_ratio, coeffs)
+    half_gamma = 0.5 * params.gamma
+    if params.hinge == "flap-lag":
+        return half_gamma * np.cos(zeta) * fz, half_gamma * fy
+    return half_gamma * fz, half_gamma * np.cos(beta) * fy
+
+
+def thrust_integral(
+    params: Any,
+    beta: ArrayLike,
+    zeta: ArrayLike,
+    psi: ArrayLike,
+    theta: ArrayLike,
+    inflow: ArrayLike,
+) -> Array:
+    """Instantaneous blade thrust (a/2) ∫₀¹ F_z dr at zero rates; its ψ-average is C_T/σ."""
+    coeffs = velocity_coefficients(params.hinge, beta, zeta, 0.0, 0.0, psi, params.mu, inflow)
+    fz, _ = force_integrals(0, theta, params.drag_ratio, coeffs)
+    return 0.5 * LIFT_SLOPE * fz
+
+
+def residual(
+    params: Any,
+    q: tuple[ArrayLike, ArrayLike],
+    dq: tuple[ArrayLike, ArrayLike],
+    ddq: tuple[ArrayLike, ArrayLike],
+    psi: ArrayLike,
+    theta: ArrayLike,
+    inflow: ArrayLike,
+) -> tuple[Array, Array]:
+    r"""Residual R(q, q', q'', ψ) of the equations of motion (seed 003 eq. 13, MODEL.md).
+
+    .. math::
+        R_β = β'' + 2ζ_β p β' + p^2 β + 2 β ζ' − M_β, \qquad
+        R_ζ = ζ'' + 2ζ_ζ ω_ζ ζ' + ω_ζ^2 ζ − 2 β β' − M_ζ
+
+    Parameters
+    ----------
+    params : RotorParameters or compatible
+        The operating point.
+    q, dq, ddq : pair of array_like
+        (β, ζ), (β', ζ'), (β'', ζ''), each broadcastable with ``psi``.
+    psi : array_like
+        Azimuth (rad).
+    theta : array_like
+        Pitch at ``psi`` (rad).
+    inflow : array_like
+        Inflow ratio λ.
+
+    Returns
+    -------
+    R_beta, R_zeta : ndarray
+        Broadcast shape of the inputs.
+    """
+    beta, zeta = q
+    dbeta, dzeta = dq
+    ddbeta, ddzeta = ddq
+    m_beta, m_zeta = aerodynamic_moments(params, beta, zeta, dbeta, dzeta, psi, theta, inflow)
+    p, wz = params.p, params.omega_zeta
+    r_beta = ddbeta + 2.0 * params.zeta_beta * p * dbeta + p * p * beta + 2.0 * beta * dzeta
+    r_zeta = ddzeta + 2.0 * params.zeta_zeta * wz * dzeta + wz * wz * zeta - 2.0 * beta * dbeta
+    return r_beta - m_beta, r_zeta - m_zeta

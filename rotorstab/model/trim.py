@@ -1,0 +1,198 @@
+"""Uniform momentum inflow and the moment trim of the isolated blade (MODEL.md).
+
+The trim is a constant flap β₀ and lag ζ₀ with controls θ₀, θ₁c, θ₁s solving the five
+ψ-averaged equations of MODEL.md ("Inflow and moment trim"). At zero rates and constant
+(β₀, ζ₀) every integrand is a trigonometric polynomial in ψ: U_T, U_P and θ are of
+degree 1, so F_z, M_β, M_ζ are of degree 3 and M_β cos ψ, M_β sin ψ of degree 4. The
+N-point uniform rule is exact for degree ≤ N − 1, so :data:`TRIM_SAMPLES` = 8 points
+give the averages exactly (a test checks against 64 points).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.errors import ConvergenceError
+from rotorstab.model.aerodynamics import aerodynamic_moments, pitch, thrust_integral
+from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
+
+__all__ = ["TRIM_SAMPLES", "TrimState", "inflow_ratio", "linear_trim", "trim", "trim_residual"]
+
+#: Uniform azimuth samples for the trim averages: exact for integrands of degree ≤ 7 (4 needed).
+TRIM_SAMPLES = 8
+_PSI = 2.0 * np.pi * np.arange(TRIM_SAMPLES) / TRIM_SAMPLES
+_COS, _SIN = np.cos(_PSI), np.sin(_PSI)
+# Complex-step size: far below rounding of O(1) quantities, far above underflow.
+_STEP = 1e-30
+
+
+@dataclass(frozen=True)
+class TrimState:
+    """The trimmed steady state of one operating point.
+
+    Attributes
+    ----------
+    theta0, theta1c, theta1s : float
+        Collective and cyclic pitch (rad), θ = θ₀ + θ₁c cos ψ + θ₁s sin ψ.
+    beta0, zeta0 : float
+        Steady flap (up positive) and lag (lead positive) angles (rad).
+    inflow : float
+        Inflow ratio λ = −λ_i (positive up, so negative when thrusting).
+    residual : float
+        Max abs of the five trim equations at the solution.
+    iterations : int
+        Newton iterations taken.
+    """
+
+    theta0: float
+    theta1c: float
+    theta1s: float
+    beta0: float
+    zeta0: float
+    inflow: float
+    residual: float = 0.0
+    iterations: int = 0
+
+    @property
+    def unknowns(self) -> NDArray[np.float64]:
+        """(θ₀, θ₁c, θ₁s, β₀, ζ₀), shape (5,)."""
+        return np.array([self.theta0, self.theta1c, self.theta1s, self.beta0, self.zeta0])
+
+
+def inflow_ratio(params: RotorParameters) -> float:
+    """Uniform momentum inflow λ = −λ_i at zero shaft angle.
+
+    λ_i = C_T / (2√(μ² + λ_i²)) is a quadratic in λ_i², solved in closed form:
+    λ_i² = (√(μ⁴ + C_T²) − μ²)/2, written without cancellation as
+    (C_T²/2) / (μ² + √(μ⁴ + C_T²)).
+
+    Returns
+    -------
+    float
+        λ (negative).
+    """
+    ct = params.thrust_coefficient
+    mu2 = params.mu * params.mu
+    lam_i2 = 0.5 * ct * ct / (mu2 + math.sqrt(mu2 * mu2 + ct * ct))
+    return -math.sqrt(lam_i2)
+
+
+def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray:
+    """The five trim equations of MODEL.md at unknowns x = (θ₀, θ₁c, θ₁s, β₀, ζ₀).
+
+    Parameters
+    ----------
+    x : ndarray, shape (..., 5)
+        Unknowns; real or complex (complex-step differentiation).
+    params : RotorParameters
+        The operating point.
+    inflow : float
+        λ.
+
+    Returns
+    -------
+    ndarray, shape (..., 5)
+        (a/2)⟨∫F_z⟩ − C_T/σ, p²β₀ − ⟨M_β⟩, ⟨M_β cos ψ⟩, ⟨M_β sin ψ⟩, ω_ζ²ζ₀ − ⟨M_ζ⟩.
+    """
+    x = np.asarray(x)
+    th0, th1c, th1s, b0, z0 = (x[..., j, None] for j in range(5))
+    theta = pitch(_PSI, th0, th1c, th1s)
+    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, _PSI, theta, inflow)
+    thrust = thrust_integral(params, b0, z0, _PSI, theta, inflow)
+    return np.stack(
+        [
+            thrust.mean(axis=-1) - params.ct_sigma,
+            params.p**2 * b0[..., 0] - m_beta.mean(axis=-1),
+            (m_beta * _COS).mean(axis=-1),
+            (m_beta * _SIN).mean(axis=-1),
+            params.omega_zeta**2 * z0[..., 0] - m_zeta.mean(axis=-1),
+        ],
+        axis=-1,
+    )
+
+
+def linear_trim(params: RotorParameters, inflow: float) -> NDArray[np.float64]:
+    """Linearized closed-form trim, the Newton first guess.
+
+    Small angles, U_T = r + μ sin ψ, U_P = λ_i + μβ₀ cos ψ, drag neglected in the flap
+    and thrust equations (MODEL.md's hover form θ₀ = 6(C_T/σ)/a + 1.5λ_i,
+    β₀ = (γ/8)(θ₀ − 4λ_i/3)/p² is the μ = 0 case).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+        (θ₀, θ₁c, θ₁s, β₀, ζ₀).
+    """
+    mu, lam_i = params.mu, -inflow
+    half_gamma = 0.5 * params.gamma
+    # Thrust and sine-flap equations are linear in (θ₀, θ₁s).
+    lhs = np.array([[1.0 / 3.0 + 0.5 * mu * mu, 0.5 * mu], [mu / 3.0, 0.125 + 0.1875 * mu * mu]])
+    rhs = np.array([2.0 * params.ct_sigma / LIFT_SLOPE + 0.5 * lam_i, 0.25 * mu * lam_i])
+    th0, th1s = np.linalg.solve(lhs, rhs)
+    b0 = half_gamma * (0.25 * th0 * (1 + mu * mu) + th1s * mu / 3.0 - lam_i / 3.0) / params.p**2
+    th1c = 8.0 * mu * b0 / (3.0 * (2.0 + mu * mu))
+    induced = th0 * lam_i / 3.0 + 0.25 * th1s * mu * lam_i + th1c * mu * b0 / 6.0
+    profile = 0.25 * params.drag_ratio * (1.0 + mu * mu)
+    z0 = half_gamma * (0.5 * lam_i**2 + 0.25 * (mu * b0) ** 2 - induced - profile)
+    return np.array([th0, th1c, th1s, b0, z0 / params.omega_zeta**2])
+
+
+def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> TrimState:
+    """Solve the moment trim by Newton's method with an exact (complex-step) Jacobian.
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The operating point.
+    tol : float
+        Required max abs residual of the five equations.
+    max_iter : int
+        Newton iterations allowed.
+
+    Returns
+    -------
+    TrimState
+
+    Raises
+    ------
+    ConvergenceError
+        When the residual does not fall below ``tol``; the message names the point.
+    """
+    inflow = inflow_ratio(params)
+    x = linear_trim(params, inflow)
+    probe = 1j * _STEP * np.eye(5)
+    norm = math.inf
+    x_prev = x
+    for iteration in range(max_iter + 1):
+        # Row j of f perturbs unknown j: its imaginary part is column j of the Jacobian,
+        # its real part the residual itself (the O(h²) change is far below rounding).
+        f = trim_residual(x + probe, params, inflow)
+        res = f[0].real
+        new_norm = float(np.max(np.abs(res)))
+        if not math.isfinite(new_norm):
+            break
+        if new_norm < tol:
+            return TrimState(*map(float, x), inflow=inflow, residual=new_norm, iterations=iteration)
+        if new_norm > norm:  # Newton overshot: halve the step back towards the last point
+            x = x_prev + 0.5 * (x - x_prev)
+            continue
+        norm = new_norm
+        jac = f.imag.T / _STEP
+        try:
+            step = np.linalg.solve(jac, -res)
+        except np.linalg.LinAlgError:
+            break
+        x_prev = x
+        x = x + step
+    raise ConvergenceError(
+        f"trim did not converge to residual < {tol:g} in {max_iter} Newton iterations "
+        f"(last residual {norm:.3g}) at {_describe(params)}"
+    )
+
+
+def _describe(params: RotorParameters) -> str:
+    return ", ".join(f"{k}={v}" for k, v in params.as_dict().items())
