@@ -7,7 +7,12 @@ This layer knows nothing of rotors. ``METHODS`` is the one registry of Floquet m
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from functools import lru_cache
 from typing import Any
+
+from threadpoolctl import ThreadpoolController
 
 from rotorstab.errors import FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, FloquetResult, Transition, analyse
@@ -25,6 +30,7 @@ __all__ = [
     "Transition",
     "floquet",
     "method_names",
+    "single_threaded_blas",
     "tolerances_for",
 ]
 
@@ -99,5 +105,24 @@ def floquet(
         raise FloquetInputError(f"tol must be in (0, 1), got {tol!r}")
     solver = get_method(method, **options)
     t_end = system.period / system.repeats
-    transition = solver.transition(system, t_end, tol)
-    return analyse(system, transition, solver.name, tol)
+    with single_threaded_blas():
+        transition = solver.transition(system, t_end, tol)
+        return analyse(system, transition, solver.name, tol)
+
+
+@lru_cache(maxsize=1)
+def _controller() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+@contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run BLAS/LAPACK on one thread inside the block.
+
+    Floquet problems are small dense matrices (tens to a few hundred rows): a second
+    BLAS thread only adds synchronisation, and on a busy 2-core machine it made a
+    140×140 solve 50 times slower (measured: 9.7 ms against 0.19 ms). Sweeps get their
+    parallelism from worker processes instead. The limit costs about 8 µs per call.
+    """
+    with _controller().limit(limits=1, user_api="blas"):
+        yield

@@ -284,7 +284,14 @@ class PeriodicSystem:
         if not self.coefficient("mass").is_constant:
             return None
         n = self.n
-        minv = np.linalg.inv(np.asarray(self.coefficient("mass").const))
+        mass = np.asarray(self.coefficient("mass").const)
+        cond = np.linalg.cond(mass)
+        if not np.isfinite(cond) or cond > 1e14:
+            raise FloquetInputError(
+                f"the mass matrix is singular (condition number {cond:.3g}); this method "
+                "needs M invertible"
+            )
+        minv = np.linalg.inv(mass)
         damp = self.fourier("damping")
         stiff = self.fourier("stiffness")
         assert damp is not None and stiff is not None

@@ -1,0 +1,94 @@
+"""Achieved accuracy of the exponents against tight references, in units of tol.
+
+Each method must meet tol in the largest real exponent (and, for the Chebyshev
+methods, in every resolved real exponent) for tol = 1e-4 … 1e-10, without the caller
+choosing a resolution; the integrators are held to their documented tolerance rule
+(integrators.tolerances_for).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rotorstab.floquet import METHODS, FourierSeries, PeriodicSystem, floquet
+
+TWO_PI = 2.0 * math.pi
+TOLS = [1e-4, 1e-6, 1e-8, 1e-10]
+CHEB = ["cheb", "cheb-ss", "cheb-direct"]
+INTEGRATORS = [name for name in METHODS if name not in CHEB]
+
+
+def mathieu(a: float, q: float) -> PeriodicSystem:
+    K = FourierSeries(cos=np.array([[[a]], [[-2.0 * q]]]), sin=np.zeros((2, 1, 1)), period=math.pi)
+    return PeriodicSystem.from_fourier(
+        math.pi, damping=FourierSeries.constant([[0.05]], math.pi), stiffness=K
+    )
+
+
+def trig_system(n: int = 3, harmonics: int = 5, seed: int = 7) -> PeriodicSystem:
+    """A damped multi-dof system whose damping and stiffness are trig polynomials."""
+    rng = np.random.default_rng(seed)
+    w = np.linspace(0.7, 2.5, n)
+
+    def series(base, scale):
+        c = np.zeros((harmonics + 1, n, n))
+        s = np.zeros_like(c)
+        c[0] = base
+        for k in range(1, harmonics + 1):
+            c[k] = scale * rng.standard_normal((n, n)) / k
+            s[k] = scale * rng.standard_normal((n, n)) / k
+        return FourierSeries(cos=c, sin=s, period=TWO_PI)
+
+    K = series(np.diag(w**2) + 0.1 * rng.standard_normal((n, n)), 0.2)
+    C = series(np.diag(0.1 * w), 0.02)
+    return PeriodicSystem.from_fourier(TWO_PI, damping=C, stiffness=K)
+
+
+CASES = {
+    "mathieu-unstable": lambda: mathieu(1.2, 1.0),
+    "mathieu-stable": lambda: mathieu(2.5, 0.8),
+    "trig-3dof-h5": trig_system,
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request):
+    """(system, reference result): Chebyshev with many terms, cross-checked by DOP853."""
+    system = CASES[request.param]()
+    ref = floquet(system, "cheb", tol=1e-12, terms=48, subintervals=6)
+    # Independent value: DOP853 at rtol 1e-13 agrees with the reference to 1e-11.
+    check = floquet(system, "dop853", tol=1e-11, rtol=1e-13, atol=1e-15)
+    assert abs(check.max_real_exponent - ref.max_real_exponent) < 1e-11
+    return request.param, system, ref
+
+
+def _real_error(result, ref) -> float:
+    return abs(result.max_real_exponent - ref.max_real_exponent)
+
+
+@pytest.mark.parametrize("tol", TOLS)
+@pytest.mark.parametrize("method", CHEB)
+def test_chebyshev_meets_tol(case, method, tol):
+    _, system, ref = case
+    r = floquet(system, method, tol=tol)
+    assert _real_error(r, ref) / tol <= 1.0
+    # Every resolved exponent, not only the largest (sorted real parts).
+    keep = np.abs(ref.multipliers) > 1e-6 * np.abs(ref.multipliers).max()
+    err_all = np.max(np.abs(np.sort(r.exponents.real[keep]) - np.sort(ref.exponents.real[keep])))
+    assert err_all / tol <= 1.0
+    # The estimate is honest: the achieved error does not exceed it (beyond rounding).
+    assert _real_error(r, ref) <= 10.0 * r.error_estimate + 1e-13
+    assert r.work["terms"] > 0 and r.work["subintervals"] >= 1
+    assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
+
+
+@pytest.mark.parametrize("tol", TOLS)
+@pytest.mark.parametrize("method", INTEGRATORS)
+def test_integrator_tolerance_rule_meets_tol(case, method, tol):
+    _, system, ref = case
+    r = floquet(system, method, tol=tol)
+    assert _real_error(r, ref) / tol <= 1.0
+    assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
