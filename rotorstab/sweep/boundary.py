@@ -1,0 +1,312 @@
+"""Stability boundaries in the p–ω_ζ plane: contoured on the grid, refined on the model.
+
+For every *plane* — one combination of the swept parameters other than p and ω_ζ —
+the grid of the largest real exponent ν(p, ω_ζ) is contoured at ν = 0 with contourpy.
+Each contour vertex lies on a grid edge between two nodes of opposite sign (contourpy
+interpolates along edges; ``corner_mask=False`` keeps it off quad diagonals). That
+edge brackets a root of the model's ν along one coordinate, and each vertex is moved
+onto it by :func:`scipy.optimize.brentq`, evaluating the model at a tolerance of at
+most :data:`REFINE_TOL`, until ``|ν| <= RESIDUAL_LIMIT``.
+
+Vertices that cannot be refined (the bracket does not hold at the refinement
+tolerance, an evaluation fails, or ``|ν|`` stays above the limit) are **dropped**:
+every reported point is a refined one. Failed grid points are masked, so the contour
+never crosses their edges.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import contourpy
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from rotorstab.sweep.case import Case
+from rotorstab.sweep.point import _NUMERICAL_FAILURES, PARAMETER_COLUMNS, max_real_exponent_at
+from rotorstab.sweep.workers import stream
+
+__all__ = [
+    "PLANE_AXES",
+    "REFINE_TOL",
+    "RESIDUAL_LIMIT",
+    "BoundaryCurve",
+    "find_boundaries",
+    "plane_axes",
+]
+
+#: The plane in which boundaries are drawn.
+PLANE_AXES = ("p", "omega_zeta")
+#: Largest tolerance used to evaluate the model during refinement.
+REFINE_TOL = 1e-10
+#: A refined point must satisfy |max real exponent| <= this.
+RESIDUAL_LIMIT = 1e-8
+#: Refinement stops early once |ν| is this small (100× inside RESIDUAL_LIMIT, and
+#: well above the REFINE_TOL noise): brentq's interval criterion alone would spend
+#: evaluations on digits nobody needs.
+_STOP_RESIDUAL = 1e-10
+_XTOL = 1e-13
+
+
+@dataclass
+class BoundaryCurve:
+    """One piece of the curve max real exponent = 0 on one plane.
+
+    Attributes
+    ----------
+    curve : int
+        Id, 0, 1, 2 ... in the order planes and curves are found (deterministic).
+    fixed : dict
+        Values of the swept parameters other than p and ω_ζ on this plane.
+    p, omega_zeta : ndarray, shape (m,)
+        Points along the curve, in order (a closed curve repeats its first point).
+    residual : ndarray, shape (m,)
+        Max real exponent recomputed at each refined point (|.| <= 1e-8).
+    """
+
+    curve: int
+    fixed: dict[str, Any]
+    p: NDArray[np.float64]
+    omega_zeta: NDArray[np.float64]
+    residual: NDArray[np.float64]
+
+
+@dataclass
+class _Edge:
+    """A grid edge crossed by the contour: the varying axis, its ends and values."""
+
+    base: dict[str, Any]  # the full point at the low end
+    axis: str  # "p" or "omega_zeta": the coordinate that varies along the edge
+    lo: float
+    hi: float
+    zlo: float  # grid value at lo, NaN where its sign is not beyond doubt
+    zhi: float
+    result: tuple[float, float] | None = field(default=None)  # (root, residual)
+
+
+def plane_axes(case: Case) -> tuple[str, str] | None:
+    """``("p", "omega_zeta")`` when both are swept (≥ 2 values each), else None."""
+    swept = case.swept()
+    return PLANE_AXES if all(a in swept for a in PLANE_AXES) else None
+
+
+def find_boundaries(
+    case: Case,
+    points: list[dict[str, Any]],
+    *,
+    workers: int = 1,
+    max_real: Callable[..., float] = max_real_exponent_at,
+) -> tuple[list[BoundaryCurve], dict[str, int]]:
+    """Refined stability boundaries of a finished sweep.
+
+    Parameters
+    ----------
+    case : Case
+        The sweep (its method and options are used for refinement, its tol capped at
+        :data:`REFINE_TOL`).
+    points : list of dict
+        Rows in grid order (as in :attr:`SweepResult.points`).
+    workers : int
+        Worker processes for the refinement (1: in this process).
+    max_real : callable
+        ``max_real(point, method, tol, options, full_mbc) -> float``, raising on
+        failure; a module-level function (it is sent to the workers).
+
+    Returns
+    -------
+    curves : list of BoundaryCurve
+        Empty when p and ω_ζ are not both swept.
+    stats : dict
+        ``{"vertices": .., "edges": .., "refined": .., "dropped": ..}``.
+    """
+    stats = {"vertices": 0, "edges": 0, "refined": 0, "dropped": 0}
+    if plane_axes(case) is None:
+        return [], stats
+    p_values = np.array(sorted(case.parameters["p"]), dtype=float)
+    oz_values = np.array(sorted(case.parameters["omega_zeta"]), dtype=float)
+    others = [k for k in case.swept() if k not in PLANE_AXES]
+    by_key = {(*_plane_key(row, others), row["p"], row["omega_zeta"]): row for row in points}
+
+    # 1. Contour every plane; collect the edges its vertices lie on.
+    planes = []
+    edges: dict[tuple, _Edge] = {}
+    for combo in itertools.product(*(case.parameters[k] for k in others)):
+        fixed = dict(zip(others, combo, strict=True))
+        rows = [[by_key[(*combo, p, oz)] for oz in oz_values] for p in p_values]
+        z = np.array([[_value(r) for r in line] for line in rows], dtype=float)
+        lines = _zero_lines(oz_values, p_values, z)
+        plane_lines = []
+        for line in lines:
+            keys = []
+            for oz, p in line:
+                stats["vertices"] += 1
+                key = _edge_of(oz, p, oz_values, p_values, z, rows, case.tol)
+                if key is None:
+                    keys.append(None)
+                    continue
+                full_key = (combo, *key[:3])
+                if full_key not in edges:
+                    edges[full_key] = key[3]
+                keys.append(full_key)
+            plane_lines.append(keys)
+        planes.append((fixed, plane_lines))
+
+    # 2. Refine every distinct edge once (in parallel when workers > 1).
+    tol = min(case.tol, REFINE_TOL)
+    order = list(edges)
+    items = [(i, edges[k]) for i, k in enumerate(order)]
+    args = (max_real, case.method, tol, dict(case.options), case.full_mbc)
+    for batch in stream(_refine_item, items, args, workers=workers):
+        for i, result in batch:
+            edges[order[i]].result = result
+    stats["edges"] = len(edges)
+
+    # 3. Assemble the curves from refined vertices only.
+    curves: list[BoundaryCurve] = []
+    for fixed, plane_lines in planes:
+        for keys in plane_lines:
+            ps, ozs, res = [], [], []
+            for key in keys:
+                edge = edges.get(key) if key is not None else None
+                if edge is None or edge.result is None:
+                    stats["dropped"] += 1
+                    continue
+                stats["refined"] += 1
+                root, residual = edge.result
+                p_here = root if edge.axis == "p" else edge.base["p"]
+                oz_here = root if edge.axis == "omega_zeta" else edge.base["omega_zeta"]
+                ps.append(p_here)
+                ozs.append(oz_here)
+                res.append(residual)
+            if ps:
+                curves.append(
+                    BoundaryCurve(
+                        curve=len(curves),
+                        fixed=dict(fixed),
+                        p=np.array(ps, dtype=float),
+                        omega_zeta=np.array(ozs, dtype=float),
+                        residual=np.array(res, dtype=float),
+                    )
+                )
+    return curves, stats
+
+
+def _plane_key(row: dict[str, Any], others: list[str]) -> tuple:
+    return tuple(row[k] for k in others)
+
+
+def _value(row: dict[str, Any]) -> float:
+    v = row.get("max_real_exponent")
+    return math.nan if v is None or row.get("status") == "failed" else float(v)
+
+
+def _zero_lines(x: NDArray, y: NDArray, z: NDArray) -> list[NDArray]:
+    """The ν = 0 lines of z[y_i, x_j], failed (NaN) nodes masked."""
+    zm = np.ma.masked_invalid(z)
+    if zm.count() < 4:
+        return []
+    gen = contourpy.contour_generator(
+        x=x, y=y, z=zm, name="serial", corner_mask=False, line_type="Separate"
+    )
+    return [np.asarray(line, dtype=float) for line in gen.lines(0.0) if len(line)]
+
+
+def _edge_of(
+    oz: float,
+    p: float,
+    oz_values: NDArray,
+    p_values: NDArray,
+    z: NDArray,
+    rows: list[list[dict[str, Any]]],
+    grid_tol: float,
+) -> tuple | None:
+    """The grid edge a contour vertex lies on, if its ends bracket a sign change."""
+
+    def at(values: NDArray, v: float) -> int | None:
+        scale = max(1.0, float(np.max(np.abs(values))))
+        i = int(np.argmin(np.abs(values - v)))
+        return i if abs(values[i] - v) <= 1e-12 * scale else None
+
+    i = at(p_values, p)
+    j = at(oz_values, oz)
+    if i is not None and (j is None or j + 1 < len(oz_values)):
+        # Along a row: ω_ζ varies between oz_values[j] and oz_values[j + 1].
+        j0 = min(int(np.searchsorted(oz_values, oz, side="right")) - 1, len(oz_values) - 2)
+        if j0 < 0:
+            return None
+        a, b = (i, j0), (i, j0 + 1)
+        axis, lo, hi = "omega_zeta", oz_values[j0], oz_values[j0 + 1]
+    elif j is not None:
+        i0 = min(int(np.searchsorted(p_values, p, side="right")) - 1, len(p_values) - 2)
+        if i0 < 0:
+            return None
+        a, b = (i0, j), (i0 + 1, j)
+        axis, lo, hi = "p", p_values[i0], p_values[i0 + 1]
+    else:
+        return None
+    za, zb = z[a], z[b]
+    if not (np.isfinite(za) and np.isfinite(zb)) or za * zb > 0 or za == zb:
+        return None
+    row = rows[a[0]][a[1]]
+    base = {k: row[k] for k in PARAMETER_COLUMNS}
+
+    def trusted(v: float) -> float:
+        # The grid value may stand in for an end of the bracket only where its sign is
+        # beyond doubt at the grid's tolerance; nearer zero the end is recomputed.
+        return float(v) if abs(v) > 100.0 * grid_tol else math.nan
+
+    return (axis, a, b, _Edge(base, axis, float(lo), float(hi), trusted(za), trusted(zb)))
+
+
+class _ConvergedError(Exception):
+    """Raised inside the root function to stop brentq once |ν| is small enough."""
+
+    def __init__(self, x: float, fx: float) -> None:
+        self.x, self.fx = x, fx
+
+
+def _refine_item(
+    item: tuple[int, _Edge],
+    max_real: Callable[..., float],
+    method: str,
+    tol: float,
+    options: dict[str, Any],
+    full_mbc: bool,
+) -> tuple[int, tuple[float, float] | None]:
+    """Worker side: the root of ν along one edge, or None if it cannot be had."""
+    index, edge = item
+    params = dict(edge.base)
+    cache: dict[float, float] = {}
+    for end, value in ((edge.lo, edge.zlo), (edge.hi, edge.zhi)):
+        if math.isfinite(value):
+            cache[end] = value
+
+    def nu(v: float) -> float:
+        if v not in cache:
+            cache[v] = max_real({**params, edge.axis: v}, method, tol, options, full_mbc)
+        if abs(cache[v]) <= _STOP_RESIDUAL:
+            raise _ConvergedError(v, cache[v])
+        return cache[v]
+
+    try:
+        flo, fhi = nu(edge.lo), nu(edge.hi)
+        if flo * fhi > 0:
+            return index, None
+        root = brentq(nu, edge.lo, edge.hi, xtol=_XTOL, rtol=4 * np.finfo(float).eps, maxiter=100)
+        value = (
+            cache[root]
+            if root in cache
+            else max_real({**params, edge.axis: root}, method, tol, options, full_mbc)
+        )
+    except _ConvergedError as done:
+        root, value = done.x, done.fx
+    except (*_NUMERICAL_FAILURES, RuntimeError):
+        return index, None
+    if not (math.isfinite(value) and abs(value) <= RESIDUAL_LIMIT):
+        return index, None
+    return index, (float(root), float(value))

@@ -1,0 +1,726 @@
+"""Case files: the YAML description of one sweep, parsed strictly, with line numbers.
+
+A case file names the sweep, gives every swept or fixed rotor parameter (any key of
+:data:`rotorstab.model.PARAMETERS`; omitted keys take its defaults), the Floquet
+solver and, optionally, the output folder::
+
+    name: seed-000-fig1
+    parameters:
+      blades: 1
+      p: {start: 1.0, stop: 1.5, num: 26}   # a range (both ends included)
+      mu: [0.0, 0.2, 0.4]                    # a list
+      hinge: flap-lag                        # a scalar
+    solver:
+      method: cheb
+      tol: 1.0e-9
+      options: {}
+      full_mbc: false
+    output:
+      dir: results/seed-000-fig1
+
+Parsing is ``yaml.SafeLoader``-only: the file is *composed* into nodes (so every error
+can name its line) and each scalar is constructed by the safe constructor, so a tag that
+would build a Python object is refused. Every problem raises :class:`CaseError`, whose
+``str`` is one line: ``<file>:<line>: <key>: <what is wrong>; allowed: <what is allowed>``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+
+from rotorstab.errors import ConfigError, FloquetInputError
+
+__all__ = [
+    "DEFAULT_METHOD",
+    "DEFAULT_TOL",
+    "MAX_RANGE_NUM",
+    "Case",
+    "CaseError",
+    "default_output_dir",
+    "load_case",
+    "parse_case",
+    "sanitize_name",
+]
+
+#: Floquet method used when the case file names none.
+DEFAULT_METHOD = "cheb"
+#: Target accuracy of the exponents' real parts when the case file gives none.
+DEFAULT_TOL = 1e-9
+#: Largest ``num`` of one range: a guard against typos such as ``num: 1e9``.
+MAX_RANGE_NUM = 100_000
+
+_TOP_KEYS = ("name", "parameters", "solver", "output")
+_SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
+_OUTPUT_KEYS = ("dir",)
+_RANGE_KEYS = ("start", "stop", "num")
+_YAML_TAG = "tag:yaml.org,2002:"
+_MAP_TAG = _YAML_TAG + "map"
+_SEQ_TAG = _YAML_TAG + "seq"
+#: The only tags a case file may use (explicitly or implicitly): plain data.
+_SAFE_TAGS = frozenset(_YAML_TAG + t for t in ("map", "seq", "str", "int", "float", "bool", "null"))
+# YAML 1.1 reads 1e-9 (no dot) as a string; such strings are accepted as numbers.
+_NUMBER_TEXT = re.compile(r"^[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?$")
+
+
+class CaseError(ConfigError):
+    """A case file (or an override of it) is missing, malformed or out of range.
+
+    ``str(error)`` is one line:
+    ``<file>:<line>: <key>: <what is wrong>; allowed: <what is allowed>``
+    (the line, key and allowed parts are left out when unknown).
+
+    Parameters
+    ----------
+    source : str
+        The case file's path, or ``"<string>"``.
+    line : int or None
+        1-based line number of the offending entry.
+    key : str or None
+        Dotted key of the entry, e.g. ``"parameters.p.num"``.
+    problem : str
+        What is wrong.
+    allowed : str or None
+        What would be accepted.
+    """
+
+    def __init__(
+        self,
+        source: str,
+        line: int | None,
+        key: str | None,
+        problem: str,
+        allowed: str | None = None,
+    ) -> None:
+        self.source = str(source)
+        self.line = line
+        self.key = key
+        self.problem = _one_line(problem)
+        self.allowed = _one_line(allowed) if allowed else None
+        where = self.source if line is None else f"{self.source}:{line}"
+        parts = [where]
+        if key:
+            parts.append(key)
+        text = ": ".join([*parts, self.problem])
+        if self.allowed:
+            text += f"; allowed: {self.allowed}"
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One sweep, fully resolved: every parameter's values, the solver, the output.
+
+    Attributes
+    ----------
+    name : str
+        The case's name, sanitized for use as a folder name (see :func:`sanitize_name`).
+    source : str
+        Path of the case file (``"<string>"`` when parsed from text).
+    parameters : dict of str to tuple
+        Every key of :data:`rotorstab.model.PARAMETERS`, in the table's order, mapped to
+        its values (a tuple of length 1 for a fixed parameter).
+    method : str
+        Floquet method name (a key of :data:`rotorstab.floquet.METHODS`).
+    tol : float
+        Target accuracy of the exponents' real parts.
+    options : dict
+        Method options (``solver.options``).
+    output_dir : str or None
+        ``output.dir`` from the file.
+    full_mbc : bool
+        Compute the full nonrotating multi-blade system for b ≥ 2 instead of the single
+        blade (identical uncoupled blades have the single blade's multipliers).
+    """
+
+    name: str
+    source: str
+    parameters: dict[str, tuple]
+    method: str = DEFAULT_METHOD
+    tol: float = DEFAULT_TOL
+    options: dict[str, Any] = field(default_factory=dict)
+    output_dir: str | None = None
+    full_mbc: bool = False
+
+    def swept(self) -> list[str]:
+        """Keys with more than one value, in table order."""
+        return [k for k, v in self.parameters.items() if len(v) > 1]
+
+    def num_points(self) -> int:
+        """Number of grid points (the product of the numbers of values)."""
+        return math.prod(len(v) for v in self.parameters.values())
+
+    def resolved(self) -> dict[str, Any]:
+        """Everything about the case as a JSON-able dict, defaults filled in."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "parameters": {k: list(v) for k, v in self.parameters.items()},
+            "solver": {
+                "method": self.method,
+                "tol": self.tol,
+                "options": dict(self.options),
+                "full_mbc": self.full_mbc,
+            },
+            "output": {"dir": self.output_dir},
+        }
+
+    def digest(self) -> str:
+        """SHA-256 (hex) of the canonical JSON of the results-relevant part.
+
+        Only ``parameters`` and ``solver`` enter: renaming a case, moving its file or
+        its output folder does not change which numbers it computes.
+        """
+        full = self.resolved()
+        relevant = {"parameters": full["parameters"], "solver": full["solver"]}
+        text = json.dumps(relevant, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def with_overrides(
+        self,
+        *,
+        method: str | None = None,
+        tol: float | str | None = None,
+        full_mbc: bool | None = None,
+    ) -> Case:
+        """A copy with the solver settings replaced (e.g. from command-line options).
+
+        Parameters
+        ----------
+        method : str, optional
+            New Floquet method. The case's ``options`` belong to its own method and are
+            dropped when the method changes.
+        tol : float or str, optional
+            New target accuracy, in (0, 1).
+        full_mbc : bool, optional
+            New multi-blade setting.
+
+        Raises
+        ------
+        CaseError
+            An override is not valid (the message names the option).
+        """
+        changes: dict[str, Any] = {}
+        where = "command line"
+        if method is not None:
+            _check_method(str(method), where, None, "--method")
+            if method != self.method:
+                changes["method"] = str(method)
+                changes["options"] = {}
+        if tol is not None:
+            changes["tol"] = _tol_value(tol, where, None, "--tol")
+        if full_mbc is not None:
+            if not isinstance(full_mbc, bool):
+                raise CaseError(
+                    where, None, "--full-mbc", f"{full_mbc!r} is not a boolean", "true or false"
+                )
+            changes["full_mbc"] = full_mbc
+        return dataclasses.replace(self, **changes)
+
+
+# ----------------------------------------------------------------------------- entry points
+def load_case(path: str | Path) -> Case:
+    """Read and validate a case file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    CaseError
+        The file is missing, unreadable, or not a valid case (one-line message).
+    """
+    source = str(path)
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CaseError(
+            source, None, None, "case file not found", "a path to a YAML file"
+        ) from None
+    except IsADirectoryError:
+        raise CaseError(
+            source, None, None, "is a directory, not a case file", "a path to a YAML file"
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(
+            source, None, None, f"not UTF-8 text ({exc.reason})", "a UTF-8 YAML file"
+        ) from None
+    except OSError as exc:
+        raise CaseError(
+            source, None, None, f"cannot read: {exc.strerror or exc}", "a readable YAML file"
+        ) from None
+    return parse_case(text, source, default_name=p.stem)
+
+
+def parse_case(text: str, source: str = "<string>", *, default_name: str = "case") -> Case:
+    """Parse and validate the text of a case file.
+
+    Parameters
+    ----------
+    text : str
+        YAML text.
+    source : str
+        Name used in error messages and recorded in :attr:`Case.source`.
+    default_name : str
+        Name used when the file has no ``name`` (:func:`load_case` passes the file stem).
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    CaseError
+        One-line message naming the file, line, key and what is allowed.
+    """
+    return _Parser(source).case(text, default_name)
+
+
+def sanitize_name(name: str) -> str:
+    """Make a case name safe as one folder name.
+
+    Keeps ``[A-Za-z0-9._-]``, turns every other character (path separators included)
+    into ``-``, strips leading dots (so ``..`` and hidden names cannot appear); an empty
+    result becomes ``"case"``.
+
+    Examples
+    --------
+    >>> sanitize_name("../../etc/passwd")
+    '-..-etc-passwd'
+    >>> sanitize_name("...")
+    'case'
+    """
+    cleaned = re.sub(r"[^A-Za-z0-9._-]", "-", name).lstrip(".")
+    return cleaned or "case"
+
+
+def default_output_dir(case: Case) -> Path:
+    """``output.dir`` when the case gives one, else ``results/<name>``."""
+    if case.output_dir:
+        return Path(case.output_dir)
+    return Path("results") / sanitize_name(case.name)
+
+
+# ----------------------------------------------------------------------------- the parser
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _line(node: Node | None) -> int | None:
+    return node.start_mark.line + 1 if node is not None and node.start_mark else None
+
+
+def _model():
+    # Imported lazily so that a broken model shows up as a clear error at use.
+    import rotorstab.model as model
+
+    return model
+
+
+def _check_method(method: str, source: str, node: Node | None, key: str) -> None:
+    from rotorstab.floquet import METHODS
+
+    if method not in METHODS:
+        raise CaseError(
+            source, _line(node), key, f"unknown Floquet method {method!r}", ", ".join(METHODS)
+        )
+
+
+def _tol_value(raw: Any, source: str, node: Node | None, key: str) -> float:
+    value = _number(raw)
+    if value is None or not (0.0 < value < 1.0):
+        raise CaseError(
+            source,
+            _line(node),
+            key,
+            f"{raw!r} is not a valid tolerance",
+            "a number in (0, 1), e.g. 1e-9",
+        )
+    return value
+
+
+def _number(raw: Any) -> float | None:
+    """A finite float from a YAML value, accepting number-like strings; else None."""
+    if isinstance(raw, bool):
+        return None
+    if isinstance(raw, int | float):
+        value = float(raw)
+    elif isinstance(raw, str) and _NUMBER_TEXT.match(raw.strip()):
+        value = float(raw.strip())
+    else:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _jsonable(value: Any) -> Any:
+    """Option values: number-like strings become floats; only JSON types are kept."""
+    if isinstance(value, str):
+        if _NUMBER_TEXT.match(value.strip()) and any(c in value for c in "eE."):
+            return float(value.strip())
+        return value
+    if value is None or isinstance(value, bool | int):
+        return value
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise TypeError("non-finite number")
+        return value
+    if isinstance(value, list):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    raise TypeError(f"{type(value).__name__} value")
+
+
+class _Parser:
+    """Walks the composed YAML nodes, so every error knows its line."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.constructor = yaml.constructor.SafeConstructor()
+
+    def fail(self, node: Node | None, key: str | None, problem: str, allowed: str | None = None):
+        raise CaseError(self.source, _line(node), key, problem, allowed)
+
+    # ------------------------------------------------------------------ node helpers
+    def compose(self, text: str) -> Node | None:
+        loader = yaml.SafeLoader(text)
+        try:
+            return loader.get_single_node()
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            line = mark.line + 1 if mark is not None else None
+            problem = " ".join(p for p in (exc.context, exc.problem) if p)
+            raise CaseError(
+                self.source,
+                line,
+                "YAML",
+                f"syntax error: {problem}",
+                "valid YAML (a mapping of case keys)",
+            ) from None
+        except yaml.YAMLError as exc:
+            raise CaseError(
+                self.source, None, "YAML", f"syntax error: {exc}", "valid YAML"
+            ) from None
+        finally:
+            loader.dispose()
+
+    def check_tag(self, node: Node, key: str) -> None:
+        """Refuse any tag but plain data (e.g. ``!!python/object``, ``!!binary``)."""
+        if node.tag not in _SAFE_TAGS:
+            tag = node.tag.replace(_YAML_TAG, "!!")
+            self.fail(
+                node,
+                key,
+                f"YAML tag {tag!r} is not allowed",
+                "plain YAML values (numbers, strings, booleans, lists, mappings)",
+            )
+
+    def scalar(self, node: Node, key: str) -> Any:
+        """The Python value of a scalar node, by the safe constructor only."""
+        self.check_tag(node, key)
+        if not isinstance(node, ScalarNode):
+            self.fail(
+                node,
+                key,
+                "expected a single value, got a "
+                + ("mapping" if isinstance(node, MappingNode) else "list"),
+                "a number or a word",
+            )
+        return self.construct(node, key)
+
+    def construct(self, node: Node, key: str) -> Any:
+        for sub in _walk(node):
+            self.check_tag(sub, key)
+        try:
+            return self.constructor.construct_object(node, deep=True)
+        except yaml.constructor.ConstructorError as exc:
+            # Unknown tags (e.g. !!python/object) end up here: the safe constructor
+            # knows only plain YAML types.
+            self.fail(
+                node,
+                key,
+                f"YAML tag {node.tag!r} is not allowed ({exc.problem})",
+                "plain YAML values (numbers, strings, lists, mappings)",
+            )
+
+    def mapping(self, node: Node, key: str, allowed_keys: tuple[str, ...] | None) -> dict:
+        """``{name: (key_node, value_node)}`` of a mapping node, refusing unknown keys."""
+        self.check_tag(node, key or "(top level)")
+        if not isinstance(node, MappingNode):
+            what = "a list" if isinstance(node, SequenceNode) else "a single value"
+            self.fail(
+                node,
+                key or "(top level)",
+                f"expected a mapping, got {what}",
+                "a mapping" + (f" with keys {', '.join(allowed_keys)}" if allowed_keys else ""),
+            )
+        out: dict[str, tuple[Node, Node]] = {}
+        for knode, vnode in node.value:
+            name = self.construct(knode, key or "(top level)")
+            full = f"{key}.{name}" if key else str(name)
+            if not isinstance(name, str):
+                self.fail(
+                    knode,
+                    full,
+                    f"key {name!r} is not a name",
+                    ", ".join(allowed_keys) if allowed_keys else "a name",
+                )
+            if allowed_keys is not None and name not in allowed_keys:
+                self.fail(knode, full, f"unknown key {name!r}", ", ".join(allowed_keys))
+            if name in out:
+                self.fail(knode, full, f"duplicate key {name!r}", "each key once")
+            out[name] = (knode, vnode)
+        return out
+
+    # ------------------------------------------------------------------ the case
+    def case(self, text: str, default_name: str) -> Case:
+        root = self.compose(text)
+        if root is None:
+            self.fail(None, None, "empty case file", f"a mapping with keys {', '.join(_TOP_KEYS)}")
+        top = self.mapping(root, "", _TOP_KEYS)
+
+        name = default_name
+        if "name" in top:
+            vnode = top["name"][1]
+            self.check_tag(vnode, "name")
+            if not isinstance(vnode, ScalarNode) or vnode.tag.endswith(":null"):
+                self.fail(vnode, "name", "expected a word", "letters, digits, '.', '_', '-'")
+            self.scalar(vnode, "name")  # refuses unsafe tags
+            # The raw text, so that "000" stays "000" rather than becoming 0.
+            name = str(vnode.value)
+
+        parameters = self.parameters(top.get("parameters"))
+        method, tol, options, full_mbc = self.solver(top.get("solver"))
+
+        output_dir = None
+        if "output" in top:
+            out = self.mapping(top["output"][1], "output", _OUTPUT_KEYS)
+            if "dir" in out:
+                vnode = out["dir"][1]
+                value = self.scalar(vnode, "output.dir")
+                if (
+                    not isinstance(value, str | int | float)
+                    or isinstance(value, bool)
+                    or not str(vnode.value).strip()
+                ):
+                    self.fail(
+                        vnode, "output.dir", f"{value!r} is not a folder path", "a folder path"
+                    )
+                output_dir = str(vnode.value)
+
+        return Case(
+            name=sanitize_name(name),
+            source=self.source,
+            parameters=parameters,
+            method=method,
+            tol=tol,
+            options=options,
+            output_dir=output_dir,
+            full_mbc=full_mbc,
+        )
+
+    def solver(self, entry: tuple[Node, Node] | None) -> tuple[str, float, dict, bool]:
+        method, tol, options, full_mbc = DEFAULT_METHOD, DEFAULT_TOL, {}, False
+        if entry is None:
+            self.check_options(method, options, None)
+            return method, tol, options, full_mbc
+        sol = self.mapping(entry[1], "solver", _SOLVER_KEYS)
+        if "method" in sol:
+            vnode = sol["method"][1]
+            method = self.scalar(vnode, "solver.method")
+            if not isinstance(method, str):
+                self.fail(
+                    vnode,
+                    "solver.method",
+                    f"{method!r} is not a method name",
+                    ", ".join(_methods()),
+                )
+            _check_method(method, self.source, vnode, "solver.method")
+        if "tol" in sol:
+            vnode = sol["tol"][1]
+            tol = _tol_value(self.scalar(vnode, "solver.tol"), self.source, vnode, "solver.tol")
+        if "full_mbc" in sol:
+            vnode = sol["full_mbc"][1]
+            full_mbc = self.scalar(vnode, "solver.full_mbc")
+            if not isinstance(full_mbc, bool):
+                self.fail(
+                    vnode, "solver.full_mbc", f"{full_mbc!r} is not a boolean", "true or false"
+                )
+        onode = None
+        if "options" in sol:
+            onode = sol["options"][1]
+            self.mapping(onode, "solver.options", None)  # a mapping, with named keys
+            raw = self.construct(onode, "solver.options") or {}
+            try:
+                options = _jsonable(raw)
+            except TypeError as exc:
+                self.fail(
+                    onode,
+                    "solver.options",
+                    f"unsupported value ({exc})",
+                    "numbers, strings, booleans, lists",
+                )
+        self.check_options(method, options, onode)
+        return method, tol, options, full_mbc
+
+    def check_options(self, method: str, options: dict, node: Node | None) -> None:
+        from rotorstab.floquet import METHODS
+
+        cls = METHODS[method]
+        try:
+            cls(**options)
+        except (FloquetInputError, TypeError, ValueError) as exc:
+            valid = ", ".join(sorted(cls.options)) or "none"
+            self.fail(node, "solver.options", str(exc), f"options of {method!r}: {valid}")
+
+    # ------------------------------------------------------------------ parameters
+    def parameters(self, entry: tuple[Node, Node] | None) -> dict[str, tuple]:
+        model = _model()
+        table = model.PARAMETERS
+        given = {} if entry is None else self.mapping(entry[1], "parameters", tuple(table))
+        out: dict[str, tuple] = {}
+        for key, spec in table.items():
+            if key not in given:
+                out[key] = (self.validate(key, spec.default, None, f"parameters.{key}"),)
+                continue
+            vnode = given[key][1]
+            where = f"parameters.{key}"
+            if isinstance(vnode, MappingNode):
+                values = self.range(key, spec, vnode, where)
+            elif isinstance(vnode, SequenceNode):
+                self.check_tag(vnode, where)
+                if not vnode.value:
+                    self.fail(vnode, where, "empty list", f"one or more values: {spec.allowed}")
+                values = [self.validate(key, self.scalar(n, where), n, where) for n in vnode.value]
+            else:
+                values = [self.validate(key, self.scalar(vnode, where), vnode, where)]
+            if len(set(values)) != len(values):
+                self.fail(vnode, where, "values repeat", "distinct values")
+            out[key] = tuple(values)
+        return out
+
+    def range(self, key: str, spec: Any, node: MappingNode, where: str) -> list:
+        if spec.kind == "choice":
+            self.fail(
+                node,
+                where,
+                "a range is not possible for a choice",
+                f"a value or a list of: {spec.allowed}",
+            )
+        fields = self.mapping(node, where, _RANGE_KEYS)
+        for name in _RANGE_KEYS:
+            if name not in fields:
+                self.fail(
+                    node,
+                    f"{where}.{name}",
+                    "missing from the range",
+                    "a range {start: <number>, stop: <number>, num: <integer ≥ 1>}",
+                )
+        ends = []
+        for name in ("start", "stop"):
+            vnode = fields[name][1]
+            raw = self.scalar(vnode, f"{where}.{name}")
+            value = _number(raw)
+            if value is None:
+                self.fail(vnode, f"{where}.{name}", f"{raw!r} is not a finite number", spec.allowed)
+            ends.append(value)
+        nnode = fields["num"][1]
+        raw = self.scalar(nnode, f"{where}.num")
+        num = raw
+        if isinstance(raw, str) and raw.strip().lstrip("+").isdigit():
+            num = int(raw.strip())
+        if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_RANGE_NUM:
+            self.fail(
+                nnode,
+                f"{where}.num",
+                f"{raw!r} is not a valid number of values",
+                f"an integer from 1 to {MAX_RANGE_NUM}",
+            )
+        grid = np.linspace(ends[0], ends[1], num)
+        # 15 significant digits: 1.0 + 0.02 * k prints as 1.02, not 1.0200000000000002.
+        values = [float(f"{v:.15g}") for v in grid]
+        values[0] = ends[0]  # the ends exactly as written
+        if num > 1:
+            values[-1] = ends[1]
+        out = []
+        for v in values:
+            if spec.kind == "int":
+                if v != round(v):
+                    self.fail(
+                        node,
+                        where,
+                        f"the range gives the non-integer value {v!r}",
+                        f"a range of integers: {spec.allowed}",
+                    )
+                v = round(v)
+            out.append(self.validate(key, v, node, where))
+        return out
+
+    def validate(self, key: str, raw: Any, node: Node | None, where: str) -> Any:
+        """One parameter value, converted to its kind and checked by the model."""
+        model = _model()
+        spec = model.PARAMETERS[key]
+        value: Any
+        if spec.kind == "float":
+            value = _number(raw)
+            if value is None:
+                self.fail(node, where, f"{raw!r} is not a finite number", spec.allowed)
+        elif spec.kind == "int":
+            number = _number(raw)
+            if number is None or number != round(number):
+                self.fail(node, where, f"{raw!r} is not an integer", spec.allowed)
+            value = round(number)
+        else:
+            if not isinstance(raw, str):
+                self.fail(node, where, f"{raw!r} is not one of the choices", spec.allowed)
+            value = raw
+        try:
+            checked = model.RotorParameters(**{key: value})
+        except (ConfigError, TypeError, ValueError) as exc:
+            # The model says "<key> = <value> is out of range: allowed <rule>"; keep
+            # the first part and give the rule in this module's "; allowed:" form.
+            problem = re.sub(r" is not allowed: .*$", " is not allowed", str(exc))
+            problem = re.split(r"[:;] allowed:? ", problem)[0]
+            self.fail(node, where, problem, spec.allowed)
+        # The model may normalize (e.g. int → float); keep what it stores.
+        return getattr(checked, key, value)
+
+
+def _walk(node: Node):
+    """The node and every node below it (aliases can make cycles: visit each once)."""
+    seen: set[int] = set()
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if id(n) in seen:
+            continue
+        seen.add(id(n))
+        yield n
+        if isinstance(n, SequenceNode):
+            stack.extend(n.value)
+        elif isinstance(n, MappingNode):
+            for k, v in n.value:
+                stack.extend((k, v))
+
+
+def _methods() -> list[str]:
+    from rotorstab.floquet import METHODS
+
+    return list(METHODS)

@@ -1,0 +1,250 @@
+"""One grid point: trim, perturbation system, Floquet exponents, health checks → one row.
+
+:func:`evaluate_point` is what every worker runs for every grid point. It never raises
+for the model's or the numerics' failures (no trim convergence, a singular matrix, a
+non-finite result): the row gets status ``"failed"`` and a short reason, and the sweep
+goes on. Programming errors still raise, so they are not hidden behind a status.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from rotorstab.errors import RotorstabError
+from rotorstab.floquet import FloquetResult, floquet
+
+__all__ = [
+    "LIOUVILLE_LIMIT",
+    "PARAMETER_COLUMNS",
+    "POINT_COLUMNS",
+    "TIGHTER_TOL_FACTOR",
+    "TRIM_RESIDUAL_LIMIT",
+    "compute_exponents",
+    "evaluate_point",
+    "max_real_exponent_at",
+]
+
+#: The rotor parameters, in :data:`rotorstab.model.PARAMETERS` order (also the row's
+#: leading columns after ``index``).
+PARAMETER_COLUMNS: list[str] = [
+    "blades", "p", "omega_zeta", "mu", "gamma", "ct_sigma", "sigma", "cd0", "hinge",
+    "zeta_beta", "zeta_zeta",
+]  # fmt: skip
+
+#: Columns of one row of ``points`` (and of points.csv).
+POINT_COLUMNS: list[str] = [
+    "index", *PARAMETER_COLUMNS,
+    "theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda",
+    "max_real_exponent", "critical_frequency", "stable", "status", "reason",
+    "method", "work", "error_estimate", "liouville", "trim_residual",
+]  # fmt: skip
+
+#: Health limits: a result beyond them is recomputed at ``tol / TIGHTER_TOL_FACTOR``
+#: and marked ``"suspect"`` if it is still beyond them.
+LIOUVILLE_LIMIT = 1e-6
+TRIM_RESIDUAL_LIMIT = 1e-10
+TIGHTER_TOL_FACTOR = 100.0
+
+#: Failures of the model or the numerics that make a point "failed" rather than
+#: stopping the sweep. ArithmeticError covers ConvergenceError, LinAlgError is a
+#: ValueError, and scipy reports several numerical breakdowns as ValueError.
+_NUMERICAL_FAILURES = (RotorstabError, ArithmeticError, ValueError, np.linalg.LinAlgError)
+
+_REASON_LENGTH = 200
+
+
+def _finite(value: Any) -> float | None:
+    """A float, or None for anything missing or non-finite (rows never hold NaN/inf)."""
+    if value is None:
+        return None
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _reason(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    text = f"{type(exc).__name__}: {text}"
+    return text if len(text) <= _REASON_LENGTH else text[: _REASON_LENGTH - 3] + "..."
+
+
+def _work_text(work: dict[str, Any]) -> str:
+    # A flat text keeps points.csv one value per cell: "nfev=350;passes=1".
+    return ";".join(f"{k}={work[k]}" for k in sorted(work))
+
+
+def _system(point: dict[str, Any], full_mbc: bool):
+    """Rotor parameters, trim and periodic system of a point (raises on failure)."""
+    import rotorstab.model as model
+
+    params = model.RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+    trim_state = model.trim(params)
+    system = model.build_system(params, trim_state, full_mbc=full_mbc)
+    return params, trim_state, system
+
+
+def compute_exponents(
+    point: dict[str, Any], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> tuple[Any, FloquetResult]:
+    """Trim state and Floquet result of one point (raises on any failure).
+
+    Parameters
+    ----------
+    point : dict
+        Parameter values (any missing key takes the model default).
+    method, tol, options, full_mbc
+        As in :class:`~rotorstab.sweep.case.Case`.
+
+    Returns
+    -------
+    trim_state : TrimState
+    result : FloquetResult
+    """
+    _, trim_state, system = _system(point, full_mbc)
+    return trim_state, floquet(system, method, tol, **options)
+
+
+def max_real_exponent_at(
+    point: dict[str, Any], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> float:
+    """The largest real part of the exponents at one point; raises if it cannot be had.
+
+    Used by the boundary refinement as the function whose zero is sought.
+    """
+    _, result = compute_exponents(point, method, tol, options, full_mbc)
+    value = float(result.max_real_exponent)
+    if not math.isfinite(value):
+        raise FloatingPointError(f"max real exponent is {value}")
+    return value
+
+
+def evaluate_point(
+    point: dict[str, Any], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> dict[str, Any]:
+    """One grid point → one row of ``points`` (keys :data:`POINT_COLUMNS`).
+
+    Parameters
+    ----------
+    point : dict
+        Every parameter key (as from :func:`~rotorstab.sweep.grid.grid_points`); an
+        optional ``"index"`` entry is copied into the row.
+    method : str
+        Floquet method name.
+    tol : float
+        Target accuracy of the exponents' real parts.
+    options : dict
+        Method options.
+    full_mbc : bool
+        Full multi-blade system for b ≥ 2 (else the single blade).
+
+    Returns
+    -------
+    dict
+        The row. ``status`` is ``"ok"`` (stable), ``"unstable"``
+        (max real exponent ≥ 0), ``"suspect"`` (a health check failed even at a
+        tighter tolerance; ``reason`` says which) or ``"failed"`` (``reason`` says why).
+        Missing or non-finite numbers are None.
+    """
+    row, _ = evaluate_point_full(point, method, tol, options, full_mbc)
+    return row
+
+
+def evaluate_point_full(
+    point: dict[str, Any], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> tuple[dict[str, Any], list[list[float | None]]]:
+    """Like :func:`evaluate_point`, also returning the exponents.
+
+    Returns
+    -------
+    row : dict
+    exponents : list of [real, imag, modulus]
+        Every characteristic exponent (sorted by decreasing real part) with the
+        modulus of its multiplier; empty for a failed point.
+    """
+    row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
+    row["index"] = point.get("index")
+    for key in PARAMETER_COLUMNS:
+        row[key] = point.get(key)
+    row["method"] = method
+    trim_state = None
+    try:
+        import rotorstab.model as model
+
+        params = model.RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+        trim_state = model.trim(params)
+        _fill_trim(row, trim_state)
+        system = model.build_system(params, trim_state, full_mbc=full_mbc)
+        result = floquet(system, method, tol, **options)
+    except _NUMERICAL_FAILURES as exc:
+        return _failed(row, _reason(exc)), []
+
+    reasons = _health(result, trim_state)
+    if reasons:
+        # A tighter tolerance often cures a marginal transition matrix; only a result
+        # that stays unhealthy is flagged.
+        try:
+            retry = floquet(system, method, tol / TIGHTER_TOL_FACTOR, **options)
+        except _NUMERICAL_FAILURES as exc:
+            reasons.append(f"recompute at tol/{TIGHTER_TOL_FACTOR:g} failed ({_reason(exc)})")
+        else:
+            if math.isfinite(retry.max_real_exponent):
+                result = retry
+                reasons = _health(result, trim_state)
+    if not math.isfinite(result.max_real_exponent):
+        return _failed(row, f"non-finite max real exponent ({result.max_real_exponent})"), []
+
+    stable = bool(result.max_real_exponent < 0.0)
+    row.update(
+        max_real_exponent=float(result.max_real_exponent),
+        critical_frequency=_finite(result.critical_frequency),
+        stable=stable,
+        status="ok" if stable else "unstable",
+        method=result.method,
+        work=_work_text(result.work),
+        error_estimate=_finite(result.error_estimate),
+        liouville=_finite(result.liouville),
+    )
+    if reasons:
+        row["status"] = "suspect"
+        row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
+    exponents = [
+        [_finite(s.real), _finite(s.imag), _finite(abs(m))]
+        for s, m in zip(result.exponents, result.multipliers, strict=True)
+    ]
+    return row, exponents
+
+
+def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
+    row.update(
+        theta0=_finite(trim_state.theta0),
+        theta1c=_finite(trim_state.theta1c),
+        theta1s=_finite(trim_state.theta1s),
+        beta0=_finite(trim_state.beta0),
+        zeta0=_finite(trim_state.zeta0),
+        # The trim's inflow ratio λ (positive up), named as in MODEL.md.
+        **{"lambda": _finite(trim_state.inflow)},
+        trim_residual=_finite(trim_state.residual),
+    )
+
+
+def _health(result: FloquetResult, trim_state: Any) -> list[str]:
+    reasons = []
+    liouville = result.liouville
+    if not (math.isfinite(liouville) and liouville <= LIOUVILLE_LIMIT):
+        reasons.append(f"Liouville check {liouville:.2g} > {LIOUVILLE_LIMIT:g}")
+    residual = float(trim_state.residual)
+    if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):
+        reasons.append(f"trim residual {residual:.2g} > {TRIM_RESIDUAL_LIMIT:g}")
+    return reasons
+
+
+def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
+    row.update(
+        status="failed", reason=reason, stable=None, max_real_exponent=None, critical_frequency=None
+    )
+    return row

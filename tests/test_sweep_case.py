@@ -1,0 +1,261 @@
+"""Case files: values, defaults, strictness, one-line errors with line numbers, names."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rotorstab.errors import ConfigError
+from rotorstab.model import PARAMETERS
+from rotorstab.sweep.case import (
+    Case,
+    CaseError,
+    default_output_dir,
+    load_case,
+    parse_case,
+    sanitize_name,
+)
+
+# MODEL.md, table "Parameters": the seed defaults, written out independently of the code.
+MODEL_MD_DEFAULTS = {
+    "blades": 1, "p": 1.2, "omega_zeta": 1.2, "mu": 0.4, "gamma": 5.0, "ct_sigma": 0.2,
+    "sigma": 0.05, "cd0": 0.01, "hinge": "flap-lag", "zeta_beta": 0.0, "zeta_zeta": 0.0,
+}  # fmt: skip
+
+
+def parse(text: str) -> Case:
+    return parse_case(textwrap.dedent(text), "case.yaml")
+
+
+def error_of(text: str) -> CaseError:
+    with pytest.raises(CaseError) as info:
+        parse(text)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith("case.yaml")
+    return info.value
+
+
+# ----------------------------------------------------------------------------- values
+def test_ranges_lists_and_scalars():
+    case = parse("""
+        name: demo
+        parameters:
+          p: {start: 1.0, stop: 1.5, num: 26}
+          mu: [0.0, 0.2, 0.4]
+          hinge: lag-flap
+          blades: {start: 2, stop: 4, num: 3}
+        """)
+    np.testing.assert_allclose(case.parameters["p"], np.linspace(1.0, 1.5, 26), rtol=0, atol=1e-15)
+    assert case.parameters["p"][0] == 1.0 and case.parameters["p"][-1] == 1.5
+    assert case.parameters["p"][1] == 1.02  # printed digits, not 1.0200000000000002
+    assert case.parameters["mu"] == (0.0, 0.2, 0.4)
+    assert case.parameters["hinge"] == ("lag-flap",)
+    assert case.parameters["blades"] == (2, 3, 4)
+    assert all(type(b) is int for b in case.parameters["blades"])
+    assert case.swept() == ["blades", "p", "mu"]  # table order, not file order
+    assert case.num_points() == 3 * 26 * 3
+
+
+def test_numbers_written_as_strings_are_numbers():
+    # YAML 1.1 reads 1e-9 (no dot) as the string "1e-9".
+    case = parse("""
+        parameters:
+          cd0: 1e-2
+          p: {start: 1e0, stop: 12e-1, num: 3}
+          mu: [0, 2e-1]
+        solver:
+          method: rk45
+          tol: 1e-9
+          options: {rtol: 1e-11}
+        """)
+    assert case.tol == 1e-9 and isinstance(case.tol, float)
+    assert case.parameters["cd0"] == (0.01,)
+    assert case.parameters["p"] == (1.0, 1.1, 1.2)
+    assert case.parameters["mu"] == (0.0, 0.2)
+    assert case.options == {"rtol": 1e-11}
+
+
+def test_defaults_filled_in_table_order():
+    case = parse("name: bare\n")
+    assert list(case.parameters) == list(PARAMETERS)
+    assert {k: v[0] for k, v in case.parameters.items()} == MODEL_MD_DEFAULTS
+    assert all(len(v) == 1 for v in case.parameters.values())
+    assert (case.method, case.tol, case.options, case.full_mbc) == ("cheb", 1e-9, {}, False)
+    assert case.output_dir is None
+    assert case.swept() == []
+
+
+def test_resolved_and_digest():
+    a = parse("name: a\nparameters: {mu: [0.0, 0.2]}\nsolver: {tol: 1.0e-8}\n")
+    b = parse("name: b\nparameters: {mu: [0.0, 0.2]}\nsolver: {tol: 1.0e-8}\noutput: {dir: x}\n")
+    c = parse("name: a\nparameters: {mu: [0.0, 0.2]}\nsolver: {tol: 1.0e-9}\n")
+    resolved = a.resolved()
+    assert resolved["parameters"]["mu"] == [0.0, 0.2]
+    assert resolved["solver"] == {"method": "cheb", "tol": 1e-8, "options": {}, "full_mbc": False}
+    # Name and output folder do not change the numbers; the tolerance does.
+    assert a.digest() == b.digest() != c.digest()
+    assert len(a.digest()) == 64
+
+
+def test_overrides():
+    case = parse("solver: {method: rk45, options: {passes: n}}\n")
+    same = case.with_overrides(tol="1e-7")
+    assert same.tol == 1e-7 and same.options == {"passes": "n"}
+    other = case.with_overrides(method="cheb", full_mbc=True)
+    assert other.method == "cheb" and other.options == {} and other.full_mbc
+    with pytest.raises(CaseError, match=r"unknown Floquet method 'nope'.*dop853"):
+        case.with_overrides(method="nope")
+    with pytest.raises(CaseError, match="tolerance"):
+        case.with_overrides(tol=2.0)
+
+
+# ----------------------------------------------------------------------------- strictness
+@pytest.mark.parametrize(
+    ("text", "line", "key"),
+    [
+        ("name: x\nbogus: 1\n", 2, "bogus"),
+        ("parameters:\n  p: 1.1\n  lambda: 0.1\n", 3, "parameters.lambda"),
+        ("solver:\n  method: cheb\n  terms: 20\n", 3, "solver.terms"),
+        ("output:\n  dir: out\n  format: png\n", 3, "output.format"),
+        ("parameters:\n  p:\n    start: 1.0\n    stop: 1.2\n    num: 3\n    step: 0.1\n", 6,
+         "parameters.p.step"),
+    ],
+)  # fmt: skip
+def test_unknown_keys_at_every_level(text, line, key):
+    error = error_of(text)
+    assert str(error).startswith(f"case.yaml:{line}: {key}: unknown key")
+    assert "allowed:" in str(error)
+    assert error.line == line and error.key == key
+
+
+def test_unknown_method_option_is_refused_with_line():
+    error = error_of("solver:\n  method: rk45\n  options:\n    stepsize: 2\n")
+    assert str(error).startswith("case.yaml:4: solver.options:")
+    assert "stepsize" in str(error) and "passes" in str(error)
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "fragment"),
+    [
+        ("parameters:\n  p: [1.0, 1.1\n", 3, "syntax error"),
+        ("parameters:\n  mu: -0.5\n", 2, "out of range"),
+        ("parameters:\n  blades: 0\n", 2, "out of range"),
+        ("parameters:\n  gamma: abc\n", 2, "not a finite number"),
+        ("parameters:\n  blades: 2.5\n", 2, "not an integer"),
+        ("parameters:\n  hinge: hinged\n", 2, "flap-lag"),
+        ("parameters:\n  mu: .nan\n", 2, "not a finite number"),
+        ("parameters:\n  p: {start: 1.0, stop: 1.5, num: 0}\n", 2, "num"),
+        ("parameters:\n  p: {start: 1.0, stop: 1.5, num: 2.5}\n", 2, "num"),
+        ("parameters:\n  p: {stop: 1.5, num: 3}\n", 2, "parameters.p.start: missing"),
+        ("parameters:\n  p: {start: 1.0, stop: x, num: 3}\n", 2, "not a finite number"),
+        ("parameters:\n  hinge: {start: 1, stop: 2, num: 2}\n", 2, "range"),
+        ("parameters:\n  p: []\n", 2, "empty list"),
+        ("parameters:\n  p: [1.1, 1.1]\n", 2, "repeat"),
+        ("parameters:\n  p: [1.1, [1.2]]\n", 2, "single value"),
+        ("solver:\n  method: magic\n", 2, "unknown Floquet method 'magic'"),
+        ("solver:\n  tol: 0\n", 2, "tolerance"),
+        ("solver:\n  full_mbc: maybe\n", 2, "boolean"),
+        ("parameters: 3\n", 1, "expected a mapping"),
+        ("- a\n- b\n", 1, "expected a mapping"),
+        ("name: a\nname: b\n", 2, "duplicate key"),
+    ],
+)  # fmt: skip
+def test_bad_values_are_one_line_errors(text, line, fragment):
+    error = error_of(text)
+    assert str(error).startswith(f"case.yaml:{line}: ")
+    assert fragment in str(error)
+
+
+def test_unknown_method_lists_valid_names():
+    message = str(error_of("solver: {method: magic}\n"))
+    for name in ("cheb", "dop853", "rk45", "radau"):
+        assert name in message
+
+
+def test_model_range_error_names_what_is_allowed():
+    message = str(error_of("parameters:\n  sigma: 1.5\n"))
+    assert message.startswith("case.yaml:2: parameters.sigma: ")
+    assert message.endswith(f"; allowed: {PARAMETERS['sigma'].allowed}")
+    assert message.count("allowed") == 1
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "name: !!python/object/apply:os.system ['true']\n",
+        "parameters: !!python/object:collections.OrderedDict {}\n",
+        "parameters:\n  p: !!python/name:os.system\n",
+        "solver:\n  options: {x: !!python/tuple [1, 2]}\n",
+        "solver:\n  options: !!binary aGVsbG8=\n",
+    ],
+)
+def test_python_tags_are_refused(text):
+    error = error_of(text)
+    assert "YAML tag" in str(error) and "not allowed" in str(error)
+
+
+def test_empty_file_is_an_error():
+    assert "empty case file" in str(error_of("# nothing here\n"))
+
+
+def test_case_error_is_a_config_error():
+    assert issubclass(CaseError, ConfigError)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(CaseError) as info:
+        load_case(tmp_path / "nope.yaml")
+    assert str(info.value).startswith(str(tmp_path / "nope.yaml")) and "not found" in str(
+        info.value
+    )
+    with pytest.raises(CaseError, match="is a directory"):
+        load_case(tmp_path)
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(b"name: \xff\xfe\n")
+    with pytest.raises(CaseError, match="UTF-8"):
+        load_case(bad)
+
+
+def test_load_case_reads_a_file(tmp_path):
+    path = tmp_path / "my-case.yaml"
+    path.write_text("parameters:\n  mu: [0.0, 0.1]\n")
+    case = load_case(path)
+    assert case.source == str(path) and case.name == "my-case"  # default: the file stem
+    assert case.parameters["mu"] == (0.0, 0.1)
+    with pytest.raises(CaseError) as info:
+        path.write_text("parameters:\n  mu: [0.0, 0.1]\n  nu: 1\n")
+        load_case(path)
+    assert str(info.value).startswith(f"{path}:3: parameters.nu: unknown key")
+
+
+# ----------------------------------------------------------------------------- names
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        ("seed-000-fig1", "seed-000-fig1"),
+        ("../../etc/passwd", "-..-etc-passwd"),
+        ("..", "case"),
+        ("/abs/path", "-abs-path"),
+        ("a\\b c", "a-b-c"),
+        (".hidden", "hidden"),
+        ("", "case"),
+        ("mu=0.2 ü", "mu-0.2--"),
+    ],
+)
+def test_sanitize_name(name, expected):
+    assert sanitize_name(name) == expected
+
+
+def test_name_cannot_escape_the_results_folder():
+    case = parse("name: ../../outside\n")
+    out = default_output_dir(case)
+    assert out.parent == Path("results") and len(out.parts) == 2
+    assert ".." not in out.parts and "/" not in case.name
+    assert parse("name: '000'\n").name == "000"
+    assert parse("name: 000\n").name == "000"  # the raw text, not the integer 0
+    explicit = parse("name: x\noutput: {dir: somewhere/else}\n")
+    assert default_output_dir(explicit) == Path("somewhere/else")

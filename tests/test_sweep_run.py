@@ -1,0 +1,162 @@
+"""run_sweep: worker-count independence, the journal (resume, torn lines), the lock."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rotorstab.sweep import workers as workers_module
+from rotorstab.sweep.case import parse_case
+from rotorstab.sweep.journal import JOURNAL_NAME, LOCK_NAME, JournalError, LockError
+from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
+
+# 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p; dop853 is quick here.
+CASE = """
+name: small
+parameters:
+  p: {start: 1.0, stop: 1.3, num: 4}
+  omega_zeta: {start: 0.9, stop: 1.7, num: 5}
+  mu: [0.0, 0.3]
+solver:
+  method: cheb
+  tol: 1.0e-8
+"""
+
+
+@pytest.fixture(scope="module")
+def case():
+    return parse_case(CASE, "small.yaml")
+
+
+@pytest.fixture(scope="module")
+def reference(case, tmp_path_factory):
+    """The sweep run once in-process, the baseline every other run must equal."""
+    return run_sweep(case, tmp_path_factory.mktemp("ref"), workers=1)
+
+
+def journal_lines(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / JOURNAL_NAME).read_text().splitlines()]
+
+
+def test_result_shape(case, reference):
+    r = reference
+    assert len(r.points) == 40 and [p["index"] for p in r.points] == list(range(40))
+    assert all(list(p) == POINT_COLUMNS for p in r.points)
+    assert sum(r.counts.values()) == 40 and r.counts["unstable"] > 0 and r.counts["ok"] > 0
+    assert r.plane_axes == ("p", "omega_zeta") and r.panels == [] and r.resumed == 0
+    assert len(r.exponents) == 4 * 40
+    assert all(list(e) == exponent_columns(case) for e in r.exponents)
+    assert exponent_columns(case) == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
+    assert set(r.timings) == {"total_s", "points_s", "boundary_s"}
+    assert not (r.out_dir / LOCK_NAME).exists()
+    lines = journal_lines(r.out_dir)
+    assert lines[0]["digest"] == case.digest() and len(lines) == 41
+
+
+def test_two_workers_give_exactly_the_same_rows(case, reference, tmp_path, monkeypatch):
+    # Small batches, so that results do arrive out of order from the two workers.
+    monkeypatch.setattr(workers_module, "MAX_BATCH", 3)
+    seen = []
+    result = run_sweep(case, tmp_path, workers=2, progress=lambda d, t: seen.append((d, t)))
+    assert result.points == reference.points
+    assert result.exponents == reference.exponents
+    assert [(b.fixed, b.p.tolist(), b.omega_zeta.tolist()) for b in result.boundaries] == [
+        (b.fixed, b.p.tolist(), b.omega_zeta.tolist()) for b in reference.boundaries
+    ]
+    assert seen[0] == (0, 40) and seen[-1] == (40, 40) and len(seen) > 3
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)
+
+
+def test_resume_after_a_kill_computes_only_the_missing_points(case, reference, tmp_path):
+    out = tmp_path / "run"
+    run_sweep(case, out, workers=1)
+    path = out / JOURNAL_NAME
+    lines = path.read_text().splitlines(keepends=True)
+    kept = lines[: 1 + 20]
+    # A kill mid-write: half the entries plus a torn (partial, newline-less) line.
+    path.write_text("".join(kept) + lines[21][: len(lines[21]) // 2])
+    (out / LOCK_NAME).write_text("999999999\n")  # and a stale lock from the dead run
+
+    progress = []
+    result = run_sweep(case, out, workers=1, progress=lambda d, t: progress.append(d))
+    assert result.resumed == 20 and progress[0] == 20 and progress[-1] == 40
+    assert result.points == reference.points and result.exponents == reference.exponents
+    after = journal_lines(out)  # every line parses: the torn one is gone
+    assert len(after) == 41
+    appended = sorted(e["index"] for e in after[21:])
+    assert appended == sorted(set(range(40)) - {e["index"] for e in after[1:21]})
+
+    again = run_sweep(case, out, workers=1)  # nothing left to do
+    assert again.resumed == 40 and again.points == reference.points
+    assert len(journal_lines(out)) == 41
+
+
+def test_keyboard_interrupt_flushes_and_unlocks(case, reference, tmp_path):
+    calls = []
+
+    def interrupt(done, total):
+        calls.append(done)
+        if len(calls) == 3:  # after the second batch has been journaled
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(case, tmp_path, workers=1, progress=interrupt)
+    assert not (tmp_path / LOCK_NAME).exists()
+    saved = len(journal_lines(tmp_path)) - 1
+    assert saved == calls[-1] and 0 < saved < 40
+    result = run_sweep(case, tmp_path, workers=1)
+    assert result.resumed == saved and result.points == reference.points
+
+
+def test_a_journal_of_another_case_is_refused(case, tmp_path):
+    run_sweep(parse_case(CASE.replace("[0.0, 0.3]", "0.0")), tmp_path, workers=1)
+    before = (tmp_path / JOURNAL_NAME).read_bytes()
+    with pytest.raises(JournalError, match=r"different case.*--out.*delete"):
+        run_sweep(case, tmp_path, workers=1)
+    assert (tmp_path / JOURNAL_NAME).read_bytes() == before
+    assert not (tmp_path / LOCK_NAME).exists()
+
+
+def test_a_damaged_journal_is_refused(case, tmp_path):
+    one = parse_case(CASE.replace("[0.0, 0.3]", "0.0").replace("num: 5", "num: 2"))
+    run_sweep(one, tmp_path, workers=1)
+    path = tmp_path / JOURNAL_NAME
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text(lines[0] + "garbage\n" + "".join(lines[1:]))
+    with pytest.raises(JournalError, match=":2: not a journal line"):
+        run_sweep(one, tmp_path, workers=1)
+
+
+def test_a_live_lock_refuses_a_second_run(case, tmp_path):
+    lock = tmp_path / LOCK_NAME
+    lock.write_text(f"{os.getpid()}\n")  # held by "another run" in this very process
+    with pytest.raises(LockError, match=f"in use by process {os.getpid()}"):
+        run_sweep(case, tmp_path, workers=1)
+    assert lock.read_text() == f"{os.getpid()}\n"  # the owner's lock is left alone
+    assert not (tmp_path / JOURNAL_NAME).exists()
+
+
+def test_a_stale_lock_is_taken_over(case, tmp_path):
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    pid = int(dead.stdout)
+    (tmp_path / LOCK_NAME).write_text(f"{pid}\n")
+    one = parse_case(CASE.replace("[0.0, 0.3]", "0.0").replace("num: 5", "num: 2"))
+    result = run_sweep(one, tmp_path, workers=1)
+    assert len(result.points) == 8 and not (tmp_path / LOCK_NAME).exists()
+
+
+def test_bad_worker_count_is_refused(case, tmp_path):
+    from rotorstab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="workers"):
+        run_sweep(case, tmp_path, workers=0)
