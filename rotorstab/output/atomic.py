@@ -1,0 +1,90 @@
+"""Atomic file replacement: a reader sees the old file or the new one, never half of one.
+
+Every output file goes through :func:`atomic_open`: the content is written to a temporary
+file in the destination's own folder (so that :func:`os.replace` is a rename within one
+file system, which POSIX and Windows both make atomic), flushed and fsynced, and only then
+renamed over the destination. If anything fails before the rename, the temporary file is
+removed and the old file is left as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text"]
+
+
+def _default_mode() -> int:
+    """Permission bits a plain ``open(path, "w")`` would give (0o666 less the umask)."""
+    # mkstemp creates files 0o600; outputs are meant to be shared like any other file.
+    # The umask can only be read by setting it, so set it back at once.
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+    """Open a temporary file that replaces ``path`` when the ``with`` block ends cleanly.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination. Its folder must exist.
+    mode : {"w", "wb"}
+        Text or binary writing.
+    **kwargs
+        Passed to :func:`open` (e.g. ``encoding``, ``newline``).
+
+    Yields
+    ------
+    file object
+        Write the complete new content to it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "a.txt"
+    >>> with atomic_open(target) as f:
+    ...     _ = f.write("hello")
+    >>> target.read_text()
+    'hello'
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open supports modes 'w' and 'wb', not {mode!r}")
+    path = Path(path)
+    if mode == "w":
+        kwargs.setdefault("encoding", "utf-8")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = Path(tmp_name)
+    try:
+        with open(fd, mode, **kwargs) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, _default_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        # BaseException: a Ctrl-C in the middle of a write must not leave a stray temp file.
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; return the path."""
+    with atomic_open(path, "w", newline="") as handle:
+        handle.write(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; return the path."""
+    with atomic_open(path, "wb") as handle:
+        handle.write(data)
+    return Path(path)

@@ -1,0 +1,107 @@
+"""CSV tables of a sweep: one row per grid point, per exponent, per boundary point.
+
+Conventions, the same in every file (so a reader needs one parser):
+
+- a header row with the column names, then one row per record, in a fixed column order;
+- floats as Python's ``repr`` (the shortest string that reads back to the same double,
+  at most 17 significant digits), so ``float(field) == value`` exactly;
+- a missing value (``None``, or NaN should one slip through) is an empty field: NaN is
+  never written as a number; infinities are written ``inf`` / ``-inf``;
+- booleans as ``true`` / ``false``; integers in decimal; strings as they are (quoted by
+  the :mod:`csv` module only when they contain a comma, quote or newline).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rotorstab.output.atomic import atomic_open
+
+__all__ = ["boundary_columns", "boundary_rows", "format_value", "write_csv"]
+
+
+def format_value(value: Any) -> str:
+    """One CSV field for ``value`` (see the module docstring for the conventions).
+
+    Examples
+    --------
+    >>> [format_value(v) for v in (None, True, 3, 0.1, float("nan"), -float("inf"), "ok")]
+    ['', 'true', '3', '0.1', '', '-inf', 'ok']
+    """
+    if value is None:
+        return ""
+    # bool before Integral: True is an int in Python.
+    if isinstance(value, bool | np.bool_):
+        return "true" if value else "false"
+    if isinstance(value, Integral):
+        return str(int(value))
+    if isinstance(value, Real):
+        x = float(value)
+        if math.isnan(x):
+            return ""
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x)
+    return str(value)
+
+
+def write_csv(
+    path: str | os.PathLike[str],
+    rows: Iterable[Mapping[str, Any]],
+    columns: Sequence[str],
+) -> Path:
+    """Write ``rows`` under the header ``columns`` to ``path``, atomically.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination file.
+    rows : iterable of mappings
+        Each must hold every column; extra keys are an error too, so that a column
+        added upstream is not silently dropped.
+    columns : sequence of str
+        Column order.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    columns = list(columns)
+    wanted = set(columns)
+    with atomic_open(path, "w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(columns)
+        for number, row in enumerate(rows):
+            if set(row) != wanted:
+                missing = sorted(wanted - set(row))
+                extra = sorted(set(row) - wanted)
+                raise ValueError(
+                    f"{Path(path).name}: row {number} does not match the columns"
+                    f" (missing {missing}, unexpected {extra})"
+                )
+            writer.writerow([format_value(row[c]) for c in columns])
+    return Path(path)
+
+
+def boundary_columns(other_keys: Sequence[str]) -> list[str]:
+    """Columns of boundary.csv: ``curve``, the other swept keys, ``p``, ``omega_zeta``."""
+    return ["curve", *other_keys, "p", "omega_zeta"]
+
+
+def boundary_rows(boundaries: Iterable[Any], other_keys: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order."""
+    rows = []
+    for curve in boundaries:
+        fixed = {key: curve.fixed.get(key) for key in other_keys}
+        for p, w in zip(np.asarray(curve.p), np.asarray(curve.omega_zeta), strict=True):
+            rows.append({"curve": curve.curve, **fixed, "p": p, "omega_zeta": w})
+    return rows

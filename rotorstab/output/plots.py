@@ -1,0 +1,391 @@
+"""PNG figures of a sweep: the p–ω_ζ stability map, or exponents against one parameter.
+
+- :func:`plot_boundary` draws the p–ω_ζ plane like Wu & Sinha (seed 000) Fig. 1 and Kaza &
+  Kvaternik (seed 003) Figs. 4–5: lag frequency ω_ζ across, flap frequency p up, the
+  unstable part of the grid shaded (the region where the largest real part of the
+  exponents, interpolated on the grid, is positive) and the refined boundary curves
+  max ν = 0 drawn over it, one labelled curve per value of the other swept parameters
+  (e.g. "μ = 0.2"), one panel per hinge sequence / blade count when those vary.
+- :func:`plot_exponents` draws the real parts of all exponents against the swept
+  parameter, like seed 003 Fig. 6 (lag damping against μ), with the stability line ν = 0.
+
+Only the object-oriented API with the Agg canvas is used: no pyplot, no global state,
+safe in worker threads and on machines without a display.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from collections.abc import Hashable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from rotorstab.output.atomic import atomic_write_bytes
+
+__all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
+
+#: key -> (mathtext symbol, name, unit) for labels and titles. The symbols are MODEL.md's.
+SYMBOLS: dict[str, tuple[str, str, str]] = {
+    "blades": ("$b$", "blades", ""),
+    "p": ("$p$", "flap frequency", "per rev"),
+    "omega_zeta": (r"$\omega_\zeta$", "lag frequency", "per rev"),
+    "mu": (r"$\mu$", "advance ratio", ""),
+    "gamma": (r"$\gamma$", "Lock number", ""),
+    "ct_sigma": (r"$C_T/\sigma$", "thrust coefficient / solidity", ""),
+    "sigma": (r"$\sigma$", "solidity", ""),
+    "cd0": (r"$C_{d0}$", "profile drag coefficient", ""),
+    "hinge": ("hinge", "hinge sequence", ""),
+    "zeta_beta": (r"$\zeta_\beta$", "flap structural damping", "of critical"),
+    "zeta_zeta": (r"$\zeta_\zeta$", "lag structural damping", "of critical"),
+}
+
+# Structural damping is zero in every seed case; a title saying so is noise.
+_OMIT_WHEN_ZERO = ("zeta_beta", "zeta_zeta")
+_DPI = 150
+_UNSTABLE_ALPHA = 0.2
+
+
+# ----------------------------------------------------------------------------- labels
+
+
+def _symbol(key: str) -> str:
+    return SYMBOLS.get(key, (key, key, ""))[0]
+
+
+def axis_label(key: str) -> str:
+    r"""Axis label "name symbol (unit)", e.g. ``lag frequency $\omega_\zeta$ (per rev)``."""
+    symbol, name, unit = SYMBOLS.get(key, (key, key, ""))
+    text = f"{name} {symbol}" if name != symbol else symbol
+    return f"{text} ({unit})" if unit else text
+
+
+def _format_number(value: Any) -> str:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        return str(value)
+    return f"{float(value):.6g}"
+
+
+def label_value(key: str, value: Any) -> str:
+    r"""``"μ = 0.2"``-style label of one parameter value (the hinge sequence by its name).
+
+    Examples
+    --------
+    >>> print(label_value("mu", 0.2))
+    $\mu$ = 0.2
+    >>> label_value("hinge", "lag-flap")
+    'lag-flap'
+    """
+    if key == "hinge":
+        return str(value)
+    if key == "blades":
+        return f"{_format_number(value)} blade" + ("" if value == 1 else "s")
+    return f"{_symbol(key)} = {_format_number(value)}"
+
+
+def _label_values(values: Mapping[str, Any]) -> str:
+    return ", ".join(label_value(k, v) for k, v in values.items())
+
+
+def title_lines(case: Any, shown: Sequence[str]) -> tuple[str, str]:
+    """Title and subtitle: the case name, and the fixed parameters not on the axes.
+
+    Parameters
+    ----------
+    case : Case
+        The sweep's case.
+    shown : sequence of str
+        Keys that the figure already shows (axes, legend, panels); left out.
+    """
+    fixed = {}
+    for key, values in case.parameters.items():
+        if key in shown or len(values) != 1:
+            continue
+        value = values[0]
+        if key in _OMIT_WHEN_ZERO and value == 0:
+            continue
+        fixed[key] = value
+    return str(case.name), _label_values(fixed)
+
+
+def _footer(result: Any) -> str:
+    counts = result.counts
+    parts = [f"{counts.get(k, 0)} {k}" for k in ("ok", "unstable", "failed", "suspect")]
+    return (
+        f"method {result.case.method}, tol {result.case.tol:g}; "
+        f"{len(result.points)} points: " + ", ".join(parts)
+    )
+
+
+# ----------------------------------------------------------------------------- grouping
+
+
+def _groups(points: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> dict[tuple, list]:
+    """Points grouped by their values of ``keys``, groups in first-appearance (grid) order."""
+    groups: dict[tuple, list] = {}
+    for point in points:
+        groups.setdefault(tuple(point[k] for k in keys), []).append(point)
+    return groups
+
+
+def _plane_grid(points: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ω_ζ values, p values, Z) with Z[i, j] = max_real_exponent at (p_i, ω_j); NaN if missing.
+
+    Built by lookup rather than reshape: the grid order puts p and ω_ζ before μ etc.,
+    and a group may have holes (failed points).
+    """
+    ps = np.array(sorted({float(pt["p"]) for pt in points}))
+    ws = np.array(sorted({float(pt["omega_zeta"]) for pt in points}))
+    z = np.full((ps.size, ws.size), np.nan)
+    row = {v: i for i, v in enumerate(ps)}
+    col = {v: j for j, v in enumerate(ws)}
+    for pt in points:
+        value = pt.get("max_real_exponent")
+        if value is not None:
+            z[row[float(pt["p"])], col[float(pt["omega_zeta"])]] = float(value)
+    return ws, ps, z
+
+
+def _colors(n: int) -> list:
+    # tab10 where it suffices (distinct, colour-blind friendlier than the old default);
+    # viridis beyond ten series.
+    from matplotlib import colormaps
+
+    if n <= 10:
+        return [colormaps["tab10"](i) for i in range(n)]
+    return [colormaps["viridis"](x) for x in np.linspace(0.0, 0.9, n)]
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
+    # Keep a strip at the bottom free for the footer (constrained layout ignores fig.text).
+    fig.get_layout_engine().set(rect=(0.0, 0.03, 1.0, 0.97))
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=_DPI)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def _panel_grid(n: int) -> tuple[int, int]:
+    ncols = min(n, 3)
+    return math.ceil(n / ncols), ncols
+
+
+# ----------------------------------------------------------------------------- boundary
+
+
+def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
+    """Draw the p–ω_ζ stability map of ``result`` to ``path`` (PNG, written atomically).
+
+    Parameters
+    ----------
+    result : SweepResult
+        A sweep with ``plane_axes == ("p", "omega_zeta")``.
+    path : str or PathLike
+        Destination.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    case = result.case
+    panel_keys = list(result.panels)
+    series_keys = [k for k in case.swept() if k not in ("p", "omega_zeta", *panel_keys)]
+    panels = _groups(result.points, panel_keys)
+    series_values = list(_groups(result.points, series_keys))
+    colors = dict(zip(series_values, _colors(len(series_values)), strict=True))
+
+    nrows, ncols = _panel_grid(len(panels))
+    fig = _new_figure(2.2 + 5.2 * ncols, 1.0 + 4.6 * nrows)
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+
+    legend: dict[str, Any] = {}
+    for ax, (panel_value, panel_points) in zip(axes.flat, panels.items(), strict=False):
+        panel = dict(zip(panel_keys, panel_value, strict=True))
+        curves = [
+            c for c in result.boundaries if all(c.fixed.get(k) == v for k, v in panel.items())
+        ]
+        for handle in _draw_plane(ax, panel_points, curves, series_keys, colors):
+            legend.setdefault(handle.get_label(), handle)  # the same series in every panel
+        if panel:
+            ax.set_title(_label_values(panel), fontsize=10)
+    # One legend for the figure, outside the axes: inside, it hides part of the map.
+    fig.legend(handles=list(legend.values()), loc="outside right upper", fontsize=8)
+
+    for ax in axes[-1, :]:
+        ax.set_xlabel(axis_label("omega_zeta"))
+    for ax in axes[:, 0]:
+        ax.set_ylabel(axis_label("p"))
+
+    title, subtitle = title_lines(case, ["p", "omega_zeta", *case.swept()])
+    fig.suptitle(f"{title}\n{subtitle}" if subtitle else title, fontsize=11)
+    fig.text(0.995, 0.003, _footer(result), ha="right", va="bottom", fontsize=6, color="0.4")
+    return _save(fig, path)
+
+
+def _draw_plane(
+    ax: Axes,
+    points: Sequence[Mapping[str, Any]],
+    curves: Sequence[Any],
+    series_keys: Sequence[str],
+    colors: Mapping[Hashable, Any],
+) -> list:
+    """Shade, draw boundaries and failed points of one panel; return the legend handles."""
+    handles: list = []
+    all_ws, all_ps, _ = _plane_grid(points)
+    for values, group in _groups(points, series_keys).items():
+        color = colors[values]
+        ws, ps, z = _plane_grid(group)
+        zmax = np.nanmax(z) if np.isfinite(z).any() else np.nan
+        if ws.size >= 2 and ps.size >= 2 and zmax > 0:
+            # Fill between the 0 level and the top: the interpolated unstable region.
+            ax.contourf(
+                ws, ps, np.ma.masked_invalid(z), levels=[0.0, zmax], colors=[color],
+                alpha=_UNSTABLE_ALPHA, antialiased=True,
+            )  # fmt: skip
+        these = dict(zip(series_keys, values, strict=True))
+        mine = [c for c in curves if all(c.fixed.get(k) == v for k, v in these.items())]
+        for curve in mine:
+            ax.plot(np.asarray(curve.omega_zeta), np.asarray(curve.p), color=color, lw=1.8)
+        if not mine and ws.size >= 2 and ps.size >= 2 and zmax > 0:
+            # No refined boundary (e.g. its refinement failed): the grid's own zero
+            # contour, dashed, so the region still has an edge.
+            ax.contour(ws, ps, np.ma.masked_invalid(z), levels=[0.0], colors=[color],
+                       linewidths=1.2, linestyles="--")  # fmt: skip
+        label = _label_values(these) or "boundary max ν = 0"
+        handles.append(Line2D([], [], color=color, lw=1.8, label=label))
+
+    handles.append(Patch(facecolor="0.5", alpha=_UNSTABLE_ALPHA * 1.5, label="unstable (shaded)"))
+    failed = [pt for pt in points if pt.get("status") == "failed"]
+    if failed:
+        ax.plot([pt["omega_zeta"] for pt in failed], [pt["p"] for pt in failed], "x",
+                color="0.25", ms=4, mew=0.8)  # fmt: skip
+        handles.append(Line2D([], [], ls="", marker="x", color="0.25", label="failed"))
+    suspect = [pt for pt in points if pt.get("status") == "suspect"]
+    if suspect:
+        ax.plot([pt["omega_zeta"] for pt in suspect], [pt["p"] for pt in suspect], "+",
+                color="0.1", ms=5, mew=0.8)  # fmt: skip
+        handles.append(Line2D([], [], ls="", marker="+", color="0.1", label="suspect"))
+
+    ax.set_xlim(all_ws.min(), all_ws.max())
+    ax.set_ylim(all_ps.min(), all_ps.max())
+    ax.grid(True, lw=0.4, alpha=0.5)
+    return handles
+
+
+# ----------------------------------------------------------------------------- exponents
+
+
+def _positions(values: Sequence[Any]) -> tuple[np.ndarray, list[str] | None]:
+    """Numeric x positions for parameter values; categories (hinge) get 0, 1, 2 ... ."""
+    try:
+        return np.array([float(v) for v in values]), None
+    except (TypeError, ValueError):
+        categories = list(dict.fromkeys(values))
+        return np.array([categories.index(v) for v in values], dtype=float), categories
+
+
+def plot_exponents(result: Any, path: str | os.PathLike[str]) -> Path:
+    """Draw the real parts of the exponents against the first swept parameter.
+
+    The upper panel shows the real part of every exponent at every point; the lower one
+    the largest (the least damped mode, the one that decides stability, as in seed 003
+    Fig. 6), with ν = 0 marked and the unstable half-plane shaded.
+
+    Parameters
+    ----------
+    result : SweepResult
+        A sweep with at least one swept parameter.
+    path : str or PathLike
+        Destination (PNG, written atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    case = result.case
+    swept = list(case.swept())
+    if not swept:
+        raise ValueError("nothing is swept: there is no parameter to plot the exponents against")
+    x_key, series_keys = swept[0], swept[1:]
+    by_index = {pt["index"]: pt for pt in result.points}
+    series = _groups(result.points, series_keys)
+    colors = dict(zip(series, _colors(len(series)), strict=True))
+    _, categories = _positions([pt[x_key] for pt in result.points])
+
+    fig = _new_figure(7.5, 7.0)
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
+    top_range, bottom_range = [0.0], [0.0]  # both panels always show nu = 0
+    for values, group in series.items():
+        color = colors[values]
+        label = _label_values(dict(zip(series_keys, values, strict=True))) or None
+        members = {pt["index"] for pt in group}
+        rows = [
+            r
+            for r in result.exponents
+            if r["index"] in members and r.get("real") is not None and math.isfinite(r["real"])
+        ]
+        if rows:
+            xs, _ = _positions([by_index[r["index"]][x_key] for r in rows])
+            reals = np.array([float(r["real"]) for r in rows])
+            top.plot(xs, reals, ".", color=color, ms=3.5, label=label)
+            top_range += [float(reals.min()), float(reals.max())]
+        good = [pt for pt in group if pt.get("max_real_exponent") is not None]
+        if good:
+            gx, _ = _positions([pt[x_key] for pt in good])
+            gy = np.array([float(pt["max_real_exponent"]) for pt in good])
+            order = np.argsort(gx, kind="stable")
+            bottom.plot(gx[order], gy[order], "o-", color=color, ms=3, lw=1.4, label=label)
+            bottom_range += [float(gy.min()), float(gy.max())]
+
+    failed = [pt for pt in result.points if pt.get("max_real_exponent") is None]
+    if failed:
+        # At the foot of the lower panel: failed points have no exponent to plot.
+        fx, _ = _positions([pt[x_key] for pt in failed])
+        bottom.plot(fx, np.full(fx.size, 0.04), "x", color="0.25", ms=5, mew=0.9,
+                    transform=bottom.get_xaxis_transform(), label="failed")  # fmt: skip
+
+    _mark_stability(top, min(top_range), max(top_range))
+    _mark_stability(bottom, min(bottom_range), max(bottom_range))
+    top.set_ylabel("real part of exponents ν (per rev)")
+    bottom.set_ylabel("largest real part max ν (per rev)")
+    bottom.set_xlabel(axis_label(x_key))
+    if categories is not None:
+        bottom.set_xticks(range(len(categories)), categories)
+    for ax in (top, bottom):
+        ax.grid(True, lw=0.4, alpha=0.5)
+        handles, _labels = ax.get_legend_handles_labels()
+        if handles:
+            ax.legend(loc="best", fontsize=8, framealpha=0.9)
+
+    title, subtitle = title_lines(case, swept)
+    fig.suptitle(f"{title}\n{subtitle}" if subtitle else title, fontsize=11)
+    fig.text(0.995, 0.003, _footer(result), ha="right", va="bottom", fontsize=6, color="0.4")
+    return _save(fig, path)
+
+
+def _mark_stability(ax: Axes, low: float, high: float) -> None:
+    """Draw ν = 0 and shade ν > 0, with a margin so that the line is never on the frame."""
+    span = max(high - low, 1e-3)
+    top = high + 0.08 * span
+    ax.set_ylim(low - 0.08 * span, top)
+    ax.axhline(0.0, color="k", lw=0.9)
+    ax.axhspan(0.0, top, color="tab:red", alpha=0.07, lw=0)
+    ax.text(0.005, 0.0, " ν = 0 (stability boundary)", transform=ax.get_yaxis_transform(),
+            va="bottom", ha="left", fontsize=7, color="0.2")  # fmt: skip

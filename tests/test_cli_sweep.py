@@ -1,0 +1,198 @@
+"""``rotorstab sweep`` end to end: real sweeps, progress, interruption, resumption.
+
+A tiny 2 x 3 x 1 sweep runs in-process (``--workers 1``) in about a second; the
+configs/smoke.yaml sweep with worker processes and a resume, and a real Ctrl-C, are
+marked slow.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from rotorstab.cli import app
+from rotorstab.sweep import runner as sweep_runner
+from rotorstab.sweep.journal import LockError
+
+runner = CliRunner()
+REPO = Path(__file__).resolve().parents[1]
+
+TINY_CASE = """\
+name: tiny
+parameters:
+  p: [1.0, 1.2]
+  omega_zeta: [0.9, 1.2, 1.5]
+  mu: 0.0
+solver:
+  tol: 1.0e-8
+"""
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY_CASE)
+    return path
+
+
+def test_tiny_sweep_writes_results_and_a_summary(tiny, tmp_path):
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(tiny), "--out", str(out), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    summary = result.stdout.strip().splitlines()
+    assert len(summary) == 1
+    assert "6 points" in summary[0] and str(out) in summary[0] and "run.json" in summary[0]
+    for name in ("points.csv", "exponents.csv", "boundary.csv", "boundary.png", "run.json"):
+        assert (out / name).is_file(), name
+    rows = _rows(out / "points.csv")
+    assert len(rows) == 6
+    assert all(r["status"] in ("ok", "unstable", "suspect") for r in rows)
+    # Hover, flap-lag, zero damping: every point has a finite largest real exponent.
+    assert all(r["max_real_exponent"] not in ("", "nan") for r in rows)
+    record = json.loads((out / "run.json").read_text())
+    assert record["command"][:3] == ["rotorstab", "sweep", str(tiny)]
+    assert record["workers"] == 1 and record["n_points"] == 6
+    # stderr is not a terminal here: plain progress lines, not a live bar.
+    assert "points (" in result.stderr
+
+
+def test_quiet_prints_no_progress(tiny, tmp_path):
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-j", "1", "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert result.stderr == ""
+
+
+def test_overrides_reach_the_case(tiny, tmp_path):
+    out = tmp_path / "out"
+    args = ["sweep", str(tiny), "-o", str(out), "-j", "1", "-q"]
+    result = runner.invoke(app, [*args, "--method", "rk45", "--tol", "1e-7", "--full-mbc"])
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "run.json").read_text())
+    assert record["method"] == "rk45" and record["tol"] == 1e-7 and record["full_mbc"] is True
+    assert record["command"] == [
+        "rotorstab", "sweep", str(tiny), "--workers", "1", "--out", str(out),
+        "--method", "rk45", "--tol", "1e-07", "--full-mbc", "--quiet",
+    ]  # fmt: skip
+    assert {r["method"] for r in _rows(out / "points.csv")} == {"rk45"}
+
+
+def test_single_blade_overrides_the_file(tmp_path):
+    path = tmp_path / "mbc.yaml"
+    path.write_text(TINY_CASE + "  full_mbc: true\n")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(path), "-o", str(out), "-j", "1", "-q",
+                                 "--single-blade"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "run.json").read_text())["full_mbc"] is False
+
+
+def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, monkeypatch):
+    def interrupted(case, out_dir, *, workers, progress):
+        progress(0, 6)
+        progress(4, 6)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_runner, "run_sweep", interrupted)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])
+    assert result.exit_code == 130
+    assert "Traceback" not in result.output
+    line = result.stderr.strip().splitlines()[-1]
+    assert line == (
+        f"interrupted; 4 points saved in {out / 'journal.jsonl'}; rerun the same command to resume"
+    )
+
+
+def test_a_sweep_error_is_one_line_exit_2(tiny, tmp_path, monkeypatch):
+    def locked(case, out_dir, *, workers, progress):
+        raise LockError(f"{out_dir} is in use by another run (pid 12345)")
+
+    monkeypatch.setattr(sweep_runner, "run_sweep", locked)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(tmp_path / "o"), "-q"])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    lines = result.stderr.strip().splitlines()
+    assert lines == [f"rotorstab: error: {tmp_path / 'o'} is in use by another run (pid 12345)"]
+
+
+@pytest.mark.slow
+def test_smoke_config_runs_and_resumes(tmp_path):
+    out = tmp_path / "smoke"
+    args = ["sweep", str(REPO / "configs" / "smoke.yaml"), "--out", str(out), "-q"]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 0, first.output
+    points = _rows(out / "points.csv")
+    assert len(points) == 96
+    assert {r["status"] for r in points} <= {"ok", "unstable", "suspect", "failed"}
+    assert any(r["status"] == "unstable" for r in points)  # the band around omega_zeta ~ p
+    assert (out / "boundary.png").stat().st_size > 20_000
+    assert len(_rows(out / "boundary.csv")) > 0
+
+    second = runner.invoke(app, args)  # same command again: everything from the journal
+    assert second.exit_code == 0, second.output
+    assert "(96 resumed)" in second.stdout
+    assert _rows(out / "points.csv") == points
+    assert json.loads((out / "run.json").read_text())["resumed"] == 96
+
+
+LONG_CASE = """\
+name: long
+parameters:
+  p: {start: 1.0, stop: 1.5, num: 12}
+  omega_zeta: {start: 0.6, stop: 2.0, num: 25}
+  mu: 0.3
+"""
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
+    case = tmp_path / "long.yaml"
+    case.write_text(LONG_CASE)
+    out = tmp_path / "out"
+    journal = out / "journal.jsonl"
+    command = [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:  # header + 1 entry
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep finished before it could be interrupted"
+        proc.send_signal(signal.SIGINT)
+        _stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    match = re.fullmatch(
+        r"interrupted; (\d+) points saved in (.+); rerun the same command to resume",
+        stderr.strip().splitlines()[-1],
+    )
+    assert match, stderr
+    saved = int(match.group(1))
+    entries = journal.read_bytes().count(b"\n") - 1
+    assert Path(match.group(2)) == journal
+    assert 1 <= saved <= entries < 300
+    assert not (out / "run.json").exists()
+
+    again = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
+    assert again.returncode == 0, again.stderr
+    assert f"({entries} resumed)" in again.stdout
+    assert len(_rows(out / "points.csv")) == 300

@@ -1,0 +1,41 @@
+"""Progress reporting: sparse plain lines off a terminal, nothing when quiet."""
+
+from __future__ import annotations
+
+import io
+
+from rotorstab.output.progress import progress_reporter
+
+
+def test_plain_lines_about_every_ten_percent():
+    stream = io.StringIO()  # not a TTY
+    with progress_reporter(stream=stream, when_done="refining boundaries") as report:
+        report(0, 200)
+        for done in range(1, 201):
+            report(done, 200)
+    lines = stream.getvalue().splitlines()
+    assert 10 <= len(lines) <= 13
+    assert lines[0] == "rotorstab: 0/200 points (0%)"
+    assert lines[-2].startswith("rotorstab: 200/200 points (100%)")
+    assert lines[-1] == "rotorstab: refining boundaries ..."
+
+
+def test_quiet_reports_nothing():
+    stream = io.StringIO()
+    with progress_reporter(quiet=True, stream=stream) as report:
+        report(5, 10)
+    assert stream.getvalue() == ""
+
+
+class _FakeTerminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_terminal_gets_a_bar():
+    stream = _FakeTerminal()
+    with progress_reporter(stream=stream, description="demo") as report:
+        report(0, 4)
+        report(4, 4)
+    text = stream.getvalue()
+    assert "demo" in text and "4/4" in text and "pts/s" in text
