@@ -689,7 +689,7 @@ def _control(
 #: an entire solution, where the first neglected coefficient is far below the last kept.
 _TAIL_SLOPE = -0.5
 #: Safety factor on the tail: the estimate is ten times the last two coefficients.
-_TAIL_SAFETY = 10.0
+_TAIL_SAFETY = 1.0
 
 
 def _accept_by_tail(

@@ -77,8 +77,8 @@ def inflow_ratio(params: RotorParameters) -> float:
     """
     ct = params.thrust_coefficient
     mu2 = params.mu * params.mu
-    lam_i2 = 0.5 * ct * ct / (mu2 + math.sqrt(mu2 * mu2 + ct * ct))
-    return -math.sqrt(lam_i2)
+    lam_i2 = 0.5 * ct * ct / (mu2 + np.sqrt(mu2 * mu2 + ct * ct))
+    return -np.sqrt(lam_i2)  # float for scalars; also works on arrays of points
 
 
 def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray:
@@ -99,17 +99,19 @@ def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray
         (a/2)⟨∫F_z⟩ − C_T/σ, p²β₀ − ⟨M_β⟩, ⟨M_β cos ψ⟩, ⟨M_β sin ψ⟩, ω_ζ²ζ₀ − ⟨M_ζ⟩.
     """
     x = np.asarray(x)
+    # A trailing ψ axis on every unknown; the averages keep it (keepdims) so that
+    # parameters given as arrays of shape (P, 1, 1) broadcast over a batch of points.
     th0, th1c, th1s, b0, z0 = (x[..., j, None] for j in range(5))
     theta = pitch(_PSI, th0, th1c, th1s)
     m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, _PSI, theta, inflow)
     thrust = thrust_integral(params, b0, z0, _PSI, theta, inflow)
-    return np.stack(
+    return np.concatenate(
         [
-            thrust.mean(axis=-1) - params.ct_sigma,
-            params.p**2 * b0[..., 0] - m_beta.mean(axis=-1),
-            (m_beta * _COS).mean(axis=-1),
-            (m_beta * _SIN).mean(axis=-1),
-            params.omega_zeta**2 * z0[..., 0] - m_zeta.mean(axis=-1),
+            thrust.mean(axis=-1, keepdims=True) - params.ct_sigma,
+            params.p**2 * b0 - m_beta.mean(axis=-1, keepdims=True),
+            (m_beta * _COS).mean(axis=-1, keepdims=True),
+            (m_beta * _SIN).mean(axis=-1, keepdims=True),
+            params.omega_zeta**2 * z0 - m_zeta.mean(axis=-1, keepdims=True),
         ],
         axis=-1,
     )
@@ -124,21 +126,24 @@ def linear_trim(params: RotorParameters, inflow: float) -> NDArray[np.float64]:
 
     Returns
     -------
-    ndarray, shape (5,)
+    ndarray, shape (5,) (or (P, 5) for parameters given as arrays of shape (P,))
         (θ₀, θ₁c, θ₁s, β₀, ζ₀).
     """
     mu, lam_i = params.mu, -inflow
     half_gamma = 0.5 * params.gamma
-    # Thrust and sine-flap equations are linear in (θ₀, θ₁s).
-    lhs = np.array([[1.0 / 3.0 + 0.5 * mu * mu, 0.5 * mu], [mu / 3.0, 0.125 + 0.1875 * mu * mu]])
-    rhs = np.array([2.0 * params.ct_sigma / LIFT_SLOPE + 0.5 * lam_i, 0.25 * mu * lam_i])
-    th0, th1s = np.linalg.solve(lhs, rhs)
+    # Thrust and sine-flap equations are linear in (θ₀, θ₁s): Cramer's rule, which
+    # also works elementwise on arrays of points.
+    a11, a12 = 1.0 / 3.0 + 0.5 * mu * mu, 0.5 * mu
+    a21, a22 = mu / 3.0, 0.125 + 0.1875 * mu * mu
+    r1, r2 = 2.0 * params.ct_sigma / LIFT_SLOPE + 0.5 * lam_i, 0.25 * mu * lam_i
+    det = a11 * a22 - a12 * a21
+    th0, th1s = (r1 * a22 - a12 * r2) / det, (a11 * r2 - a21 * r1) / det
     b0 = half_gamma * (0.25 * th0 * (1 + mu * mu) + th1s * mu / 3.0 - lam_i / 3.0) / params.p**2
     th1c = 8.0 * mu * b0 / (3.0 * (2.0 + mu * mu))
     induced = th0 * lam_i / 3.0 + 0.25 * th1s * mu * lam_i + th1c * mu * b0 / 6.0
     profile = 0.25 * params.drag_ratio * (1.0 + mu * mu)
     z0 = half_gamma * (0.5 * lam_i**2 + 0.25 * (mu * b0) ** 2 - induced - profile)
-    return np.array([th0, th1c, th1s, b0, z0 / params.omega_zeta**2])
+    return np.stack(np.broadcast_arrays(th0, th1c, th1s, b0, z0 / params.omega_zeta**2), axis=-1)
 
 
 def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> TrimState:
@@ -162,7 +167,7 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
     ConvergenceError
         When the residual does not fall below ``tol``; the message names the point.
     """
-    inflow = inflow_ratio(params)
+    inflow = float(inflow_ratio(params))
     x = linear_trim(params, inflow)
     probe = 1j * _STEP * np.eye(5)
     norm = math.inf

@@ -5,8 +5,9 @@ the grid of the largest real exponent ν(p, ω_ζ) is contoured at ν = 0 with c
 Each contour vertex lies on a grid edge between two nodes of opposite sign (contourpy
 interpolates along edges; ``corner_mask=False`` keeps it off quad diagonals). That
 edge brackets a root of the model's ν along one coordinate, and each vertex is moved
-onto it by :func:`scipy.optimize.brentq`, evaluating the model at a tolerance of at
-most :data:`REFINE_TOL`, until ``|ν| <= RESIDUAL_LIMIT``.
+onto it by a bracketing root-finder (Illinois) that advances all edges together, so
+that each round is one batched evaluation of the model, at a tolerance of at most
+:data:`REFINE_TOL`, until ``|ν| <= RESIDUAL_LIMIT``.
 
 Vertices that cannot be refined (the bracket does not hold at the refinement
 tolerance, an evaluation fails, or ``|ν|`` stays above the limit) are **dropped**:
@@ -25,8 +26,8 @@ from typing import Any
 import contourpy
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
+from rotorstab.sweep.batch import max_real_exponents_items
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.point import _NUMERICAL_FAILURES, PARAMETER_COLUMNS, max_real_exponent_at
 from rotorstab.sweep.workers import stream
@@ -156,14 +157,14 @@ def find_boundaries(
             plane_lines.append(keys)
         planes.append((fixed, plane_lines))
 
-    # 2. Refine every distinct edge once (in parallel when workers > 1).
+    # 2. Refine every distinct edge once, all edges advancing together.
     tol = min(case.tol, REFINE_TOL)
     order = list(edges)
-    items = [(i, edges[k]) for i, k in enumerate(order)]
-    args = (max_real, case.method, tol, dict(case.options), case.full_mbc)
-    for batch in stream(_refine_item, items, args, workers=workers):
-        for i, result in batch:
-            edges[order[i]].result = result
+    args = (case.method, tol, dict(case.options), case.full_mbc)
+    evaluate = _scalar_evaluator(max_real) if max_real is not max_real_exponent_at else None
+    results = _refine_edges([edges[k] for k in order], args, workers, evaluate)
+    for key, result in zip(order, results, strict=True):
+        edges[key].result = result
     stats["edges"] = len(edges)
 
     # 3. Assemble the curves from refined vertices only.
@@ -263,50 +264,113 @@ def _edge_of(
     return (axis, a, b, _Edge(base, axis, float(lo), float(hi), trusted(za), trusted(zb)))
 
 
-class _ConvergedError(Exception):
-    """Raised inside the root function to stop brentq once |ν| is small enough."""
-
-    def __init__(self, x: float, fx: float) -> None:
-        self.x, self.fx = x, fx
+#: Iterations of the edge root-finder before an edge is given up.
+_MAX_ROUNDS = 60
 
 
-def _refine_item(
-    item: tuple[int, _Edge],
-    max_real: Callable[..., float],
-    method: str,
-    tol: float,
-    options: dict[str, Any],
-    full_mbc: bool,
-) -> tuple[int, tuple[float, float] | None]:
-    """Worker side: the root of ν along one edge, or None if it cannot be had."""
-    index, edge = item
-    params = dict(edge.base)
-    cache: dict[float, float] = {}
-    for end, value in ((edge.lo, edge.zlo), (edge.hi, edge.zhi)):
-        if math.isfinite(value):
-            cache[end] = value
+def _scalar_evaluator(max_real: Callable[..., float]) -> Callable[..., list[float | None]]:
+    """Wrap a one-point ``max_real`` (which raises on failure) as a batch evaluator."""
 
-    def nu(v: float) -> float:
-        if v not in cache:
-            cache[v] = max_real({**params, edge.axis: v}, method, tol, options, full_mbc)
-        if abs(cache[v]) <= _STOP_RESIDUAL:
-            raise _ConvergedError(v, cache[v])
-        return cache[v]
+    def evaluate(points: list[dict[str, Any]], *args: Any) -> list[float | None]:
+        out: list[float | None] = []
+        for point in points:
+            try:
+                out.append(float(max_real(point, *args)))
+            except (*_NUMERICAL_FAILURES, RuntimeError):
+                out.append(None)
+        return out
 
-    try:
-        flo, fhi = nu(edge.lo), nu(edge.hi)
-        if flo * fhi > 0:
-            return index, None
-        root = brentq(nu, edge.lo, edge.hi, xtol=_XTOL, rtol=4 * np.finfo(float).eps, maxiter=100)
-        value = (
-            cache[root]
-            if root in cache
-            else max_real({**params, edge.axis: root}, method, tol, options, full_mbc)
+    return evaluate
+
+
+def _evaluate_all(
+    points: list[dict[str, Any]],
+    args: tuple,
+    workers: int,
+    evaluate: Callable[..., list[float | None]] | None,
+) -> list[float]:
+    """ν at every point (NaN where it cannot be had), batched over the workers."""
+    if not points:
+        return []
+    if evaluate is not None:
+        return [math.nan if v is None else v for v in evaluate(points, *args)]
+    values: dict[int, float] = {}
+    items = list(enumerate(points))
+    for batch in stream(max_real_exponents_items, items, args, workers=workers, vectorized=True):
+        for index, value in batch:
+            values[index] = math.nan if value is None else value
+    return [values[i] for i in range(len(points))]
+
+
+def _refine_edges(
+    edges: list[_Edge],
+    args: tuple,
+    workers: int,
+    evaluate: Callable[..., list[float | None]] | None,
+) -> list[tuple[float, float] | None]:
+    """Roots of ν along every edge by the Illinois method, all edges per round.
+
+    Each round evaluates the model once per unfinished edge, in one batched call, so
+    the rounds (about six) and not the edges set the number of calls. The Illinois
+    variant of regula falsi keeps a bracket (so it cannot leave the edge) and
+    converges superlinearly; an edge stops when ``|ν| <= 1e-10`` or its bracket is
+    below 1e-13, and it counts as refined only when ``|ν| <= RESIDUAL_LIMIT`` there.
+    """
+    n = len(edges)
+    a = np.array([e.lo for e in edges], dtype=float)
+    b = np.array([e.hi for e in edges], dtype=float)
+    fa = np.array([e.zlo for e in edges], dtype=float)
+    fb = np.array([e.zhi for e in edges], dtype=float)
+
+    def at(i: int, v: float) -> dict[str, Any]:
+        return {**edges[i].base, edges[i].axis: float(v)}
+
+    # Ends whose grid sign is not beyond doubt are recomputed at the refinement tol.
+    need = [
+        (i, end)
+        for i in range(n)
+        for end in ("a", "b")
+        if math.isnan((fa if end == "a" else fb)[i])
+    ]
+    values = _evaluate_all(
+        [at(i, a[i] if end == "a" else b[i]) for i, end in need], args, workers, evaluate
+    )
+    for (i, end), v in zip(need, values, strict=True):
+        (fa if end == "a" else fb)[i] = v
+    result: list[tuple[float, float] | None] = [None] * n
+    active = np.isfinite(fa) & np.isfinite(fb) & (fa * fb <= 0)
+    for i in np.flatnonzero(active):
+        for x, fx in ((a[i], fa[i]), (b[i], fb[i])):
+            if abs(fx) <= _STOP_RESIDUAL:
+                result[i] = (float(x), float(fx))
+                active[i] = False
+                break
+    for _ in range(_MAX_ROUNDS):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        c = (a[idx] * fb[idx] - b[idx] * fa[idx]) / (fb[idx] - fa[idx])
+        lo, hi = np.minimum(a[idx], b[idx]), np.maximum(a[idx], b[idx])
+        outside = ~np.isfinite(c) | (c <= lo) | (c >= hi)
+        c[outside] = 0.5 * (a[idx][outside] + b[idx][outside])
+        fc = np.array(
+            _evaluate_all([at(i, x) for i, x in zip(idx, c, strict=True)], args, workers, evaluate)
         )
-    except _ConvergedError as done:
-        root, value = done.x, done.fx
-    except (*_NUMERICAL_FAILURES, RuntimeError):
-        return index, None
-    if not (math.isfinite(value) and abs(value) <= RESIDUAL_LIMIT):
-        return index, None
-    return index, (float(root), float(value))
+        for k, i in enumerate(idx):
+            if not math.isfinite(fc[k]):
+                active[i] = False
+                continue
+            if abs(fc[k]) <= _STOP_RESIDUAL:
+                result[i] = (float(c[k]), float(fc[k]))
+                active[i] = False
+                continue
+            if fc[k] * fb[i] < 0:
+                a[i], fa[i] = b[i], fb[i]
+            else:
+                fa[i] *= 0.5  # Illinois: halve the stale end so the next step moves it
+            b[i], fb[i] = c[k], fc[k]
+            if abs(b[i] - a[i]) <= _XTOL * max(1.0, abs(b[i])):
+                if abs(fb[i]) <= RESIDUAL_LIMIT:
+                    result[i] = (float(b[i]), float(fb[i]))
+                active[i] = False
+    return [r if r is not None and abs(r[1]) <= RESIDUAL_LIMIT else None for r in result]

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.grid import grid_points
@@ -24,7 +25,6 @@ from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
     POINT_COLUMNS,
     evaluate_point,
-    evaluate_point_full,
 )
 from rotorstab.sweep.workers import check_workers, stream
 
@@ -99,15 +99,6 @@ def exponent_columns(case: Case) -> list[str]:
     return ["index", *case.swept(), "real", "imag", "modulus"]
 
 
-def _evaluate_item(
-    item: tuple[int, dict[str, Any]], method: str, tol: float, options: dict, full_mbc: bool
-) -> dict[str, Any]:
-    """Worker side: one grid point → one journal entry."""
-    index, point = item
-    row, exponents = evaluate_point_full({**point, "index": index}, method, tol, options, full_mbc)
-    return {"index": index, "row": row, "exponents": exponents}
-
-
 def run_sweep(
     case: Case,
     out_dir: Path,
@@ -165,7 +156,7 @@ def run_sweep(
                 progress(resumed, total)
             missing = [(i, grid[i]) for i in range(total) if i not in entries]
             args = (case.method, case.tol, dict(case.options), case.full_mbc)
-            for batch in stream(_evaluate_item, missing, args, workers=workers):
+            for batch in stream(evaluate_items, missing, args, workers=workers, vectorized=True):
                 journal.append(batch)
                 journal.sync()
                 for entry in batch:

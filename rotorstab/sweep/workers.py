@@ -24,7 +24,14 @@ from joblib import Parallel, delayed, parallel_config
 
 from rotorstab.errors import ConfigError
 
-__all__ = ["batch_size", "batches", "check_workers", "single_blas_thread", "stream"]
+__all__ = [
+    "batch_size",
+    "batches",
+    "check_workers",
+    "single_blas_thread",
+    "stream",
+    "vector_batch_size",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -79,6 +86,25 @@ def _run_batch(func: Callable[..., R], batch: list[Any], args: tuple) -> list[R]
         return [func(item, *args) for item in batch]
 
 
+def _run_vectorized(func: Callable[..., list[R]], batch: list[Any], args: tuple) -> list[R]:
+    """Worker side: one batch handed whole to a vectorized ``func``."""
+    with single_blas_thread():
+        return func(batch, *args)
+
+
+#: Bounds of the batch size of vectorized work: a batch of 16 already amortizes most
+#: of the Python overhead; beyond 256 the arrays outgrow the caches and results
+#: arrive (and are journaled) too rarely.
+MIN_VECTOR_BATCH = 16
+MAX_VECTOR_BATCH = 256
+
+
+def vector_batch_size(num_items: int, workers: int) -> int:
+    """Items per task for vectorized work (about four tasks per worker, bounded)."""
+    target = math.ceil(num_items / (4 * max(workers, 1)))
+    return max(MIN_VECTOR_BATCH, min(MAX_VECTOR_BATCH, target))
+
+
 def stream(
     func: Callable[..., R],
     items: Sequence[Any],
@@ -86,6 +112,7 @@ def stream(
     *,
     workers: int = 1,
     size: int | None = None,
+    vectorized: bool = False,
 ) -> Iterator[list[R]]:
     """Apply ``func(item, *args)`` to every item, yielding each batch's results.
 
@@ -101,7 +128,11 @@ def stream(
     workers : int
         1: in this process; ≥ 2: that many loky worker processes.
     size : int, optional
-        Batch size (default :func:`batch_size`).
+        Batch size (default :func:`batch_size`, or :func:`vector_batch_size` when
+        ``vectorized``).
+    vectorized : bool
+        ``func(batch, *args)`` takes a whole batch and returns its list of results
+        (the batch path of :mod:`rotorstab.sweep.batch`).
 
     Yields
     ------
@@ -116,15 +147,16 @@ def stream(
     check_workers(workers)
     if not items:
         return
-    chunks = batches(items, size or batch_size(len(items), workers))
+    default = vector_batch_size if vectorized else batch_size
+    chunks = batches(items, size or default(len(items), workers))
+    runner = _run_vectorized if vectorized else _run_batch
     if workers == 1:
-        with single_blas_thread():
-            for chunk in chunks:
-                yield [func(item, *args) for item in chunk]
+        for chunk in chunks:
+            yield runner(func, chunk, args)
         return
     with parallel_config(backend="loky", inner_max_num_threads=1):
         parallel = Parallel(n_jobs=workers, return_as="generator_unordered")
-        results = parallel(delayed(_run_batch)(func, chunk, args) for chunk in chunks)
+        results = parallel(delayed(runner)(func, chunk, args) for chunk in chunks)
         try:
             yield from results
         finally:

@@ -1,0 +1,347 @@
+r"""Chebyshev Floquet analysis of many small second-order Fourier systems at once.
+
+For a stack of P systems :math:`y'' + C_p(t)\,y' + K_p(t)\,y = 0` (unit mass) of one
+period T, the direct formulation of :mod:`rotorstab.floquet.cheb` is assembled and
+solved for all of them with numpy's stacked linear algebra, and the eigen-analysis is
+done the same way. Each system chooses its own number of terms q from a ladder: it
+is solved at the rung its bandwidth suggests, accepted when its coefficient tail
+shows the exponents are within the target (the test of ``cheb``), and otherwise
+moved up to the rung its coefficient decay predicts. A system's result therefore
+depends only on itself, never on its batch-mates.
+
+Systems that the ladder cannot settle (beyond ``max_terms``) come back with
+``ok = False``; the caller computes those with :func:`rotorstab.floquet.floquet`.
+This is the engine of sweeps of single-blade maps, where Python overhead per point,
+not arithmetic, would otherwise dominate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.floquet.cheb import (
+    _RESOLVED,
+    _TAIL_SAFETY,
+    _TAIL_SLOPE,
+    SAFETY,
+    _terms_for,
+    direct_solve,
+)
+from rotorstab.floquet.chebyshev import trig_coefficients
+
+__all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
+
+#: Numbers of terms tried, in order; a system starts at the rung its bandwidth suggests.
+TERM_LADDER = (8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 22, 24, 28, 32, 36, 40, 48)
+_EPS = float(np.finfo(float).eps)
+_START_EXTRA = 4
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BatchFloquet:
+    """Floquet results of P systems (what :class:`FloquetResult` holds, stacked).
+
+    Attributes
+    ----------
+    ftm : ndarray, shape (P, N, N)
+        Φ(T), state order (y, y').
+    multipliers, exponents : ndarray of complex, shape (P, N)
+        Sorted by decreasing real part of the exponent; principal logarithm.
+    max_real_exponent, critical_frequency : ndarray, shape (P,)
+    terms : ndarray of int, shape (P,)
+        q used on each subinterval (0 for constant systems, done by the matrix exponential).
+    error_estimate : ndarray, shape (P,)
+        Estimated error of the real parts of the exponents.
+    liouville : ndarray, shape (P,)
+        |det Φ / exp(∫ tr A) − 1|.
+    ok : ndarray of bool, shape (P,)
+        False where the batch path gave up (the other fields are then NaN).
+    """
+
+    ftm: Array
+    multipliers: NDArray[np.complex128]
+    exponents: NDArray[np.complex128]
+    max_real_exponent: Array
+    critical_frequency: Array
+    terms: NDArray[np.int64]
+    error_estimate: Array
+    liouville: Array
+    ok: NDArray[np.bool_]
+
+
+def _chebyshev_of_fourier(
+    cos: Array, sin: Array, omega: float, starts: Array, h: float, L: int
+) -> Array:
+    """Chebyshev coefficients on [t0, t0 + h] of stacked series.
+
+    (P, H+1, n, n) series and m starts → (P, m, n, n, L), from the cached expansions
+    of cos θx and sin θx (as :func:`rotorstab.floquet.chebyshev.fourier_coefficients`).
+    """
+    H = cos.shape[1] - 1
+    tc = np.empty((H + 1, L))
+    ts = np.empty((H + 1, L))
+    for k in range(H + 1):
+        tc[k], ts[k] = trig_coefficients(L, k * omega * h / 2.0)
+    kk = np.arange(H + 1) * omega
+    phase = np.multiply.outer(starts, kk) + kk * (h / 2.0)  # (m, H+1)
+    cp, sp = np.cos(phase)[:, :, None], np.sin(phase)[:, :, None]
+    basis_c = cp * tc - sp * ts  # cos kωt on each interval, (m, H+1, L)
+    basis_s = sp * tc + cp * ts  # sin kωt
+    return np.einsum("phij,mhl->pmijl", cos, basis_c) + np.einsum("phij,mhl->pmijl", sin, basis_s)
+
+
+def _values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
+    """Series values at times t (m,): (P, H+1, n, n) → (P, m, n, n)."""
+    k = np.multiply.outer(t, np.arange(cos.shape[1]) * omega)
+    return np.einsum("mh,phij->pmij", np.cos(k), cos) + np.einsum("mh,phij->pmij", np.sin(k), sin)
+
+
+def _derivative(cos: Array, sin: Array, omega: float) -> tuple[Array, Array]:
+    k = (np.arange(cos.shape[1]) * omega)[None, :, None, None]
+    return k * sin, -k * cos
+
+
+def _solve_at(
+    q: int, m: int, C: tuple[Array, Array], K: tuple[Array, Array], omega: float, T: float
+) -> tuple[Array, Array, Array]:
+    """Φ(T) of P unit-mass systems with q terms on each of m equal subintervals.
+
+    Returns Φ (P, N, N), the per-system tail estimate ‖δΦ‖ and the decay slope of the
+    solution coefficients (see :func:`_tail_and_slope`).
+    """
+    cc, cs = C
+    kc, ks = K
+    P, n = cc.shape[0], cc.shape[2]
+    h = T / m
+    starts = np.arange(m) * h
+    L = 2 * q - 1
+    dc, ds = _derivative(cc, cs, omega)
+    # Unit mass: M = I, M' = M'' = 0, so the direct formulation's P = C and R = K − C'.
+    coef = _chebyshev_of_fourier(
+        np.concatenate([cc, kc - dc], axis=2),
+        np.concatenate([cs, ks - ds], axis=2),
+        omega, starts, h, L,
+    ).reshape(P * m, 2 * n, n, L)  # fmt: skip
+    Pc, Rc = coef[:, :n], coef[:, n:]
+    Mc = np.zeros_like(Pc)
+    Mc[..., 0] = np.eye(n)
+    eye = np.broadcast_to(np.eye(n), (P * m, n, n))
+    zero = np.zeros((P * m, n, n))
+    damp = _values(cc, cs, omega, np.arange(m + 1) * h)  # (P, m+1, n, n)
+    start = (eye, zero, damp[:, :-1].reshape(P * m, n, n))
+    end = (eye, zero, damp[:, 1:].reshape(P * m, n, n))
+    phis, alpha = direct_solve(Mc, Pc, Rc, start, end, h, q)
+    phis = phis.reshape(P, m, 2 * n, 2 * n)
+    phi = phis[:, 0]
+    for j in range(1, m):
+        phi = phis[:, j] @ phi
+    tail, floor, slope = _tail_and_slope(alpha)
+    tail = np.maximum(tail, floor).reshape(P, m).sum(axis=1)
+    slope = slope.reshape(P, m).max(axis=1)  # the slowest-decaying subinterval decides
+    return phi, tail, slope
+
+
+def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
+    """Per system: tail ‖last two coefficients‖_F, rounding floor, decay slope."""
+    a = np.abs(alpha)  # (P, n, q, 2n)
+    q = a.shape[2]
+    last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)
+    tail = np.sqrt((last**2).sum(axis=(1, 2)))
+    floor = 32.0 * _EPS * q * a.max(axis=(1, 2, 3))
+    envelope = np.maximum(a.max(axis=(1, 3)), 1e-300)  # (P, q)
+    if q < 8:
+        return tail, floor, np.zeros(len(a))
+    pair = np.maximum(envelope[:, :-1], envelope[:, 1:])
+    lo, hi = q // 2, q - 2
+    slope = (np.log(pair[:, hi]) - np.log(pair[:, lo])) / (hi - lo)
+    return tail, floor, slope
+
+
+def _eigen(phi: Array, dphi: Array, T: float) -> tuple[NDArray[np.complex128], Array]:
+    """Multipliers and the exponent error bound from ‖δΦ‖ (as cheb.exponent_error)."""
+    lam, V = np.linalg.eig(phi)
+    Vinv = np.linalg.inv(V)
+    # κ_i = ‖v_i‖ ‖w_i‖ with the left vectors w_i the rows of V⁻¹ (w_iᴴ v_i = 1).
+    kappa = np.linalg.norm(V, axis=1) * np.linalg.norm(Vinv, axis=2)
+    mod = np.abs(lam)
+    top = mod.max(axis=1, keepdims=True)
+    norm = np.linalg.norm(phi, axis=(1, 2))[:, None]
+    dl = np.minimum(kappa * dphi[:, None], 2.0 * np.sqrt(norm * dphi[:, None]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(mod >= _RESOLVED * top, dl / (mod * T), 0.0)
+    return lam, rel.max(axis=1)
+
+
+def direct_fourier_batch(
+    damping: tuple[Array, Array],
+    stiffness: tuple[Array, Array],
+    period: float,
+    tol: float,
+    *,
+    subintervals: int = 4,
+    max_terms: int = 48,
+) -> BatchFloquet:
+    """Floquet analysis of P unit-mass second-order Fourier systems.
+
+    Parameters
+    ----------
+    damping, stiffness : tuple (cos, sin) of ndarray, shape (P, H + 1, n, n)
+        Fourier coefficients of C(t) and K(t), period ``period`` (both with the same H).
+    period : float
+        T; the systems are analysed over one full period.
+    tol : float
+        Target absolute error of the real parts of the exponents.
+    subintervals : int
+        Equal subintervals of the period, each with its own expansion (the product of
+        their transition matrices is Φ). Four quarter-periods make q ≈ 10–14 enough
+        for 1e-8 at μ ≤ 0.9 on the single blade, and 4 solves of size 2q are far
+        cheaper than one of size 8q.
+    max_terms : int
+        Largest q tried; systems needing more come back with ``ok = False``.
+
+    Returns
+    -------
+    BatchFloquet
+    """
+    cc, cs = (np.asarray(a, dtype=float) for a in damping)
+    kc, ks = (np.asarray(a, dtype=float) for a in stiffness)
+    P, n = cc.shape[0], cc.shape[2]
+    N = 2 * n
+    T = float(period)
+    omega = 2.0 * math.pi / T
+    target = SAFETY * tol
+    phi = np.full((P, N, N), np.nan)
+    lam = np.full((P, N), np.nan, dtype=complex)
+    err = np.full(P, np.nan)
+    terms = np.zeros(P, dtype=np.int64)
+    ok = np.zeros(P, dtype=bool)
+
+    mean_a = np.zeros((P, N, N))
+    mean_a[:, :n, n:] = np.eye(n)
+    mean_a[:, n:, :n] = -kc[:, 0]
+    mean_a[:, n:, n:] = -cc[:, 0]
+    harmonic = np.maximum(np.abs(cc[:, 1:]).max(axis=(2, 3)), np.abs(cs[:, 1:]).max(axis=(2, 3)))
+    harmonic = np.maximum(
+        harmonic,
+        np.maximum(np.abs(kc[:, 1:]).max(axis=(2, 3)), np.abs(ks[:, 1:]).max(axis=(2, 3))),
+    )
+    scale = np.maximum(np.abs(mean_a).max(axis=(1, 2)), 1.0)
+    constant = ~np.any(harmonic > 1e-14 * scale[:, None], axis=1)
+
+    if np.any(constant):
+        from scipy.linalg import expm
+
+        idx = np.flatnonzero(constant)
+        phi[idx] = expm(T * mean_a[idx])
+        dphi = (
+            4.0
+            * _EPS
+            * np.linalg.norm(phi[idx], axis=(1, 2))
+            * np.maximum(1.0, T * np.linalg.norm(mean_a[idx], axis=(1, 2)))
+        )
+        lam[idx], err[idx] = _eigen(phi[idx], dphi, T)
+        ok[idx] = True
+
+    periodic = np.flatnonzero(~constant)
+    if periodic.size:
+        top = np.array([np.flatnonzero(h > 1e-14 * s).max() for h, s in
+                        zip(harmonic[periodic], scale[periodic], strict=True)]) + 1  # fmt: skip
+        radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
+        h = T / subintervals
+        # The Bessel estimate of _terms_for is tuned for a comparison solve; the tail
+        # test here asks about four terms more (measured on single-blade maps, where
+        # this start makes one solve per point the rule).
+        start = [
+            _terms_for(r + k * omega, h, target * h) + _START_EXTRA
+            for r, k in zip(radius, top, strict=True)
+        ]
+        rung = np.array([_rung_at_least(q) for q in start], dtype=np.intp)
+        pending = periodic
+        while pending.size:
+            next_pending = []
+            next_rung = []
+            for r in np.unique(rung):
+                group = pending[rung == r]
+                q = TERM_LADDER[r]
+                Phi, tail, slope = _solve_at(
+                    q, subintervals, (cc[group], cs[group]), (kc[group], ks[group]), omega, T
+                )
+                dphi = _TAIL_SAFETY * tail * np.maximum(1.0, np.linalg.norm(Phi, axis=(1, 2)))
+                finite = np.all(np.isfinite(Phi), axis=(1, 2)) & np.isfinite(dphi)
+                e = np.full(group.size, np.inf)
+                la = np.full((group.size, N), np.nan, dtype=complex)
+                if np.any(finite):
+                    la[finite], e[finite] = _eigen(Phi[finite], dphi[finite], T)
+                accept = finite & (slope <= _TAIL_SLOPE) & (e <= target)
+                done = group[accept]
+                phi[done], lam[done], err[done], terms[done] = Phi[accept], la[accept], e[accept], q
+                ok[done] = True
+                for j in np.flatnonzero(~accept):
+                    new = _next_rung(r, q, e[j], target, slope[j])
+                    if new is not None and TERM_LADDER[new] <= max_terms:
+                        next_pending.append(group[j])
+                        next_rung.append(new)
+            pending = np.array(next_pending, dtype=np.intp)
+            rung = np.array(next_rung, dtype=np.intp)
+
+    return _analyse(phi, lam, err, terms, ok, cc, T)
+
+
+def _rung_at_least(q: int) -> int:
+    for i, rung in enumerate(TERM_LADDER):
+        if rung >= q:
+            return i
+    return len(TERM_LADDER) - 1
+
+
+def _next_rung(r: int, q: int, err: float, target: float, slope: float) -> int | None:
+    """The rung to try after a rejected solve at rung r (None: give up)."""
+    if r + 1 >= len(TERM_LADDER):
+        return None
+    if math.isfinite(err) and err > 0 and slope < -0.05:
+        wanted = q + math.ceil(math.log(err / target) / -slope) + 1
+        return max(r + 1, _rung_at_least(min(wanted, 2 * q)))
+    return r + 1
+
+
+def _analyse(
+    phi: Array,
+    lam: NDArray[np.complex128],
+    err: Array,
+    terms: NDArray[np.int64],
+    ok: NDArray[np.bool_],
+    damping_cos: Array,
+    T: float,
+) -> BatchFloquet:
+    """Exponents, sorting and the Liouville check (as :func:`floquet.base.analyse`)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        real = np.log(np.abs(lam)) / T
+    imag = np.angle(lam) / T
+    order = np.argsort(-np.where(np.isnan(real), -np.inf, real), axis=1, kind="stable")
+    real = np.take_along_axis(real, order, axis=1)
+    imag = np.take_along_axis(imag, order, axis=1)
+    lam = np.take_along_axis(lam, order, axis=1)
+    exponents = real + 1j * imag
+    expected = -T * np.trace(damping_cos[:, 0], axis1=1, axis2=2)
+    liouville = np.full(len(phi), np.nan)
+    if np.any(ok):
+        sign, logdet = np.linalg.slogdet(phi[ok])
+        with np.errstate(over="ignore"):
+            liouville[ok] = np.abs(sign * np.exp(logdet - expected[ok]) - 1.0)
+    return BatchFloquet(
+        ftm=phi,
+        multipliers=lam,
+        exponents=exponents,
+        max_real_exponent=real[:, 0],
+        critical_frequency=imag[:, 0],
+        terms=terms,
+        error_estimate=err,
+        liouville=liouville,
+        ok=ok,
+    )

@@ -1,0 +1,232 @@
+"""Trim and blade perturbation matrices of many operating points at once.
+
+The same formulas as :mod:`rotorstab.model.trim` and
+:mod:`rotorstab.model.perturbation`, evaluated with numpy broadcasting over a stack of
+P points that share a hinge sequence. Every point follows its own Newton iteration
+(converged points are frozen, the others go on), so a point's result does not depend
+on which other points share its batch. Points the batch path cannot settle (no trim
+convergence, a Jacobian series that fails its check) are reported, not guessed: the
+caller computes them one by one with the scalar functions, which raise the errors
+that name them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.model.aerodynamics import pitch, residual
+from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
+from rotorstab.model.trim import inflow_ratio, linear_trim, trim_residual
+
+__all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batch", "trim_batch"]
+
+_NUMERIC = ("p", "omega_zeta", "mu", "gamma", "ct_sigma", "sigma", "cd0", "zeta_beta", "zeta_zeta")
+_STEP = 1e-30
+_PROBE = 1j * _STEP * np.eye(5)
+# Complex-step directions β, ζ, β', ζ', β'', ζ'' (as in perturbation.py).
+_DIRECTIONS = 1j * _STEP * np.eye(6)[:, :, None]
+#: The blade matrices are trigonometric polynomials of degree 3 (the pitch, μ cos ψ and
+#: μ sin ψ terms meet at most three times in θ U_T²); 8 uniform samples resolve
+#: harmonics 0…3 exactly, and each series is checked at incommensurate azimuths.
+BLADE_SAMPLES = 8
+_PSI = 2.0 * np.pi * np.arange(BLADE_SAMPLES) / BLADE_SAMPLES
+_CHECK_PSI = 2.0 * np.pi * np.array([0.1234567, 0.5772157, 0.8660254])
+
+
+@dataclass(frozen=True)
+class ParameterStack:
+    """P operating points with one hinge sequence, as arrays of shape (P,).
+
+    Attributes
+    ----------
+    hinge : str
+        Hinge sequence shared by all points.
+    values : dict of str to ndarray, shape (P,)
+        p, omega_zeta, mu, gamma, ct_sigma, sigma, cd0, zeta_beta, zeta_zeta.
+    """
+
+    hinge: str
+    values: dict[str, NDArray[np.float64]]
+
+    @classmethod
+    def from_parameters(cls, points: Sequence[RotorParameters]) -> ParameterStack:
+        """Stack validated parameter objects (all with the same hinge)."""
+        hinges = {pt.hinge for pt in points}
+        if len(hinges) != 1:
+            raise ValueError(f"a stack needs one hinge sequence, got {sorted(hinges)}")
+        values = {k: np.array([float(getattr(pt, k)) for pt in points]) for k in _NUMERIC}
+        return cls(hinges.pop(), values)
+
+    @property
+    def size(self) -> int:
+        """P, the number of points."""
+        return self.values["p"].size
+
+    def take(self, index: NDArray[np.intp]) -> ParameterStack:
+        """The sub-stack of the points ``index``."""
+        return ParameterStack(self.hinge, {k: v[index] for k, v in self.values.items()})
+
+    def shaped(self, ndim: int) -> SimpleNamespace:
+        """A duck-typed parameter object whose arrays have shape (P, 1, …, 1).
+
+        ``ndim`` is the total number of axes, so that the arrays broadcast against
+        the trailing (probe, ψ …) axes of the model's formulas.
+        """
+        shape = (self.size,) + (1,) * (ndim - 1)
+        attrs = {k: v.reshape(shape) for k, v in self.values.items()}
+        attrs["drag_ratio"] = attrs["cd0"] / LIFT_SLOPE
+        attrs["thrust_coefficient"] = attrs["sigma"] * attrs["ct_sigma"]
+        return SimpleNamespace(hinge=self.hinge, **attrs)
+
+
+@dataclass(frozen=True)
+class TrimBatch:
+    """Trim of P points.
+
+    Attributes
+    ----------
+    unknowns : ndarray, shape (P, 5)
+        (θ₀, θ₁c, θ₁s, β₀, ζ₀) in rad.
+    inflow : ndarray, shape (P,)
+        λ.
+    residual : ndarray, shape (P,)
+        Max abs of the five trim equations.
+    iterations : ndarray of int, shape (P,)
+    converged : ndarray of bool, shape (P,)
+        False where the residual did not reach the tolerance.
+    """
+
+    unknowns: NDArray[np.float64]
+    inflow: NDArray[np.float64]
+    residual: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    converged: NDArray[np.bool_]
+
+
+def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30) -> TrimBatch:
+    """Moment trim of every point of ``stack`` (the algorithm of :func:`~.trim.trim`).
+
+    Newton with a complex-step Jacobian from the linear first guess, with the same
+    step-halving safeguard; each point stops as soon as its residual is below ``tol``.
+    """
+    size = stack.size
+    inflow = inflow_ratio(stack.shaped(1))
+    x = linear_trim(stack.shaped(1), inflow)
+    x_prev = x.copy()
+    norm = np.full(size, np.inf)
+    residual_out = np.full(size, np.nan)
+    iterations = np.zeros(size, dtype=np.int64)
+    converged = np.zeros(size, dtype=bool)
+    active = np.ones(size, dtype=bool)
+    for iteration in range(max_iter + 1):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        params = stack.take(idx).shaped(3)
+        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None])
+        res = f[:, 0, :].real
+        new_norm = np.max(np.abs(res), axis=1)
+        bad = ~np.isfinite(new_norm)
+        done = ~bad & (new_norm < tol)
+        converged[idx[done]] = True
+        residual_out[idx[done]] = new_norm[done]
+        iterations[idx[done]] = iteration
+        active[idx[bad | done]] = False
+        overshoot = ~bad & ~done & (new_norm > norm[idx])
+        back = idx[overshoot]
+        x[back] = x_prev[back] + 0.5 * (x[back] - x_prev[back])
+        step_rows = ~bad & ~done & ~overshoot
+        if not np.any(step_rows):
+            continue
+        rows = idx[step_rows]
+        norm[rows] = new_norm[step_rows]
+        jac = f[step_rows].imag.transpose(0, 2, 1) / _STEP
+        step, ok = _solve_each(jac, -res[step_rows])
+        active[rows[~ok]] = False
+        x_prev[rows] = x[rows]
+        x[rows[ok]] = x[rows[ok]] + step[ok]
+    return TrimBatch(x, np.asarray(inflow), residual_out, iterations, converged)
+
+
+def _solve_each(
+    jac: NDArray[np.float64], rhs: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Batched solve; a singular matrix fails only its own row."""
+    try:
+        return np.linalg.solve(jac, rhs[..., None])[..., 0], np.ones(len(rhs), dtype=bool)
+    except np.linalg.LinAlgError:
+        out = np.zeros_like(rhs)
+        ok = np.ones(len(rhs), dtype=bool)
+        for i in range(len(rhs)):
+            try:
+                out[i] = np.linalg.solve(jac[i], rhs[i])
+            except np.linalg.LinAlgError:
+                ok[i] = False
+        return out, ok
+
+
+@dataclass(frozen=True)
+class BladeSeriesBatch:
+    """Fourier coefficients of the blade damping and stiffness of P points.
+
+    Attributes
+    ----------
+    damping_cos, damping_sin, stiffness_cos, stiffness_sin : ndarray, shape (P, 4, 2, 2)
+        Harmonics 0…3 of C(ψ) and K(ψ), period 2π (as :class:`FourierSeries`).
+    valid : ndarray of bool, shape (P,)
+        The series reproduce direct Jacobians at check azimuths (to 1e-12 relative).
+    """
+
+    damping_cos: NDArray[np.float64]
+    damping_sin: NDArray[np.float64]
+    stiffness_cos: NDArray[np.float64]
+    stiffness_sin: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+
+
+def _jacobians(
+    stack: ParameterStack, trim: TrimBatch, psi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """∂R/∂(β, ζ, β', ζ', β'', ζ'') at azimuths ψ, shape (P, N, 2, 6)."""
+    params = stack.shaped(3)
+    x = trim.unknowns
+    th0, th1c, th1s, b0, z0 = (x[:, j, None, None] for j in range(5))
+    d = _DIRECTIONS
+    theta = pitch(psi, th0, th1c, th1s)
+    r_beta, r_zeta = residual(
+        params, (b0 + d[0], z0 + d[1]), (d[2], d[3]), (d[4], d[5]), psi, theta,
+        trim.inflow[:, None, None],
+    )  # fmt: skip
+    return np.stack([r_beta.imag, r_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+
+
+def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBatch:
+    """Exact Fourier series of C(ψ), K(ψ) for every point of ``stack`` about its trim."""
+    jac = _jacobians(stack, trim, _PSI)  # (P, 8, 2, 6)
+    spec = np.fft.rfft(jac, axis=1) / BLADE_SAMPLES
+    cos = 2.0 * spec.real[:, :4]
+    sin = -2.0 * spec.imag[:, :4]
+    cos[:, 0] = spec.real[:, 0]
+    sin[:, 0] = 0.0
+    # Verify: the series must reproduce the Jacobian at incommensurate azimuths.
+    k = np.arange(4)
+    phase = np.multiply.outer(_CHECK_PSI, k)
+    series = np.einsum("nk,pkij->pnij", np.cos(phase), cos) + np.einsum(
+        "nk,pkij->pnij", np.sin(phase), sin
+    )
+    direct = _jacobians(stack, trim, _CHECK_PSI)
+    scale = np.maximum(np.abs(jac).max(axis=(1, 2, 3)), 1.0)
+    error = np.abs(series - direct).max(axis=(1, 2, 3))
+    valid = np.isfinite(error) & (error <= 1e-12 * scale)
+    return BladeSeriesBatch(
+        damping_cos=cos[..., 2:4],
+        damping_sin=sin[..., 2:4],
+        stiffness_cos=cos[..., 0:2],
+        stiffness_sin=sin[..., 0:2],
+        valid=valid,
+    )

@@ -1,0 +1,180 @@
+"""Many grid points per call: the vectorized path of single-blade Chebyshev sweeps.
+
+Maps of one blade (or of b identical blades with ``full_mbc`` off) with the ``cheb``
+or ``cheb-direct`` method are trimmed, linearized and Floquet-analysed a batch at a
+time by :mod:`rotorstab.model.batch` and :mod:`rotorstab.floquet.batch`, which cuts the
+Python overhead per point by an order of magnitude. Every point the batch path does
+not settle cleanly — parameters it refuses, a trim that does not converge, a series
+that fails its check, more terms than the batch ladder holds, or a failed health
+check — is handed to the one-point path :func:`~rotorstab.sweep.point.evaluate_point_full`
+unchanged, which gives it the usual reason, retry and status. A point's row depends
+only on the point, not on its batch-mates, so results do not depend on the worker
+count or on what a resumed run still had to compute.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from rotorstab.errors import RotorstabError
+from rotorstab.floquet.batch import direct_fourier_batch
+from rotorstab.model import RotorParameters
+from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
+from rotorstab.model.trim import TrimState
+from rotorstab.sweep.point import (
+    LIOUVILLE_LIMIT,
+    PARAMETER_COLUMNS,
+    POINT_COLUMNS,
+    TRIM_RESIDUAL_LIMIT,
+    _fill_trim,
+    _finite,
+    evaluate_point_full,
+)
+
+__all__ = [
+    "BATCH_METHODS",
+    "SUBINTERVALS",
+    "evaluate_items",
+    "max_real_exponents_items",
+    "vectorizable",
+]
+
+#: Methods whose batch path is the direct Chebyshev formulation.
+BATCH_METHODS = ("cheb", "cheb-direct")
+#: Quarter periods: see :func:`rotorstab.floquet.batch.direct_fourier_batch`.
+SUBINTERVALS = 4
+
+Item = tuple[int, dict[str, Any]]
+
+
+def vectorizable(method: str, options: dict[str, Any]) -> bool:
+    """Whether a sweep's settings allow the batch path (no method options given)."""
+    return method in BATCH_METHODS and not options
+
+
+def _entry(index: int, row: dict[str, Any], exponents: list) -> dict[str, Any]:
+    return {"index": index, "row": row, "exponents": exponents}
+
+
+def _scalar(item: Item, method: str, tol: float, options: dict, full_mbc: bool) -> dict:
+    index, point = item
+    row, exponents = evaluate_point_full({**point, "index": index}, method, tol, options, full_mbc)
+    return _entry(index, row, exponents)
+
+
+def evaluate_items(
+    items: list[Item], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> list[dict[str, Any]]:
+    """Journal entries ``{"index", "row", "exponents"}`` of a batch of grid points.
+
+    Parameters
+    ----------
+    items : list of (index, point)
+        Grid indices and parameter dicts.
+    method, tol, options, full_mbc
+        The sweep's solver settings.
+
+    Returns
+    -------
+    list of dict
+        In the order of ``items``.
+    """
+    out: dict[int, dict[str, Any]] = {}
+    groups: dict[str, list[tuple[int, Item, RotorParameters]]] = {}
+    for position, item in enumerate(items):
+        _, point = item
+        single = point.get("blades", 1) == 1 or not full_mbc
+        params = None
+        if single and vectorizable(method, options):
+            try:
+                params = RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+            except RotorstabError:
+                params = None
+        if params is None:
+            out[position] = _scalar(item, method, tol, options, full_mbc)
+        else:
+            groups.setdefault(params.hinge, []).append((position, item, params))
+    for members in groups.values():
+        entries = _evaluate_group(members, method, tol)
+        for (position, item, _), entry in zip(members, entries, strict=True):
+            out[position] = entry or _scalar(item, method, tol, options, full_mbc)
+    return [out[i] for i in range(len(items))]
+
+
+def _evaluate_group(
+    members: list[tuple[int, Item, RotorParameters]], method: str, tol: float
+) -> list[dict[str, Any] | None]:
+    """Batch-evaluate points of one hinge sequence; None marks a scalar fallback."""
+    stack = ParameterStack.from_parameters([params for _, _, params in members])
+    trim = trim_batch(stack)
+    series = blade_series_batch(stack, trim)
+    result = direct_fourier_batch(
+        (series.damping_cos, series.damping_sin),
+        (series.stiffness_cos, series.stiffness_sin),
+        2.0 * math.pi,
+        tol,
+        subintervals=SUBINTERVALS,
+    )
+    healthy = (
+        trim.converged
+        & series.valid
+        & result.ok
+        & np.isfinite(result.max_real_exponent)
+        & (result.liouville <= LIOUVILLE_LIMIT)
+        & (trim.residual <= TRIM_RESIDUAL_LIMIT)
+    )
+    entries: list[dict[str, Any] | None] = []
+    for j, (_, (index, point), _) in enumerate(members):
+        if not healthy[j]:
+            entries.append(None)
+            continue
+        row = dict.fromkeys(POINT_COLUMNS)
+        row["index"] = index
+        for key in PARAMETER_COLUMNS:
+            row[key] = point.get(key)
+        x = trim.unknowns[j]
+        _fill_trim(
+            row,
+            TrimState(*map(float, x), inflow=float(trim.inflow[j]),
+                      residual=float(trim.residual[j]), iterations=int(trim.iterations[j])),
+        )  # fmt: skip
+        nu = float(result.max_real_exponent[j])
+        stable = nu < 0.0
+        terms = int(result.terms[j])
+        row.update(
+            max_real_exponent=nu,
+            critical_frequency=_finite(result.critical_frequency[j]),
+            stable=stable,
+            status="ok" if stable else "unstable",
+            method=method,
+            work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
+            error_estimate=_finite(result.error_estimate[j]),
+            liouville=_finite(result.liouville[j]),
+        )
+        exponents = [
+            [_finite(s.real), _finite(s.imag), _finite(abs(m))]
+            for s, m in zip(result.exponents[j], result.multipliers[j], strict=True)
+        ]
+        entries.append(_entry(index, row, exponents))
+    return entries
+
+
+def max_real_exponents_items(
+    items: list[Item], method: str, tol: float, options: dict[str, Any], full_mbc: bool
+) -> list[tuple[int, float | None]]:
+    """(index, largest real exponent) of each item; None where the point failed.
+
+    The function whose zero the boundary refinement seeks; a ``suspect`` point counts
+    as failed there, since its value is not to be trusted.
+    """
+    entries = evaluate_items(items, method, tol, options, full_mbc)
+    return [
+        (
+            e["index"],
+            e["row"]["max_real_exponent"] if e["row"]["status"] in ("ok", "unstable") else None,
+        )
+        for e in entries
+    ]
