@@ -30,11 +30,15 @@ class Transition:
     error_estimate : float
         The method's own estimate of the absolute error in the real parts of the
         exponents (for integrators, the nominal value of the tolerance rule).
+    eigenvalues : ndarray of complex, shape (N,), optional
+        Eigenvalues of ``phi`` when the method already computed them (for its error
+        estimate); :func:`analyse` then does not decompose Φ again.
     """
 
     phi: NDArray[np.float64]
     work: dict[str, int]
     error_estimate: float
+    eigenvalues: NDArray[np.complex128] | None = None
 
 
 class FloquetMethod(ABC):
@@ -154,7 +158,9 @@ def analyse(
     T = system.period
     m = system.repeats
     t_sub = T / m
-    sub_multipliers = np.linalg.eigvals(phi_sub)
+    sub_multipliers = (
+        np.linalg.eigvals(phi_sub) if transition.eigenvalues is None else transition.eigenvalues
+    )
     ftm = np.linalg.matrix_power(phi_sub, m) if m > 1 else phi_sub
     # Eigenvalues of the sub-period map raised to m are more accurate than those of
     # its m-th power; the real parts of the exponents come from them directly.

@@ -374,23 +374,32 @@ def exponent_error(phi: Array, dphi: float, t_end: float) -> float:
         max over the resolved multipliers (|λ_i| ≥ √eps · max |λ|) of
         min(κ_i δ, 2√(‖Φ‖ δ)) / (|λ_i| t_end), κ_i the eigenvalue condition number.
     """
+    return exponent_error_and_eigenvalues(phi, dphi, t_end)[0]
+
+
+def exponent_error_and_eigenvalues(
+    phi: Array, dphi: float, t_end: float
+) -> tuple[float, NDArray[np.complex128]]:
+    """:func:`exponent_error` and the eigenvalues of Φ, from one eigen-decomposition."""
+    lam, V = np.linalg.eig(phi)
     if dphi == 0.0:
-        return 0.0
+        return 0.0, lam
     if not math.isfinite(dphi):
-        return math.inf
-    lam, vl, vr = scipy.linalg.eig(phi, left=True, right=True)
-    # scipy normalises both eigenvectors to unit length, so κ = 1 / |w^H v|.
-    dots = np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
-    with np.errstate(divide="ignore"):
-        kappa = np.where(dots > 0, 1.0 / dots, np.inf)
+        return math.inf, lam
+    try:
+        Vinv = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return math.inf, lam  # defective: no first-order eigenvalue bound
+    # κ_i = ‖v_i‖‖w_i‖ with the left vectors w_i the rows of V⁻¹ (so that w_iᴴv_i = 1).
+    kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(Vinv, axis=1)
     mod = np.abs(lam)
     top = mod.max()
     if not top > 0:
-        return math.inf
+        return math.inf, lam
     sel = mod >= _RESOLVED * top
-    norm = np.linalg.norm(phi, 2)
+    norm = np.linalg.norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     dl = np.minimum(kappa[sel] * dphi, 2.0 * np.sqrt(norm * dphi))
-    return float(np.max(dl / (mod[sel] * t_end)))
+    return float(np.max(dl / (mod[sel] * t_end))), lam
 
 
 # ------------------------------------------------------------ discretisations
@@ -610,10 +619,12 @@ def _control(
         phi = _chain(phis)
         if not np.all(np.isfinite(phi)):
             raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
+        err, lam = _tail_error(phi, coef, t_end)
         return Transition(
             phi=phi,
             work={"terms": int(terms), "subintervals": int(m)},
-            error_estimate=_tail_error(phi, coef, t_end),
+            error_estimate=err,
+            eigenvalues=lam,
         )
     # Error in Φ that maps to `target` for a well-conditioned multiplier of modulus 1.
     phi_target = target * t_end
@@ -707,18 +718,20 @@ def _accept_by_tail(
         return None
     if _decay_slope(_coefficient_tail(coef)[2]) > _TAIL_SLOPE:
         return None
-    err = _tail_error(phi, coef, t_end)
+    err, lam = _tail_error(phi, coef, t_end)
     if err > target:
         return None
-    return Transition(phi=phi, work={"terms": int(q), "subintervals": int(m)}, error_estimate=err)
+    return Transition(
+        phi=phi, work={"terms": int(q), "subintervals": int(m)}, error_estimate=err, eigenvalues=lam
+    )
 
 
-def _tail_error(phi: Array, coef: Array, t_end: float) -> float:
-    """Exponent error estimated from the last two coefficients (times the safety)."""
+def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
+    """Exponent error estimated from the last two coefficients, and Φ's eigenvalues."""
     tail, floor, _ = _coefficient_tail(coef)
     norm = float(np.linalg.norm(phi))  # Frobenius: a cheap upper bound of the 2-norm
     dphi = _TAIL_SAFETY * float(np.sum(np.maximum(tail, floor))) * max(1.0, norm)
-    return exponent_error(phi, dphi, t_end)
+    return exponent_error_and_eigenvalues(phi, dphi, t_end)
 
 
 def _decay_slope(envelope: Array) -> float:
