@@ -38,12 +38,13 @@ fmt: $(STAMP)  ## format the code and apply safe fixes
 bench: $(STAMP)  ## Floquet method benchmarks (seed 000 Table 1-2 style), writes benchmarks/results.md
 	$(BIN)/python benchmarks/bench_floquet.py
 
-examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/
-	for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6; do \
+examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
+	@mkdir -p examples
+	@for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6; do \
 	  $(BIN)/rotorstab sweep configs/$$c.yaml --out results/$$c --quiet || exit 1; \
-	  cp results/$$c/*.png examples/ 2>/dev/null; \
-	  for f in results/$$c/boundary.png results/$$c/exponents.png; do \
-	    test -f $$f && cp $$f examples/$$c.png; done; \
+	  for f in boundary exponents; do \
+	    if [ -f results/$$c/$$f.png ]; then cp results/$$c/$$f.png examples/$$c.png; fi; \
+	  done; \
 	done
 
 clean:  ## remove the virtual environment and results

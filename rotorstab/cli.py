@@ -5,7 +5,11 @@ library's exceptions into exit codes at this edge:
 
 - a :class:`~rotorstab.errors.RotorstabError` (bad case file, bad option, a sweep that
   cannot start) prints ``rotorstab: error: <message>`` on one line to stderr, exit 2;
-- a file-system failure (:class:`OSError`) prints the same one-line form, exit 1;
+- a file-system failure (:class:`OSError`: output folder not writable, disk full, ...)
+  prints the same one-line form naming the file and what to do, exit 1; a sweep
+  stopped by it keeps its journal, so the same command resumes once the cause is fixed;
+- a sweep of more than 10⁶ points without ``--yes`` when stdin is not a terminal (or
+  not confirmed at the prompt when it is) is refused before any work, exit 2;
 - Ctrl-C prints how many points are saved in the journal and how to resume, exit 130;
 - usage errors (unknown option, missing argument) are click's, exit 2.
 """
@@ -64,10 +68,32 @@ def _errors_at_the_edge(command: F) -> F:
         except RotorstabError as error:
             _fail(str(error) or type(error).__name__)
         except OSError as error:
-            where = f": {error.filename}" if error.filename else ""
-            _fail(f"{error.strerror or error}{where}", EXIT_OS_ERROR)
+            _fail(_os_message(error), EXIT_OS_ERROR)
 
     return wrapper  # type: ignore[return-value]
+
+
+#: What to do about a file-system error, by errno name (the default: check the path).
+_OS_HINTS = {
+    "ENOSPC": "free disk space or choose another --out",
+    "EDQUOT": "free disk space (quota exceeded) or choose another --out",
+    "EACCES": "choose a writable --out or fix the folder's permissions",
+    "EPERM": "choose a writable --out or fix the folder's permissions",
+    "EROFS": "the file system is read-only; choose another --out",
+    "ENOTDIR": "choose another --out (a folder, or a path where one can be created)",
+    "EEXIST": "choose another --out (a folder, or a path where one can be created)",
+    "ENAMETOOLONG": "choose a shorter --out",
+    "EIO": "check the disk, then rerun",
+}
+
+
+def _os_message(error: OSError, resume: str = "") -> str:
+    """``<strerror>: <file>; <what to do>[; <resume>]`` for an OSError."""
+    import errno
+
+    where = f": {error.filename}" if error.filename else ""
+    hint = _OS_HINTS.get(errno.errorcode.get(error.errno or 0, ""), "check the path and retry")
+    return "; ".join(p for p in (f"{error.strerror or error}{where}", hint, resume) if p)
 
 
 def _version_callback(value: bool) -> None:
@@ -113,6 +139,7 @@ def _command_line(
     tol: float | None,
     full_mbc: bool | None,
     quiet: bool,
+    yes: bool = False,
 ) -> list[str]:
     """The command that reproduces this run, for run.json (pytest's argv is not it)."""
     argv = ["rotorstab", "sweep", str(case_file), "--workers", str(workers)]
@@ -126,6 +153,8 @@ def _command_line(
         argv.append("--full-mbc" if full_mbc else "--single-blade")
     if quiet:
         argv.append("--quiet")
+    if yes:
+        argv.append("--yes")
     return argv
 
 
@@ -141,6 +170,41 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
         f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"
         f" in {seconds:.1f} s; wrote {result.out_dir}/: {names}"
     )
+
+
+def _interactive() -> bool:
+    """Whether a person can answer a prompt (stdin is a terminal)."""
+    isatty = getattr(sys.stdin, "isatty", None)
+    return bool(callable(isatty) and isatty())
+
+
+def _confirm_size(case: Any, workers: int, *, yes: bool, quiet: bool) -> None:
+    """Before a sweep of more than 10^6 points: its size and time, and a confirmation.
+
+    Only the point count is used (no grid is built); the time comes from computing a
+    few of the points. Without ``--yes``: a prompt on a terminal, else a refusal.
+    """
+    from rotorstab.sweep.estimate import LARGE_GRID, estimate_seconds, format_duration
+
+    points = case.num_points()
+    if points <= LARGE_GRID or (yes and quiet):
+        return
+    seconds = estimate_seconds(case, workers)
+    size = (
+        f"the sweep has {points:,} points (more than {LARGE_GRID:,}), estimated"
+        f" {format_duration(seconds)} with {workers} worker{'s' if workers > 1 else ''}"
+    )
+    if yes:
+        typer.echo(f"rotorstab: note: {size}", err=True)
+    elif not _interactive():
+        raise ConfigError(f"{size}; rerun with --yes to start it, or sweep fewer points")
+    else:
+        try:
+            started = typer.confirm(f"rotorstab: {size}. Start it?", default=False, err=True)
+        except typer.Abort:  # end of input or Ctrl-C at the prompt
+            started = False
+        if not started:
+            raise ConfigError("not started (not confirmed); --yes starts it without asking")
 
 
 @app.command()
@@ -181,6 +245,10 @@ def sweep(
         ),
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+    yes: Annotated[
+        bool,
+        typer.Option("--yes", "-y", help="Start a sweep of more than 10^6 points without asking."),
+    ] = False,
 ) -> None:
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
@@ -192,14 +260,16 @@ def sweep(
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
     from rotorstab.sweep.case import default_output_dir, load_case
-    from rotorstab.sweep.journal import JOURNAL_NAME
+    from rotorstab.sweep.journal import JOURNAL_NAME, prepare_output_dir
 
     _check_options(workers, method, tol)
     case = load_case(case_file).with_overrides(method=method, tol=tol, full_mbc=full_mbc)
     out_dir = Path(out) if out is not None else Path(default_output_dir(case))
+    _confirm_size(case, workers, yes=yes, quiet=quiet)
+    prepare_output_dir(out_dir)  # an unusable folder fails here, before any work
     command = _command_line(
         case_file, out=out, workers=workers, method=method, tol=tol, full_mbc=full_mbc,
-        quiet=quiet,
+        quiet=quiet, yes=yes,
     )  # fmt: skip
     started = _dt.datetime.now(_dt.UTC)
     seen = {"done": 0}
@@ -223,6 +293,11 @@ def sweep(
             err=True,
         )
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    except OSError as error:  # e.g. the disk filled up: what was journaled stays
+        journal = out_dir / JOURNAL_NAME
+        saved = f"{seen['done']} points are" if seen["done"] else "finished points are"
+        resume = f"{saved} saved in {journal}; rerun the same command to resume"
+        _fail(_os_message(error, resume), EXIT_OS_ERROR)
 
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
     typer.echo(_summary(result, files, seconds))
@@ -232,8 +307,154 @@ def sweep(
 
 
 # ----------------------------------------------------------------------------- compare
-# `rotorstab compare` (method comparison, rotorstab.sweep.compare) is added here by the
-# lead. Decorate it with @app.command() and @_errors_at_the_edge like `sweep`.
+# `rotorstab compare`: the method comparison of seed 000 (rotorstab.sweep.compare).
+
+#: Default output folder of `rotorstab compare` (relative to the working directory).
+COMPARE_OUT = Path("results/compare")
+
+
+def _split(text: str, option: str) -> list[str]:
+    items = [part.strip() for part in text.split(",")]
+    if not items or any(not part for part in items):
+        raise ConfigError(f"{option}: {text!r} is not a comma-separated list")
+    return list(dict.fromkeys(items))  # drop repeats, keep the order
+
+
+def _int_list(text: str, option: str) -> tuple[int, ...]:
+    out = []
+    for part in _split(text, option):
+        try:
+            out.append(int(part))
+        except ValueError:
+            raise ConfigError(f"{option}: {part!r} is not an integer") from None
+    return tuple(out)
+
+
+def _float_list(text: str, option: str) -> tuple[float, ...]:
+    out = []
+    for part in _split(text, option):
+        try:
+            value = float(part)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise ConfigError(f"{option}: {part!r} is not a finite number")
+        out.append(value)
+    return tuple(out)
+
+
+@app.command()
+@_errors_at_the_edge
+def compare(
+    case_file: Annotated[
+        Path | None,
+        typer.Argument(
+            metavar="[CASE.yaml]",
+            help="Case file giving the rotor (default: seed 000's rotor). Its fixed"
+            " parameters are used; only blades and mu may be lists; solver/output ignored.",
+            show_default=False,
+        ),
+    ] = None,
+    methods: Annotated[
+        str | None,
+        typer.Option(
+            help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,lsoda,bdf);"
+            f" any of {', '.join(METHODS)}.",
+            show_default=False,
+        ),
+    ] = None,
+    blades: Annotated[
+        str | None,
+        typer.Option(help="Blade counts (default: the case's, else 1,3,4,5).", show_default=False),
+    ] = None,
+    digits: Annotated[
+        str | None,
+        typer.Option(
+            help="Correct significant digits of the largest real exponent (default 4,7).",
+            show_default=False,
+        ),
+    ] = None,
+    mu: Annotated[
+        str | None,
+        typer.Option(help="Advance ratios (default: the case's, else 0.4).", show_default=False),
+    ] = None,
+    passes: Annotated[
+        str,
+        typer.Option(help="Integrator pass schemes: single, n, or both."),
+    ] = "single,n",
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help=f"Output folder (default {COMPARE_OUT})."),
+    ] = None,
+    full_period: Annotated[
+        bool,
+        typer.Option(
+            "--full-period",
+            help="Integrate over the whole revolution (as seed 000 did), not the"
+            " fundamental period 2π/b (π for even b) of the multi-blade systems.",
+        ),
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress on stderr.")] = False,
+) -> None:
+    """Time the Floquet methods at equal accuracy (seed 000 Tables 1-2, Figs. 2-4).
+
+    For each blades × mu, a tight reference of the largest real exponent; then for each
+    method × pass scheme × digits the cheapest setting that reaches those digits, timed
+    (best of several runs). Writes compare.csv, compare.png and run.json; prints the table.
+    """
+    from rotorstab.output.compare_report import format_table, write_compare
+    from rotorstab.sweep.compare import (
+        DEFAULT_BLADES,
+        DEFAULT_MUS,
+        CompareSpec,
+        describe,
+        rotor_from_case,
+        run_compare,
+    )
+
+    started = _dt.datetime.now(_dt.UTC)
+    kwargs: dict[str, Any] = {}
+    case_blades = case_mus = None
+    if case_file is not None:
+        kwargs["rotor"], case_blades, case_mus = rotor_from_case(case_file)
+    if methods is not None:
+        kwargs["methods"] = tuple(_split(methods, "--methods"))
+    kwargs["blades"] = (
+        _int_list(blades, "--blades") if blades is not None else case_blades or DEFAULT_BLADES
+    )
+    kwargs["mus"] = _float_list(mu, "--mu") if mu is not None else case_mus or DEFAULT_MUS
+    if digits is not None:
+        kwargs["digits"] = _int_list(digits, "--digits")
+    kwargs["passes"] = tuple(p.lower() for p in _split(passes, "--passes"))
+    spec = CompareSpec(**kwargs, full_period=full_period)
+    out_dir = Path(out) if out is not None else COMPARE_OUT
+    command = ["rotorstab", "compare", *([str(case_file)] if case_file is not None else [])]
+    for flag, value in (("--methods", methods), ("--blades", blades), ("--digits", digits),
+                        ("--mu", mu), ("--passes", passes), ("--out", out)):  # fmt: skip
+        if value is not None:
+            command += [flag, str(value)]
+    if full_period:
+        command.append("--full-period")
+
+    def progress(message: str) -> None:
+        if not quiet:
+            typer.echo(f"rotorstab compare: {message}", err=True)
+
+    rows, references = run_compare(spec, progress=progress)
+    files = write_compare(
+        rows, references, out_dir, spec=describe(spec), command=command, started=started
+    )
+    typer.echo(format_table(rows, references), nl=False)
+    missed = sum(not r.reached for r in rows)
+    if missed:
+        typer.echo(f"rotorstab: note: {missed} rows did not reach their digits (n/r)", err=True)
+    if not quiet:
+        names = ", ".join(f.name for f in files)
+        seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
+        typer.echo(f"rotorstab compare: {len(rows)} rows in {seconds:.1f} s; wrote "
+                   f"{out_dir}/: {names}", err=True)  # fmt: skip
+
+
 # ----------------------------------------------------------------------------- compare
 
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from rotorstab.errors import ConvergenceError, FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, Transition
@@ -64,6 +64,21 @@ class ScipyIntegrator(FloquetMethod):
             raise FloquetInputError(
                 f"passes must be 'single' or 'n', got {self.config['passes']!r}"
             )
+        # Checked here, before any work: solve_ivp would raise a TypeError for a string
+        # and silently clip a negative or tiny value (with a warning) at every point.
+        for key, high in (("rtol", 1.0), ("atol", math.inf)):
+            value = self.config[key]
+            if value is None:
+                continue
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (0.0 < value < high)
+                or (key == "rtol" and value < _MIN_RTOL)
+            ):
+                allowed = f"a number in [{_MIN_RTOL:g}, 1)" if key == "rtol" else "a number > 0"
+                raise FloquetInputError(f"{key} must be None or {allowed}, got {value!r}")
+            self.config[key] = float(value)
 
     def transition(self, system: PeriodicSystem, t_end: float, tol: float) -> Transition:
         """Integrate over [0, t_end] from the identity."""
@@ -94,6 +109,10 @@ class ScipyIntegrator(FloquetMethod):
                 return state_matrix(t)
 
             columns = [(np.eye(N)[:, j], rhs, jac) for j in range(N)]
+
+        # Imported here: scipy.integrate costs ~0.15 s, paid by every sweep worker
+        # at start-up although most sweeps never integrate.
+        from scipy.integrate import solve_ivp
 
         parts = []
         nfev = 0

@@ -1,38 +1,56 @@
-"""Files and tables of ``rotorstab compare``: compare.csv, compare.png, the stdout table."""
+"""Files and tables of ``rotorstab compare``: compare.csv, compare.png, run.json, the table.
+
+- compare.csv: one row per method × pass scheme × blades × μ × digits, columns
+  :data:`rotorstab.sweep.compare.COMPARE_COLUMNS`; a row whose digits were not reached
+  has ``setting = not reached`` and empty value, error and seconds.
+- compare.png: time per transition matrix (log scale) against the blade count, one line
+  per method, one panel per digit count (seed 000 Fig. 4); when several μ are compared,
+  also time against μ for each blade count (seed 000 Figs. 2-3).
+- run.json: what was compared, the references, versions, machine and command.
+- :func:`format_table`: the stdout table, laid out like seed 000 Tables 1-2.
+"""
 
 from __future__ import annotations
 
+import datetime as _dt
 import io
+import json
 import math
-from collections.abc import Sequence
+import os
+import platform
+import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rotorstab.output.atomic import atomic_write_bytes
+import rotorstab
+from rotorstab.output.atomic import atomic_write_bytes, atomic_write_text
 from rotorstab.output.csvfiles import write_csv
-from rotorstab.sweep.compare import COMPARE_COLUMNS, CompareRow, Reference
+from rotorstab.output.provenance import git_commit, library_versions
+from rotorstab.sweep.compare import (
+    COMPARE_COLUMNS,
+    CompareRow,
+    Reference,
+    is_chebyshev,
+    row_order,
+)
 
-__all__ = ["format_table", "write_compare"]
+__all__ = ["baseline", "compare_record", "format_table", "write_compare"]
 
 
 def _label(row: CompareRow) -> str:
-    return row.method if row.method.startswith("cheb") else f"{row.method} {row.passes}"
+    return row.method if is_chebyshev(row.method) else f"{row.method} {row.passes}"
 
 
-def _columns(rows: Sequence[CompareRow]) -> list[str]:
-    seen: list[str] = []
-    for row in rows:
-        if _label(row) not in seen:
-            seen.append(_label(row))
-    return seen
-
-
-def _baseline(columns: Sequence[str]) -> str:
-    """The column other times are divided by: cheb, else the first Chebyshev one."""
-    for name in ("cheb", "cheb-direct", "cheb-ss"):
-        if name in columns:
+def baseline(columns: Sequence[str]) -> str:
+    """The column other times are divided by: ``cheb``, else the first Chebyshev one."""
+    if "cheb" in columns:
+        return "cheb"
+    for name in columns:
+        if is_chebyshev(name):
             return name
     return columns[0]
 
@@ -40,15 +58,20 @@ def _baseline(columns: Sequence[str]) -> str:
 def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) -> str:
     """Plain-text tables laid out like seed 000 Tables 1-2, one per digit count.
 
-    Each cell is the best time in milliseconds and, in brackets, the ratio to the
-    baseline column (``cheb`` when compared). "n/r": the digits were not reached.
+    One line per rotor (blades, μ), one column per method and pass scheme; each cell
+    is the best time in milliseconds and, in brackets, the ratio to the baseline
+    column (:func:`baseline`). "n/r": the digits were not reached.
     """
-    columns = _columns(rows)
-    base = _baseline(columns)
+    columns = row_order(rows)
+    base = baseline(columns)
+    several_mu = len({ref.mu for ref in references}) > 1
     out = []
     for digits in sorted({r.digits for r in rows}):
-        out.append(f"{digits} correct digits in the largest real exponent: time in ms (× {base})")
-        head = ["blades", "mu", "FTM", "reference ν", *columns]
+        out.append(
+            f"{digits} correct digits in the largest real exponent: best time in ms"
+            f" (ratio to {base})"
+        )
+        head = ["blades", *(["mu"] if several_mu else []), "FTM", "reference nu", *columns]
         body = []
         for ref in references:
             cells = {
@@ -57,14 +80,15 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
                 if r.blades == ref.blades and r.mu == ref.mu and r.digits == digits
             }
             base_row = cells.get(base)
-            line = [str(ref.blades), f"{ref.mu:g}", f"{ref.states}", f"{ref.max_real_exponent:.9f}"]
+            line = [str(ref.blades), *([f"{ref.mu:g}"] if several_mu else [])]
+            line += [f"{ref.states}", f"{ref.max_real_exponent:.9f}"]
             for col in columns:
                 r = cells.get(col)
-                if r is None or not math.isfinite(r.seconds):
+                if r is None or not r.reached:
                     line.append("n/r")
                     continue
                 ratio = ""
-                if base_row is not None and math.isfinite(base_row.seconds) and base_row.seconds:
+                if base_row is not None and base_row.reached and base_row.seconds > 0:
                     ratio = f" ({r.seconds / base_row.seconds:.1f})"
                 line.append(f"{r.seconds * 1e3:.3f}{ratio}")
             body.append(line)
@@ -77,68 +101,137 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
     return "\n".join(out).rstrip() + "\n"
 
 
+_STYLE = {"cheb": "-", "single": "--", "n": ":"}
+
+
+def _draw(ax: Any, rows: Sequence[CompareRow], columns: Sequence[str], x: str) -> None:
+    for k, col in enumerate(columns):
+        pts = sorted((getattr(r, x), r.seconds) for r in rows if _label(r) == col and r.reached)
+        if not pts:
+            continue
+        style = _STYLE["cheb"] if is_chebyshev(col) else _STYLE[col.rsplit(" ", 1)[-1]]
+        ax.plot(*zip(*pts, strict=True), marker="o", linestyle=style, color=f"C{k % 10}", label=col)
+    ax.set_yscale("log")
+    ax.set_ylabel("time per FTM (s)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+
+
 def _plot(rows: Sequence[CompareRow]) -> bytes:
     digits = sorted({r.digits for r in rows})
     mus = sorted({r.mu for r in rows})
     blades = sorted({r.blades for r in rows})
+    columns = row_order(rows)
     by_mu = len(mus) > 1
+    by_blades = len(blades) > 1 or not by_mu
+    nrows = (1 if by_blades else 0) + (len(blades) if by_mu else 0)
     ncols = len(digits)
-    nrows = 2 if by_mu and len(blades) > 1 else 1
-    fig = Figure(figsize=(5.2 * ncols, 4.2 * nrows), layout="constrained")
+    fig = Figure(figsize=(5.4 * ncols, 4.2 * nrows), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False)
     for j, d in enumerate(digits):
-        if len(blades) > 1 or not by_mu:
-            ax = axes[0][j]
-            mu0 = mus[-1]
-            for col in _columns(rows):
-                pts = sorted(
-                    (r.blades, r.seconds)
-                    for r in rows
-                    if _label(r) == col
-                    and r.digits == d
-                    and r.mu == mu0
-                    and math.isfinite(r.seconds)
-                )
-                if pts:
-                    ax.plot(*zip(*pts, strict=True), marker="o", label=col)
-            ax.set_yscale("log")
+        i = 0
+        if by_blades:
+            # Fig. 4 of seed 000 is at μ = 0.4: use it when compared, else the largest μ.
+            mu0 = 0.4 if 0.4 in mus else mus[-1]
+            ax = axes[i][j]
+            _draw(ax, [r for r in rows if r.digits == d and r.mu == mu0], columns, "blades")
             ax.set_xlabel("number of blades b (FTM dimension 4b)")
-            ax.set_ylabel("time per FTM (s)")
-            ax.set_title(f"{d} digits, μ = {mu0:g} (cf. seed 000 Fig. 4)")
             ax.set_xticks(blades)
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize="small")
+            ax.set_title(f"{d} digits, μ = {mu0:g} (cf. seed 000 Fig. 4)")
+            i += 1
         if by_mu:
-            ax = axes[nrows - 1][j]
-            b0 = blades[0]
-            for col in _columns(rows):
-                pts = sorted(
-                    (r.mu, r.seconds)
-                    for r in rows
-                    if _label(r) == col
-                    and r.digits == d
-                    and r.blades == b0
-                    and math.isfinite(r.seconds)
-                )
-                if pts:
-                    ax.plot(*zip(*pts, strict=True), marker="o", label=col)
-            ax.set_yscale("log")
-            ax.set_xlabel("advance ratio μ")
-            ax.set_ylabel("time per FTM (s)")
-            ax.set_title(f"{d} digits, b = {b0} (cf. seed 000 Figs. 2-3)")
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize="small")
+            for b in blades:
+                ax = axes[i][j]
+                _draw(ax, [r for r in rows if r.digits == d and r.blades == b], columns, "mu")
+                ax.set_xlabel("advance ratio μ")
+                ax.set_title(f"{d} digits, b = {b} (cf. seed 000 Figs. 2-3)")
+                i += 1
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120)
     return buffer.getvalue()
 
 
+def _plain(value: Any) -> Any:
+    """JSON-able copy: tuples to lists, NaN/inf to None, numpy scalars to Python."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def compare_record(
+    rows: Sequence[CompareRow],
+    references: Sequence[Reference],
+    *,
+    spec: Mapping[str, Any] | None = None,
+    command: Sequence[str] = (),
+    started: _dt.datetime | None = None,
+    files: Sequence[str | os.PathLike[str]] = (),
+) -> dict[str, Any]:
+    """The run.json record of a comparison (JSON-able)."""
+    finished = _dt.datetime.now(_dt.UTC)
+    started = started or finished
+    record = {
+        "kind": "compare",
+        "rotorstab_version": rotorstab.__version__,
+        "git_commit": git_commit(),
+        "command": list(command),
+        "spec": dict(spec or {}),
+        "references": [
+            {
+                "blades": ref.blades,
+                "mu": ref.mu,
+                "states": ref.states,
+                "max_real_exponent": ref.max_real_exponent,
+                "cheb_direct_vs_dop853": ref.check,
+            }
+            for ref in references
+        ],
+        "rows": len(rows),
+        "not_reached": sum(not r.reached for r in rows),
+        "started": started.astimezone().isoformat(timespec="seconds"),
+        "finished": finished.astimezone().isoformat(timespec="seconds"),
+        "seconds": (finished - started).total_seconds(),
+        "files": [Path(f).name for f in files],
+        "versions": library_versions(),
+        "platform": {
+            "system": platform.platform(),
+            "machine": platform.machine(),
+            "processor": platform.processor(),
+            "python_implementation": platform.python_implementation(),
+            "executable": sys.executable,
+            "cpu_count": os.cpu_count(),
+        },
+    }
+    return _plain(record)
+
+
 def write_compare(
-    rows: Sequence[CompareRow], references: Sequence[Reference], out_dir: Path
+    rows: Sequence[CompareRow],
+    references: Sequence[Reference],
+    out_dir: Path,
+    *,
+    spec: Mapping[str, Any] | None = None,
+    command: Sequence[str] = (),
+    started: _dt.datetime | None = None,
 ) -> list[Path]:
-    """Write compare.csv and compare.png into ``out_dir`` (created if needed)."""
+    """Write compare.csv, compare.png and run.json (last) into ``out_dir``."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = write_csv(out_dir / "compare.csv", [r.as_dict() for r in rows], COMPARE_COLUMNS)
-    png_path = atomic_write_bytes(out_dir / "compare.png", _plot(rows))
-    return [csv_path, Path(png_path)]
+    png_path = Path(atomic_write_bytes(out_dir / "compare.png", _plot(rows)))
+    run_path = out_dir / "run.json"
+    record = compare_record(
+        rows, references, spec=spec, command=command, started=started,
+        files=[csv_path, png_path, run_path],
+    )  # fmt: skip
+    text = json.dumps(record, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    return [csv_path, png_path, Path(atomic_write_text(run_path, text))]

@@ -44,6 +44,9 @@ from rotorstab.errors import ConfigError, FloquetInputError
 __all__ = [
     "DEFAULT_METHOD",
     "DEFAULT_TOL",
+    "MAX_CASE_BYTES",
+    "MAX_NAME_LENGTH",
+    "MAX_POINTS",
     "MAX_RANGE_NUM",
     "Case",
     "CaseError",
@@ -59,6 +62,14 @@ DEFAULT_METHOD = "cheb"
 DEFAULT_TOL = 1e-9
 #: Largest ``num`` of one range: a guard against typos such as ``num: 1e9``.
 MAX_RANGE_NUM = 100_000
+#: Largest grid a case may describe (10⁹ points is months of computing on one machine).
+MAX_POINTS = 10**9
+#: Largest case file read: a guard against ``rotorstab sweep /dev/zero`` or a data file.
+MAX_CASE_BYTES = 16 * 2**20
+#: Longest case name used as a folder name (file systems allow 255 bytes per name).
+MAX_NAME_LENGTH = 100
+#: Most values one option may expand to through YAML aliases ("billion laughs").
+_MAX_VALUES = 10_000
 
 _TOP_KEYS = ("name", "parameters", "solver", "output")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
@@ -68,7 +79,8 @@ _YAML_TAG = "tag:yaml.org,2002:"
 _MAP_TAG = _YAML_TAG + "map"
 _SEQ_TAG = _YAML_TAG + "seq"
 #: The only tags a case file may use (explicitly or implicitly): plain data.
-_SAFE_TAGS = frozenset(_YAML_TAG + t for t in ("map", "seq", "str", "int", "float", "bool", "null"))
+_SCALAR_TAGS = frozenset(_YAML_TAG + t for t in ("str", "int", "float", "bool", "null"))
+_SAFE_TAGS = _SCALAR_TAGS | {_MAP_TAG, _SEQ_TAG}
 # YAML 1.1 reads 1e-9 (no dot) as a string; such strings are accepted as numbers.
 _NUMBER_TEXT = re.compile(r"^[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?$")
 
@@ -102,9 +114,9 @@ class CaseError(ConfigError):
         problem: str,
         allowed: str | None = None,
     ) -> None:
-        self.source = str(source)
+        self.source = _one_line(str(source))
         self.line = line
-        self.key = key
+        self.key = _one_line(key) if key else key
         self.problem = _one_line(problem)
         self.allowed = _one_line(allowed) if allowed else None
         where = self.source if line is None else f"{self.source}:{line}"
@@ -249,7 +261,17 @@ def load_case(path: str | Path) -> Case:
     source = str(path)
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as handle:
+            data = handle.read(MAX_CASE_BYTES + 1)
+        if len(data) > MAX_CASE_BYTES:
+            raise CaseError(
+                source,
+                None,
+                None,
+                f"larger than {MAX_CASE_BYTES // 2**20} MiB, not a case file",
+                "a YAML case file",
+            )
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise CaseError(
             source, None, None, "case file not found", "a path to a YAML file"
@@ -296,9 +318,12 @@ def parse_case(text: str, source: str = "<string>", *, default_name: str = "case
 def sanitize_name(name: str) -> str:
     """Make a case name safe as one folder name.
 
-    Keeps ``[A-Za-z0-9._-]``, turns every other character (path separators included)
-    into ``-``, strips leading dots (so ``..`` and hidden names cannot appear); an empty
-    result becomes ``"case"``.
+    Keeps ``[A-Za-z0-9._-]``, turns every other character (path separators, NUL and
+    every non-ASCII character included) into ``-``, strips leading dots (so ``..`` and
+    hidden names cannot appear); an empty result becomes ``"case"``. A result longer
+    than :data:`MAX_NAME_LENGTH` characters is cut, and ends in 12 hex digits of the
+    SHA-256 of the full name, so that different long names stay different. The result
+    is one path component, never ``.`` or ``..``, and at most 100 bytes.
 
     Examples
     --------
@@ -306,9 +331,14 @@ def sanitize_name(name: str) -> str:
     '-..-etc-passwd'
     >>> sanitize_name("...")
     'case'
+    >>> len(sanitize_name("x" * 1000))
+    100
     """
-    cleaned = re.sub(r"[^A-Za-z0-9._-]", "-", name).lstrip(".")
-    return cleaned or "case"
+    cleaned = re.sub(r"[^A-Za-z0-9._-]", "-", str(name)).lstrip(".") or "case"
+    if len(cleaned) > MAX_NAME_LENGTH:
+        tag = hashlib.sha256(str(name).encode("utf-8", "surrogatepass")).hexdigest()[:12]
+        cleaned = f"{cleaned[: MAX_NAME_LENGTH - len(tag) - 1]}-{tag}"
+    return cleaned
 
 
 def default_output_dir(case: Case) -> Path:
@@ -320,7 +350,21 @@ def default_output_dir(case: Case) -> Path:
 
 # ----------------------------------------------------------------------------- the parser
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
+    """One line of printable text for a message.
+
+    Whitespace runs become one space; other unprintable characters (terminal escapes,
+    NUL, ...) become their backslash escapes.
+    """
+    words = str(text).split()  # also splits on \u2028, \x1c ... \x1f, \x85
+    return " ".join(
+        "".join(c if c.isprintable() else repr(c)[1:-1] for c in word) for word in words
+    )
+
+
+def _key_text(name: object) -> str:
+    """A key for a message: as written when it is a plain word, else its repr."""
+    text = str(name)
+    return text if re.fullmatch(r"[\w.+-]+", text) else repr(name)
 
 
 def _line(node: Node | None) -> int | None:
@@ -360,11 +404,14 @@ def _number(raw: Any) -> float | None:
     """A finite float from a YAML value, accepting number-like strings; else None."""
     if isinstance(raw, bool):
         return None
-    if isinstance(raw, int | float):
-        value = float(raw)
-    elif isinstance(raw, str) and _NUMBER_TEXT.match(raw.strip()):
-        value = float(raw.strip())
-    else:
+    try:
+        if isinstance(raw, int | float):
+            value = float(raw)
+        elif isinstance(raw, str) and _NUMBER_TEXT.match(raw.strip()):
+            value = float(raw.strip())  # refuses what the pattern lets by, e.g. "1_"
+        else:
+            return None
+    except (ValueError, OverflowError):  # OverflowError: an int beyond the float range
         return None
     return value if math.isfinite(value) else None
 
@@ -373,7 +420,10 @@ def _jsonable(value: Any) -> Any:
     """Option values: number-like strings become floats; only JSON types are kept."""
     if isinstance(value, str):
         if _NUMBER_TEXT.match(value.strip()) and any(c in value for c in "eE."):
-            return float(value.strip())
+            number = _number(value)
+            if number is None:
+                raise TypeError(f"{value!r} is not a finite number")
+            return number
         return value
     if value is None or isinstance(value, bool | int):
         return value
@@ -400,9 +450,25 @@ class _Parser:
 
     # ------------------------------------------------------------------ node helpers
     def compose(self, text: str) -> Node | None:
-        loader = yaml.SafeLoader(text)
+        loader = None
         try:
+            # The reader checks the characters already when it is created.
+            loader = yaml.SafeLoader(text)
             return loader.get_single_node()
+        except yaml.reader.ReaderError as exc:
+            line = text.count("\n", 0, max(exc.position, 0)) + 1
+            char = f"#x{exc.character:04x}" if isinstance(exc.character, int) else "a byte"
+            raise CaseError(
+                self.source,
+                line,
+                "YAML",
+                f"character {char} is not allowed in YAML ({exc.reason})",
+                "printable text (tabs and line breaks included)",
+            ) from None
+        except RecursionError:
+            raise CaseError(
+                self.source, None, "YAML", "nested too deeply", "a few levels of nesting"
+            ) from None
         except yaml.MarkedYAMLError as exc:
             mark = exc.problem_mark or exc.context_mark
             line = mark.line + 1 if mark is not None else None
@@ -419,17 +485,36 @@ class _Parser:
                 self.source, None, "YAML", f"syntax error: {exc}", "valid YAML"
             ) from None
         finally:
-            loader.dispose()
+            if loader is not None:
+                loader.dispose()
 
     def check_tag(self, node: Node, key: str) -> None:
-        """Refuse any tag but plain data (e.g. ``!!python/object``, ``!!binary``)."""
+        """Refuse any tag but plain data (e.g. ``!!python/object``, ``!!binary``).
+
+        The tag must also fit the node: ``!!map`` a mapping, ``!!seq`` a list, the
+        others a single value (``!!map [1]`` is refused, not read as a list).
+        """
+        tag = node.tag.replace(_YAML_TAG, "!!")
         if node.tag not in _SAFE_TAGS:
-            tag = node.tag.replace(_YAML_TAG, "!!")
             self.fail(
                 node,
                 key,
                 f"YAML tag {tag!r} is not allowed",
                 "plain YAML values (numbers, strings, booleans, lists, mappings)",
+            )
+        if isinstance(node, MappingNode):
+            fits = node.tag == _MAP_TAG
+        elif isinstance(node, SequenceNode):
+            fits = node.tag == _SEQ_TAG
+        else:
+            fits = node.tag in _SCALAR_TAGS
+        if not fits:
+            kind = {MappingNode: "a mapping", SequenceNode: "a list"}.get(type(node), "a value")
+            self.fail(
+                node,
+                key,
+                f"YAML tag {tag!r} does not fit {kind}",
+                "!!map on mappings, !!seq on lists, !!str/!!int/!!float/!!bool/!!null on values",
             )
 
     def scalar(self, node: Node, key: str) -> Any:
@@ -449,15 +534,38 @@ class _Parser:
         for sub in _walk(node):
             self.check_tag(sub, key)
         try:
-            return self.constructor.construct_object(node, deep=True)
-        except yaml.constructor.ConstructorError as exc:
-            # Unknown tags (e.g. !!python/object) end up here: the safe constructor
-            # knows only plain YAML types.
+            size = _expanded_size(node)
+        except _TooDeepError:
+            self.fail(
+                node, key, "nested too deeply", f"at most {_MAX_DEPTH} levels of lists/mappings"
+            )
+        if size is None:
+            self.fail(node, key, "a YAML alias refers to its own value", "plain, finite values")
+        if size > _MAX_VALUES:
             self.fail(
                 node,
                 key,
-                f"YAML tag {node.tag!r} is not allowed ({exc.problem})",
+                f"expands to more than {_MAX_VALUES} values (YAML aliases)",
+                f"at most {_MAX_VALUES} values",
+            )
+        try:
+            return self.constructor.construct_object(node, deep=True)
+        except yaml.constructor.ConstructorError as exc:
+            self.fail(
+                node,
+                key,
+                f"YAML value cannot be read ({exc.problem})",
                 "plain YAML values (numbers, strings, lists, mappings)",
+            )
+        except (ValueError, TypeError, KeyError, OverflowError, RecursionError):
+            # An explicit tag on text it cannot convert, e.g. ``!!int x``, ``!!bool 2``.
+            tag = node.tag.replace(_YAML_TAG, "!!")
+            value = node.value if isinstance(node, ScalarNode) else "..."
+            self.fail(
+                node,
+                key,
+                f"{value!r} is not a valid {tag} value",
+                "a value that fits its tag, or no tag",
             )
 
     def mapping(self, node: Node, key: str, allowed_keys: tuple[str, ...] | None) -> dict:
@@ -474,7 +582,7 @@ class _Parser:
         out: dict[str, tuple[Node, Node]] = {}
         for knode, vnode in node.value:
             name = self.construct(knode, key or "(top level)")
-            full = f"{key}.{name}" if key else str(name)
+            full = f"{key}.{_key_text(name)}" if key else _key_text(name)
             if not isinstance(name, str):
                 self.fail(
                     knode,
@@ -507,6 +615,14 @@ class _Parser:
             name = str(vnode.value)
 
         parameters = self.parameters(top.get("parameters"))
+        points = math.prod(len(v) for v in parameters.values())
+        if points > MAX_POINTS:
+            self.fail(
+                top["parameters"][1],
+                "parameters",
+                f"the grid has {points:.3g} points",
+                f"at most {MAX_POINTS:.0e} points; split the sweep into several cases",
+            )
         method, tol, options, full_mbc = self.solver(top.get("solver"))
 
         output_dir = None
@@ -519,6 +635,7 @@ class _Parser:
                     not isinstance(value, str | int | float)
                     or isinstance(value, bool)
                     or not str(vnode.value).strip()
+                    or "\x00" in str(vnode.value)
                 ):
                     self.fail(
                         vnode, "output.dir", f"{value!r} is not a folder path", "a folder path"
@@ -644,7 +761,7 @@ class _Parser:
         nnode = fields["num"][1]
         raw = self.scalar(nnode, f"{where}.num")
         num = raw
-        if isinstance(raw, str) and raw.strip().lstrip("+").isdigit():
+        if isinstance(raw, str) and re.fullmatch(r"\+?[0-9]+", raw.strip()):
             num = int(raw.strip())
         if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_RANGE_NUM:
             self.fail(
@@ -686,6 +803,8 @@ class _Parser:
             number = _number(raw)
             if number is None or number != round(number):
                 self.fail(node, where, f"{raw!r} is not an integer", spec.allowed)
+            if abs(number) > 2**53:  # beyond exact integers; keeps the message short
+                self.fail(node, where, f"{raw!r} is out of range", spec.allowed)
             value = round(number)
         else:
             if not isinstance(raw, str):
@@ -718,6 +837,51 @@ def _walk(node: Node):
         elif isinstance(n, MappingNode):
             for k, v in n.value:
                 stack.extend((k, v))
+
+
+class _TooDeepError(Exception):
+    """Raised by :func:`_expanded_size` for nesting beyond :data:`_MAX_DEPTH`."""
+
+
+#: Deepest nesting accepted inside one value (options, keys).
+_MAX_DEPTH = 50
+
+
+def _expanded_size(node: Node) -> int | None:
+    """Number of nodes ``node`` stands for with every alias expanded; None for a cycle.
+
+    Capped just above :data:`_MAX_VALUES`, so that an alias bomb costs little to refuse.
+    Raises :class:`_TooDeepError` beyond :data:`_MAX_DEPTH` levels.
+    """
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    cap = _MAX_VALUES + 1
+
+    def size(n: Node, depth: int) -> int | None:
+        if id(n) in sizes:
+            return sizes[id(n)]
+        if id(n) in active:
+            return None
+        if depth > _MAX_DEPTH:
+            raise _TooDeepError
+        active.add(id(n))
+        if isinstance(n, SequenceNode):
+            children = list(n.value)
+        elif isinstance(n, MappingNode):
+            children = [c for pair in n.value for c in pair]
+        else:
+            children = []
+        total = 1
+        for child in children:
+            s = size(child, depth + 1)
+            if s is None:
+                return None
+            total = min(total + s, cap)
+        active.discard(id(n))
+        sizes[id(n)] = total
+        return total
+
+    return size(node, 0)
 
 
 def _methods() -> list[str]:

@@ -9,11 +9,12 @@ this order.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from typing import Any
 
 from rotorstab.sweep.case import Case
 
-__all__ = ["grid_points", "grid_shape"]
+__all__ = ["grid_point", "grid_points", "grid_shape", "iter_grid_points"]
 
 
 def grid_points(case: Case) -> list[dict[str, Any]]:
@@ -39,6 +40,31 @@ def grid_points(case: Case) -> list[dict[str, Any]]:
         dict(zip(keys, combo, strict=True))
         for combo in itertools.product(*case.parameters.values())
     ]
+
+
+def iter_grid_points(case: Case) -> Iterator[dict[str, Any]]:
+    """The points of :func:`grid_points`, one at a time (no list of every point)."""
+    keys = list(case.parameters)
+    for combo in itertools.product(*case.parameters.values()):
+        yield dict(zip(keys, combo, strict=True))
+
+
+def grid_point(case: Case, index: int) -> dict[str, Any]:
+    """Point ``index`` of the grid (``grid_points(case)[index]``) without building the grid.
+
+    Raises
+    ------
+    IndexError
+        ``index`` is not in ``range(case.num_points())``.
+    """
+    total = case.num_points()
+    if not 0 <= index < total:
+        raise IndexError(f"grid point {index} is not in range({total})")
+    chosen: dict[str, Any] = {}
+    for key, values in reversed(case.parameters.items()):  # the last key varies fastest
+        index, position = divmod(index, len(values))
+        chosen[key] = values[position]
+    return {key: chosen[key] for key in case.parameters}
 
 
 def grid_shape(case: Case) -> tuple[int, ...]:

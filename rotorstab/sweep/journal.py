@@ -13,6 +13,12 @@ killed mid-write leaves at most one torn last line: it is detected (no final new
 or not JSON) and cut off, so rerunning computes exactly the points that are missing.
 A journal with another digest belongs to another case and is refused, never mixed.
 
+A failed write (disk full, I/O error) is undone: the journal is cut back to its last
+complete line, the journal refuses further appends, and the :class:`OSError` (naming
+the journal) goes to the caller. Everything appended before stays, so rerunning after
+freeing space resumes. :func:`prepare_output_dir` finds an unusable folder (a path
+through a file, no permission, a full disk) before any work starts.
+
 The lock file holds the owner's pid. A second run on the same folder while the owner
 lives is refused; the lock of a process that no longer exists is taken over.
 """
@@ -20,6 +26,7 @@ lives is refused; the lock of a process that no longer exists is taken over.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import time
@@ -38,6 +45,7 @@ __all__ = [
     "LockError",
     "RunLock",
     "SweepError",
+    "prepare_output_dir",
 ]
 
 JOURNAL_NAME = "journal.jsonl"
@@ -46,6 +54,13 @@ JOURNAL_FORMAT = "rotorstab-journal"
 JOURNAL_VERSION = 1
 #: A lock file without a readable pid younger than this is taken to be being written.
 _LOCK_GRACE_S = 10.0
+#: Size of the probe file :func:`prepare_output_dir` writes (about 8 journal lines).
+_PROBE_BYTES = 4096
+
+# Indirections, so that tests can simulate a full disk for the journal alone.
+_os_open = os.open
+_os_write = os.write
+_os_fsync = os.fsync
 
 
 class SweepError(RotorstabError):
@@ -58,6 +73,68 @@ class LockError(SweepError):
 
 class JournalError(SweepError):
     """The journal belongs to another case or is damaged beyond a torn last line."""
+
+
+# ----------------------------------------------------------------------------- folder
+def prepare_output_dir(out_dir: str | os.PathLike[str]) -> Path:
+    """Create the output folder if needed and check that files can be written in it.
+
+    A probe file (a few KiB, written, fsynced and deleted) finds, before any work
+    starts, the problems that would otherwise stop a sweep at its first result: a
+    path through a regular file, a folder without write permission, a read-only or
+    full file system.
+
+    Parameters
+    ----------
+    out_dir : str or PathLike
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+
+    Raises
+    ------
+    OSError
+        With ``filename`` set to the path concerned; ``NotADirectoryError`` when
+        ``out_dir`` (or a parent) is a file.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "output path is a file, not a folder", str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    probe = out / f".probe-{os.getpid()}.tmp"
+    try:
+        fd = _os_open(probe, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        try:
+            _write_all(fd, b"\n" * _PROBE_BYTES)
+            _os_fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise _with_filename(exc, out) from None
+    finally:
+        with contextlib.suppress(OSError):
+            probe.unlink()
+    return out
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    """Write every byte (``os.write`` may write fewer than asked)."""
+    view = memoryview(data)
+    while view:
+        written = _os_write(fd, view)
+        if written <= 0:
+            raise OSError(errno.EIO, "write made no progress")
+        view = view[written:]
+
+
+def _with_filename(exc: OSError, path: Path) -> OSError:
+    """``exc`` with ``filename`` set (for a one-line message naming the file)."""
+    if exc.filename:
+        return exc
+    return type(exc)(exc.errno, exc.strerror or str(exc), str(path))
 
 
 # ----------------------------------------------------------------------------- lock
@@ -180,6 +257,9 @@ class Journal:
         self.path = path
         self._handle: BinaryIO | None = handle
         self.dropped_torn_line = dropped_torn_line
+        #: Length of the complete lines on disk; a failed write is cut back to it.
+        self._size = os.fstat(handle.fileno()).st_size
+        self._failed = False
 
     @classmethod
     def open(
@@ -223,7 +303,8 @@ class Journal:
                 fh.truncate(good)
                 fh.flush()
                 os.fsync(fh.fileno())
-        handle = path.open("ab")
+        # Unbuffered: every byte is either on its way to the disk or reported as failed.
+        handle = path.open("ab", buffering=0)
         journal = cls(path, handle, torn)
         if not lines:
             first = {
@@ -232,8 +313,12 @@ class Journal:
                 "digest": digest,
                 **header,
             }
-            journal._write([first])
-            journal.sync()
+            try:
+                journal._write([first])
+                journal.sync()
+            except BaseException:
+                journal.close()
+                raise
         return journal, entries
 
     def append(self, entries: list[dict[str, Any]]) -> None:
@@ -243,24 +328,48 @@ class Journal:
     def _write(self, records: list[dict[str, Any]]) -> None:
         if self._handle is None:
             raise JournalError(f"{self.path} is closed")
+        if self._failed:
+            raise JournalError(
+                f"{self.path}: an earlier write failed; rerun the same command to resume"
+            )
         # One write per batch: a kill tears at most the last line.
         blob = b"".join(
             json.dumps(r, separators=(",", ":"), allow_nan=False).encode() + b"\n" for r in records
         )
-        self._handle.write(blob)
-        self._handle.flush()
+        fd = self._handle.fileno()
+        try:
+            _write_all(fd, blob)
+        except OSError as exc:
+            # Disk full or an I/O error: cut the partial batch off, so that the file
+            # ends with a complete line, and refuse further appends.
+            self._failed = True
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, self._size)
+            raise _with_filename(exc, self.path) from None
+        self._size += len(blob)
 
     def sync(self) -> None:
-        """Flush and fsync, so that what was appended survives a crash."""
-        if self._handle is not None:
-            self._handle.flush()
-            os.fsync(self._handle.fileno())
-
-    def close(self) -> None:
-        """Sync and close (idempotent)."""
+        """Fsync, so that what was appended survives a crash (writes are unbuffered)."""
         if self._handle is not None:
             try:
+                _os_fsync(self._handle.fileno())
+            except OSError as exc:
+                self._failed = True
+                raise _with_filename(exc, self.path) from None
+
+    def close(self) -> None:
+        """Sync and close (idempotent).
+
+        After a failed write or sync the file is closed without raising again: the
+        caller already has that error.
+        """
+        if self._handle is not None:
+            failed_before = self._failed
+            try:
                 self.sync()
+            except OSError:
+                if not failed_before:
+                    raise
             finally:
                 self._handle.close()
                 self._handle = None

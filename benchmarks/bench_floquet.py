@@ -1,0 +1,110 @@
+"""Seed 000 Tables 1-2 re-measured: Floquet transition matrices of 1-5 blade rotors.
+
+For b = 1, 3, 4, 5 (full multi-blade systems of 4b states), p = ω_ζ = 1.2, μ = 0.4 and
+the other seed defaults, every method's cheapest setting that gets the largest real
+exponent right to 4 and 7 significant digits is timed (best of several runs), all in
+this one process, so the ratios are side by side (see rotorstab/sweep/compare.py for
+the reference, the search and the timing). Writes benchmarks/results.md.
+
+    python benchmarks/bench_floquet.py [--quick] [--full-period]
+
+``--full-period`` integrates every system over the whole revolution, as the seed did,
+instead of the fundamental period of the multi-blade systems.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy
+
+from rotorstab import __version__
+from rotorstab.sweep.compare import CompareRow, CompareSpec, is_chebyshev, run_compare
+
+METHODS = ("cheb-direct", "cheb-ss", "rk45", "dop853", "radau", "bdf", "lsoda")
+HERE = Path(__file__).resolve().parent
+
+
+def _ratio(rows: dict[tuple[str, str], CompareRow]) -> float:
+    base, rk = rows.get(("cheb-direct", "single")), rows.get(("rk45", "single"))
+    if base is None or rk is None or not (base.reached and rk.reached) or base.seconds <= 0:
+        return math.nan
+    return rk.seconds / base.seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="b = 1 and 5 only, 7 digits")
+    parser.add_argument(
+        "--full-period", action="store_true", help="integrate over 2π for every b (as the seed)"
+    )
+    args = parser.parse_args()
+    spec = CompareSpec(
+        methods=METHODS,
+        blades=(1, 5) if args.quick else (1, 3, 4, 5),
+        digits=(7,) if args.quick else (4, 7),
+        passes=("single", "n"),
+        full_period=args.full_period,
+    )
+    start = time.perf_counter()
+    rows, refs = run_compare(spec, progress=lambda s: print("  " + s, file=sys.stderr))
+    elapsed = time.perf_counter() - start
+
+    columns = [(m, p) for m in METHODS for p in (("single",) if is_chebyshev(m) else spec.passes)]
+    lines = [
+        "# Floquet methods on the seed 000 rotor (cf. Wu & Sinha Tables 1-2)",
+        "",
+        f"rotorstab {__version__}, Python {platform.python_version()}, numpy {np.__version__},"
+        f" scipy {scipy.__version__}, {platform.machine()}, {os.cpu_count()} CPUs;"
+        f" μ = {spec.mus[0]:g}; total {elapsed:.0f} s (search + timing).",
+        "",
+        "Times are the best of several runs of one transition matrix over "
+        + (
+            "the whole revolution 2π (`--full-period`),"
+            if args.full_period
+            else "the fundamental period of the system (2π for b = 1, 2π/b for odd b, π for b = 4),"
+        ),
+        "one BLAS thread.",
+        "",
+    ]
+    for digits in spec.digits:
+        lines += [f"## {digits} correct digits in the largest real exponent (ms)", ""]
+        head = ["b", "states", "ν_ref"]
+        head += [m if is_chebyshev(m) else f"{m} {p}" for m, p in columns]
+        head += ["rk45 single / cheb-direct"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for ref in refs:
+            by = {
+                (r.method, r.passes): r
+                for r in rows
+                if r.blades == ref.blades and r.mu == ref.mu and r.digits == digits
+            }
+            cells = [str(ref.blades), str(ref.states), f"{ref.max_real_exponent:.9f}"]
+            for key in columns:
+                r = by.get(key)
+                cells.append(f"{r.seconds * 1e3:.2f}" if r is not None and r.reached else "n/r")
+            cells.append(f"{_ratio(by):.1f}×")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines += ["", "Settings found (terms q for Chebyshev, rtol = atol for integrators):", ""]
+        for ref in refs:
+            parts = [
+                f"{r.method}{'' if is_chebyshev(r.method) else '/' + r.passes}: {r.setting}"
+                for r in rows
+                if r.blades == ref.blades and r.mu == ref.mu and r.digits == digits
+            ]
+            lines.append(f"- b = {ref.blades}: " + "; ".join(parts))
+        lines.append("")
+    text = "\n".join(lines)
+    (HERE / "results.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

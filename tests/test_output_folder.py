@@ -1,0 +1,276 @@
+"""Output folder problems: unusable before the start, disk full during the sweep.
+
+The tests run as root in CI, where permission bits do not stop writes; the failures
+are made real where possible (a path through a regular file) and otherwise simulated
+at the journal's own system-call indirections (``journal._os_open/_os_write/_os_fsync``),
+so that the code under test (partial writes, truncation, the CLI's message) is the real
+one. The properties: a clear one-line error with exit 1 before any work when the folder
+is unusable; a sweep stopped by a full disk keeps every complete journal line, leaves
+no torn line and no lock, and the same command then resumes to the same results.
+"""
+
+from __future__ import annotations
+
+import csv
+import errno
+import json
+import os
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import rotorstab.output
+from rotorstab.cli import app
+from rotorstab.sweep import journal as journal_module
+from rotorstab.sweep import runner as sweep_runner
+from rotorstab.sweep.journal import (
+    JOURNAL_NAME,
+    LOCK_NAME,
+    Journal,
+    JournalError,
+    prepare_output_dir,
+)
+
+runner = CliRunner()
+
+TINY_CASE = """\
+name: tiny
+parameters:
+  p: [1.0, 1.2]
+  omega_zeta: [0.9, 1.2, 1.5]
+  mu: 0.0
+solver:
+  tol: 1.0e-8
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY_CASE)
+    return path
+
+
+def _error_line(result) -> str:
+    assert "Traceback" not in result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("rotorstab: error: ")
+    return lines[0]
+
+
+def _never_called(*args, **kwargs):
+    raise AssertionError("the sweep must not start")
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _enospc(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+# ----------------------------------------------------------------------------- before the start
+def test_prepare_creates_the_folder_and_leaves_no_probe(tmp_path):
+    out = tmp_path / "a" / "b"
+    assert prepare_output_dir(out) == out
+    assert out.is_dir() and list(out.iterdir()) == []
+
+
+def test_a_parent_that_is_a_file_fails_before_work(tiny, tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(sweep_runner, "run_sweep", _never_called)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(blocker / "out"), "-q"])
+    assert result.exit_code == 1
+    line = _error_line(result)
+    assert str(blocker / "out") in line and "--out" in line
+
+
+def test_out_that_is_a_file_says_so(tiny, tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(sweep_runner, "run_sweep", _never_called)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(blocker), "-q"])
+    assert result.exit_code == 1
+    line = _error_line(result)
+    assert f"output path is a file, not a folder: {blocker}" in line
+    assert blocker.read_text() == "x"
+
+
+@pytest.mark.parametrize(
+    ("where", "code", "hint"),
+    [
+        ("_os_open", errno.EACCES, "choose a writable --out"),
+        ("_os_open", errno.EROFS, "read-only"),
+        ("_os_write", errno.ENOSPC, "free disk space"),
+        ("_os_write", errno.EDQUOT, "quota"),
+        ("_os_fsync", errno.EIO, "check the disk"),
+    ],
+)
+def test_unwritable_or_full_folder_fails_before_work(tiny, tmp_path, monkeypatch, where, code,
+                                                     hint):  # fmt: skip
+    def refuse(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(journal_module, where, refuse)
+    monkeypatch.setattr(sweep_runner, "run_sweep", _never_called)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])
+    assert result.exit_code == 1
+    line = _error_line(result)
+    assert line == f"rotorstab: error: {os.strerror(code)}: {out}; " + line.split("; ", 1)[1]
+    assert hint in line
+    assert not any(out.iterdir())  # the probe file was removed
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes through permission bits")
+def test_read_only_folder_for_a_normal_user(tiny, tmp_path, monkeypatch):
+    locked = tmp_path / "ro"
+    locked.mkdir(mode=0o500)
+    monkeypatch.setattr(sweep_runner, "run_sweep", _never_called)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(locked), "-q"])
+    assert result.exit_code == 1
+    assert "choose a writable --out" in _error_line(result)
+
+
+# ----------------------------------------------------------------------------- the journal
+def _journal(tmp_path: Path) -> Journal:
+    journal, previous = Journal.open(tmp_path, "d" * 64, {"points": 4})
+    assert previous == []
+    journal.append([{"index": 0, "row": {}, "exponents": []}])
+    return journal
+
+
+def test_a_failed_append_is_cut_back_and_later_appends_refused(tmp_path, monkeypatch):
+    journal = _journal(tmp_path)
+    path = tmp_path / JOURNAL_NAME
+    before = path.read_bytes()
+    real_write = os.write
+    calls = []
+
+    def half_then_full(fd, data):
+        calls.append(len(data))
+        if len(calls) == 1:  # the kernel takes half of the batch, then the disk is full
+            return real_write(fd, bytes(data[: len(data) // 2]))
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(journal_module, "_os_write", half_then_full)
+    batch = [{"index": i, "row": {"x": "y" * 50}, "exponents": []} for i in (1, 2)]
+    with pytest.raises(OSError) as info:
+        journal.append(batch)
+    assert info.value.errno == errno.ENOSPC and info.value.filename == str(path)
+    assert len(calls) == 2  # the partial write was continued, then failed
+    assert path.read_bytes() == before  # the half batch is gone, the file ends in "\n"
+    with pytest.raises(JournalError, match="earlier write failed"):
+        journal.append(batch)
+    journal.close()  # does not raise again
+    monkeypatch.undo()
+    reopened, entries = Journal.open(tmp_path, "d" * 64, {"points": 4})
+    assert [e["index"] for e in entries] == [0] and not reopened.dropped_torn_line
+    reopened.close()
+
+
+def test_a_failed_fsync_names_the_journal_and_close_does_not_raise(tmp_path, monkeypatch):
+    journal = _journal(tmp_path)
+
+    def eio(fd):
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    monkeypatch.setattr(journal_module, "_os_fsync", eio)
+    with pytest.raises(OSError) as info:
+        journal.sync()
+    assert info.value.filename == str(tmp_path / JOURNAL_NAME)
+    journal.close()
+
+
+def test_a_failed_fsync_at_close_is_reported(tmp_path, monkeypatch):
+    journal = _journal(tmp_path)
+
+    def eio(fd):
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    monkeypatch.setattr(journal_module, "_os_fsync", eio)
+    with pytest.raises(OSError):
+        journal.close()
+
+
+def test_a_full_disk_while_writing_the_header(tmp_path, monkeypatch):
+    monkeypatch.setattr(journal_module, "_os_write", _enospc)
+    with pytest.raises(OSError):
+        Journal.open(tmp_path, "d" * 64, {})
+    monkeypatch.undo()
+    assert (tmp_path / JOURNAL_NAME).read_bytes() == b""
+    journal, entries = Journal.open(tmp_path, "d" * 64, {})  # starts afresh
+    assert entries == []
+    journal.close()
+    assert json.loads((tmp_path / JOURNAL_NAME).read_text())["digest"] == "d" * 64
+
+
+# ----------------------------------------------------------------------------- end to end
+def test_disk_full_mid_sweep_stops_cleanly_and_resumes(tmp_path, monkeypatch):
+    # 40 points: several journal batches however the runner batches (16 to 64 a batch).
+    case = tmp_path / "forty.yaml"
+    case.write_text(
+        TINY_CASE.replace("[1.0, 1.2]", "[1.0, 1.1, 1.2, 1.3, 1.4]").replace(
+            "[0.9, 1.2, 1.5]", "{start: 0.8, stop: 1.5, num: 8}"
+        )
+    )
+    out = tmp_path / "out"
+    real_write = os.write
+    entry_writes = []
+
+    def fill_up(fd, data):
+        if len(entry_writes) >= 2:  # the disk is full now
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        if bytes(data[:9]) == b'{"index":':  # a batch of results, not the header/probe
+            entry_writes.append(len(data))
+            if len(entry_writes) == 2:  # half of the second batch gets out
+                return real_write(fd, bytes(data[: len(data) // 2]))
+        return real_write(fd, data)
+
+    monkeypatch.setattr(journal_module, "_os_write", fill_up)
+    args = ["sweep", str(case), "-o", str(out), "-j", "1", "-q"]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 1, first.output
+    line = _error_line(first)
+    journal = out / JOURNAL_NAME
+    assert line.startswith(f"rotorstab: error: No space left on device: {journal}; ")
+    assert "rerun the same command to resume" in line
+    data = journal.read_bytes()
+    assert data.endswith(b"\n")
+    lines = [json.loads(x) for x in data.splitlines()]  # every line complete JSON
+    saved = len(lines) - 1
+    assert saved >= 1 and f"{saved} points are saved in {journal}" in line
+    assert not (out / LOCK_NAME).exists() and not (out / "points.csv").exists()
+
+    monkeypatch.undo()  # space freed
+    second = runner.invoke(app, args)
+    assert second.exit_code == 0, second.output
+    assert f"({saved} resumed)" in second.stdout
+    resumed_rows = _rows(out / "points.csv")
+
+    fresh = tmp_path / "fresh"
+    third = runner.invoke(app, ["sweep", str(case), "-o", str(fresh), "-j", "1", "-q"])
+    assert third.exit_code == 0, third.output
+    assert resumed_rows == _rows(fresh / "points.csv")  # resuming changes no number
+
+
+def test_an_os_error_while_writing_results_says_how_to_resume(tiny, tmp_path, monkeypatch):
+    def fake_run(case, out_dir, *, workers, progress):
+        progress(6, 6)
+        return object()
+
+    def full(result, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "o" / "points.csv"))
+
+    monkeypatch.setattr(sweep_runner, "run_sweep", fake_run)
+    monkeypatch.setattr(rotorstab.output, "write_outputs", full)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(tmp_path / "o"), "-q"])
+    assert result.exit_code == 1
+    line = _error_line(result)
+    assert "points.csv; free disk space or choose another --out; 6 points are saved" in line
+    assert line.endswith("rerun the same command to resume")
