@@ -31,7 +31,7 @@ from rotorstab.floquet.cheb import (
     _terms_for,
     direct_solve,
 )
-from rotorstab.floquet.chebyshev import trig_coefficients
+from rotorstab.floquet.chebyshev import fourier_coefficients
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
 
@@ -80,20 +80,15 @@ def _chebyshev_of_fourier(
 ) -> Array:
     """Chebyshev coefficients on [t0, t0 + h] of stacked series.
 
-    (P, H+1, n, n) series and m starts → (P, m, n, n, L), from the cached expansions
-    of cos θx and sin θx (as :func:`rotorstab.floquet.chebyshev.fourier_coefficients`).
+    (P, H+1, n, p) series and m starts → (P, m, n, p, L): the P series are laid side by
+    side as one (H+1, P·n, p) series for :func:`~rotorstab.floquet.chebyshev.fourier_coefficients`.
     """
-    H = cos.shape[1] - 1
-    tc = np.empty((H + 1, L))
-    ts = np.empty((H + 1, L))
-    for k in range(H + 1):
-        tc[k], ts[k] = trig_coefficients(L, k * omega * h / 2.0)
-    kk = np.arange(H + 1) * omega
-    phase = np.multiply.outer(starts, kk) + kk * (h / 2.0)  # (m, H+1)
-    cp, sp = np.cos(phase)[:, :, None], np.sin(phase)[:, :, None]
-    basis_c = cp * tc - sp * ts  # cos kωt on each interval, (m, H+1, L)
-    basis_s = sp * tc + cp * ts  # sin kωt
-    return np.einsum("phij,mhl->pmijl", cos, basis_c) + np.einsum("phij,mhl->pmijl", sin, basis_s)
+    P, H1, n, p = cos.shape
+    side = (1, 0, 2, 3)
+    flat_c = cos.transpose(side).reshape(H1, P * n, p)
+    flat_s = sin.transpose(side).reshape(H1, P * n, p)
+    coef = fourier_coefficients(flat_c, flat_s, omega, starts, h, L)  # (m, P·n, p, L)
+    return coef.reshape(len(starts), P, n, p, L).transpose(1, 0, 2, 3, 4)
 
 
 def _values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
