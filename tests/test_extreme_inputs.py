@@ -28,7 +28,8 @@ from rotorstab.sweep.point import POINT_COLUMNS, TRIM_RESIDUAL_LIMIT, evaluate_p
 AGREEMENT = 1e-7
 BASE = {key: spec.default for key, spec in PARAMETERS.items()}
 
-# (mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, expected)
+# (mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, expected); "folded": a
+# number that matches the reference, flagged suspect because the trim is no equilibrium
 TABLE = [
     (0.95, 0.01, 5.0, 5.0, 0.5, 0.01, "lag-flap", 1, "number"),
     (0.95, 0.3, 1.0, 0.05, 0.5, 0.0, "flap-lag", 3, "number"),
@@ -36,11 +37,11 @@ TABLE = [
     (0.0, 0.01, 5.0, 0.05, 20.0, 0.0, "flap-lag", 3, "number"),
     (0.95, 0.01, 5.0, 5.0, 20.0, 0.0, "lag-flap", 1, "number"),
     (0.95, 0.3, 1.15, 1.15, 20.0, 0.01, "flap-lag", 3, "number"),  # strongly unstable
-    (0.95, 0.3, 0.05, 5.0, 0.5, 0.0, "lag-flap", 3, "number"),
+    (0.95, 0.3, 0.05, 5.0, 0.5, 0.0, "lag-flap", 3, "folded"),
     (0.0, 0.01, 1.15, 1.15, 20.0, 0.0, "flap-lag", 1, "number"),  # hover, zero drag
     (0.95, 0.01, 5.0, 0.05, 0.5, 0.0, "flap-lag", 1, "number"),  # max exponent ~ -1e-7
-    (0.5, 0.3, 5.0, 0.05, 20.0, 0.01, "flap-lag", 1, "number"),
-    (0.0, 0.3, 0.05, 0.05, 0.5, 0.0, "lag-flap", 1, "number"),  # p = ω_ζ = 0.05
+    (0.5, 0.3, 5.0, 0.05, 20.0, 0.01, "flap-lag", 1, "folded"),
+    (0.0, 0.3, 0.05, 0.05, 0.5, 0.0, "lag-flap", 1, "folded"),  # p = ω_ζ = 0.05
     (0.5, 0.01, 5.0, 5.0, 0.5, 0.0, "flap-lag", 3, "number"),  # p = ω_ζ = 5
     (0.95, 0.3, 0.05, 0.05, 0.5, 0.0, "flap-lag", 1, "no trim"),
     (0.0, 0.3, 0.05, 5.0, 20.0, 0.0, "lag-flap", 3, "no trim"),
@@ -94,7 +95,12 @@ def test_extreme_point(mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, e
         with pytest.raises(ConvergenceError):
             _reference(point, full_mbc)
         return
-    assert row["status"] in ("ok", "unstable"), row["reason"]
+    if expected == "folded":
+        # The trim converges to a blade folded past the hub plane (|β₀| or |ζ₀| > π/2):
+        # the number is still MODEL.md's, but the row must say it is no equilibrium.
+        assert row["status"] == "suspect" and "beyond ±π/2" in row["reason"]
+    else:
+        assert row["status"] in ("ok", "unstable"), row["reason"]
     assert abs(row["max_real_exponent"] - _reference(point, full_mbc)) <= AGREEMENT
 
 
@@ -102,7 +108,7 @@ def test_the_table_covers_every_extreme():
     # Guards the table itself: each limit of the brief appears in a row with a number.
     rows = [dict(zip(("mu", "ct", "p", "w", "g", "cd0", "hinge", "b", "e"), r, strict=True))
             for r in TABLE]  # fmt: skip
-    numbers = [r for r in rows if r["e"] == "number"]
+    numbers = [r for r in rows if r["e"] in ("number", "folded")]
     assert max(r["mu"] for r in numbers) == 0.95
     assert {0.01, 0.3} <= {r["ct"] for r in numbers}
     assert {0.05, 5.0} <= {r["p"] for r in numbers} and {0.05, 5.0} <= {r["w"] for r in numbers}

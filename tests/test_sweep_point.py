@@ -135,3 +135,18 @@ def test_trim_residual_above_limit_is_suspect(monkeypatch):
     row = evaluate_point(HOVER, "cheb", 1e-9, {}, False)
     assert row["status"] == "suspect" and "trim residual" in row["reason"]
     assert row["trim_residual"] == 1e-6
+
+
+def test_a_folded_blade_trim_root_is_suspect_not_a_verdict():
+    # Hover, very soft flap, high thrust: the trim converges to beta0 ~ 18.8 rad
+    # (found by the extreme-input scan); the numbers are MODEL.md's but no rotor
+    # equilibrium, so the row must not read as plainly stable or unstable.
+    from rotorstab.model import RotorParameters, trim
+    from rotorstab.sweep.batch import evaluate_items
+
+    params = RotorParameters(p=0.2, ct_sigma=0.3, gamma=20.0, mu=0.0)
+    assert abs(trim(params).beta0) > 3.0  # the independent fact behind the test
+    point = params.as_dict()
+    row, _ = evaluate_point_full({**point, "index": 0}, "cheb", 1e-8, {}, False)
+    assert row["status"] == "suspect" and "beta0" in row["reason"]
+    assert evaluate_items([(0, point)], "cheb", 1e-8, {}, False)[0]["row"] == row

@@ -28,6 +28,7 @@ from rotorstab.sweep.point import (
     LIOUVILLE_LIMIT,
     PARAMETER_COLUMNS,
     POINT_COLUMNS,
+    TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     _fill_trim,
     _finite,
@@ -125,6 +126,8 @@ def _evaluate_group(
         & np.isfinite(result.max_real_exponent)
         & (result.liouville <= LIOUVILLE_LIMIT)
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
+        # Folded-blade trim roots go to the one-point path, which marks them suspect.
+        & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
     )
     entries: list[dict[str, Any] | None] = []
     for j, (_, (index, point), _) in enumerate(members):

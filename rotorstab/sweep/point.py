@@ -21,6 +21,7 @@ __all__ = [
     "PARAMETER_COLUMNS",
     "POINT_COLUMNS",
     "TIGHTER_TOL_FACTOR",
+    "TRIM_ANGLE_LIMIT",
     "TRIM_RESIDUAL_LIMIT",
     "compute_exponents",
     "evaluate_point",
@@ -47,6 +48,8 @@ POINT_COLUMNS: list[str] = [
 LIOUVILLE_LIMIT = 1e-6
 TRIM_RESIDUAL_LIMIT = 1e-10
 TIGHTER_TOL_FACTOR = 100.0
+#: Steady flap or lag beyond ±π/2 (the blade folded past the hub plane) is flagged.
+TRIM_ANGLE_LIMIT = 0.5 * math.pi
 
 #: Failures of the model or the numerics that make a point "failed" rather than
 #: stopping the sweep. ArithmeticError covers ConvergenceError, LinAlgError is a
@@ -240,7 +243,22 @@ def _health(result: FloquetResult, trim_state: Any) -> list[str]:
     residual = float(trim_state.residual)
     if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):
         reasons.append(f"trim residual {residual:.2g} > {TRIM_RESIDUAL_LIMIT:g}")
+    reasons += _trim_angle_reasons(trim_state.beta0, trim_state.zeta0)
     return reasons
+
+
+def _trim_angle_reasons(beta0: float, zeta0: float) -> list[str]:
+    """A trim root with the blade folded past the hub plane is no equilibrium of a rotor.
+
+    The trim equations are periodic in β₀ and ζ₀ and have such roots (β₀ = 18.8 rad was
+    found at p = 0.2, C_T/σ = 0.3, γ = 20 in hover); MODEL.md's numbers there are
+    right but mean nothing, so the row is ``suspect`` rather than ok or unstable.
+    """
+    out = []
+    for name, value in (("beta0", beta0), ("zeta0", zeta0)):
+        if not abs(float(value)) <= TRIM_ANGLE_LIMIT:
+            out.append(f"trim {name} = {float(value):.3g} rad beyond ±π/2")
+    return out
 
 
 def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
