@@ -43,6 +43,8 @@ app = typer.Typer(
     add_completion=False,
     # A bug should show a plain traceback, not a page of rich-rendered locals.
     pretty_exceptions_enable=False,
+    # Docstring paragraphs are wrapped to the terminal, not at their source line breaks.
+    rich_markup_mode="markdown",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
@@ -349,7 +351,7 @@ def compare(
     case_file: Annotated[
         Path | None,
         typer.Argument(
-            metavar="[CASE.yaml]",
+            metavar="CASE.yaml",
             help="Case file giving the rotor (default: seed 000's rotor). Its fixed"
             " parameters are used; only blades and mu may be lists; solver/output ignored.",
             show_default=False,
