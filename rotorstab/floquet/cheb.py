@@ -177,7 +177,12 @@ def direct_solve(
     W += rows(product_operator(Pc, q))
     W = integrate(W)
     W *= h
-    W += rows(product_operator(Mc, q))
+    if _is_unit_mass(Mc):
+        # Q(I) is the identity: skip assembling it (a third of the product work).
+        W = W.reshape(m, size, size)
+        W[:, np.arange(size), np.arange(size)] += 1.0
+    else:
+        W += rows(product_operator(Mc, q))
     W = W.reshape(m, size, size)
     V = np.concatenate([C0 - Mp0, M0], axis=-1)  # (m, n, 2n)
     F = np.zeros((m, n, q, 2 * n))
@@ -205,6 +210,12 @@ def direct_solve(
         )
     Yd = M1inv @ rhs
     return np.concatenate([Y1, Yd], axis=1), alpha
+
+
+def _is_unit_mass(Mc: Array) -> bool:
+    """Chebyshev coefficients (m, n, n, L) of the constant identity matrix?"""
+    n = Mc.shape[1]
+    return bool(np.all(Mc[..., 1:] == 0.0) and np.all(Mc[..., 0] == np.eye(n)[None]))
 
 
 def _fourier_values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
