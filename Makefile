@@ -35,8 +35,9 @@ fmt: $(STAMP)  ## format the code and apply safe fixes
 	$(BIN)/ruff format rotorstab tests benchmarks
 	$(BIN)/ruff check --fix rotorstab tests benchmarks
 
-bench: $(STAMP)  ## Floquet method benchmarks (seed 000 Table 1-2 style), writes benchmarks/results.md
+bench: $(STAMP)  ## Floquet method and sweep benchmarks, write benchmarks/results.md and sweep_results.md
 	$(BIN)/python benchmarks/bench_floquet.py
+	$(BIN)/python benchmarks/bench_sweep.py
 
 examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
 	@mkdir -p examples

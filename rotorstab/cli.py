@@ -132,6 +132,15 @@ def _check_options(workers: int, method: str | None, tol: float | None) -> None:
         raise ConfigError(f"--tol must be in (0, 1), got {tol!r}")
 
 
+def _check_backend(backend: str, scheduler: str | None) -> None:
+    """Validate --backend/--scheduler; for dask, that dask.distributed is installed."""
+    from rotorstab.sweep.workers import check_backend, require_distributed
+
+    check_backend(backend, scheduler)
+    if backend == "dask":
+        require_distributed()
+
+
 def _command_line(
     case_file: Path,
     *,
@@ -142,6 +151,8 @@ def _command_line(
     full_mbc: bool | None,
     quiet: bool,
     yes: bool = False,
+    backend: str = "loky",
+    scheduler: str | None = None,
 ) -> list[str]:
     """The command that reproduces this run, for run.json (pytest's argv is not it)."""
     argv = ["rotorstab", "sweep", str(case_file), "--workers", str(workers)]
@@ -157,6 +168,10 @@ def _command_line(
         argv.append("--quiet")
     if yes:
         argv.append("--yes")
+    if backend != "loky":
+        argv += ["--backend", backend]
+    if scheduler is not None:
+        argv += ["--scheduler", scheduler]
     return argv
 
 
@@ -251,6 +266,21 @@ def sweep(
         bool,
         typer.Option("--yes", "-y", help="Start a sweep of more than 10^6 points without asking."),
     ] = False,
+    backend: Annotated[
+        str,
+        typer.Option(
+            help="Worker pool: loky (local processes) or dask (a dask.distributed cluster;"
+            " needs rotorstab[dask])."
+        ),
+    ] = "loky",
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="With --backend dask: the scheduler address, e.g. tcp://HOST:8786"
+            " (default: start a local cluster of --workers processes).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
@@ -265,13 +295,14 @@ def sweep(
     from rotorstab.sweep.journal import JOURNAL_NAME, prepare_output_dir
 
     _check_options(workers, method, tol)
+    _check_backend(backend, scheduler)
     case = load_case(case_file).with_overrides(method=method, tol=tol, full_mbc=full_mbc)
     out_dir = Path(out) if out is not None else Path(default_output_dir(case))
     _confirm_size(case, workers, yes=yes, quiet=quiet)
     prepare_output_dir(out_dir)  # an unusable folder fails here, before any work
     command = _command_line(
         case_file, out=out, workers=workers, method=method, tol=tol, full_mbc=full_mbc,
-        quiet=quiet, yes=yes,
+        quiet=quiet, yes=yes, backend=backend, scheduler=scheduler,
     )  # fmt: skip
     started = _dt.datetime.now(_dt.UTC)
     seen = {"done": 0}
@@ -285,7 +316,8 @@ def sweep(
                 report(done, total)
 
             # Looked up at call time (not imported by name) so that tests can patch it.
-            result = runner.run_sweep(case, out_dir, workers=workers, progress=progress)
+            pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
+            result = runner.run_sweep(case, out_dir, workers=workers, progress=progress, **pool)
         files = write_outputs(result, command=command, started=started)
     except KeyboardInterrupt:
         journal = out_dir / JOURNAL_NAME

@@ -213,7 +213,7 @@ def direct_solve(
 
 
 def _is_unit_mass(Mc: Array) -> bool:
-    """Chebyshev coefficients (m, n, n, L) of the constant identity matrix?"""
+    """Whether Chebyshev coefficients (m, n, n, L) are those of the constant identity."""
     n = Mc.shape[1]
     return bool(np.all(Mc[..., 1:] == 0.0) and np.all(Mc[..., 0] == np.eye(n)[None]))
 

@@ -28,6 +28,23 @@ from rotorstab.output.atomic import atomic_open
 __all__ = ["boundary_columns", "boundary_rows", "format_value", "write_csv"]
 
 
+def _float_text(value: float) -> str:
+    if math.isfinite(value):
+        return repr(value)
+    return "" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+
+
+#: Fast paths for the exact built-in types (almost every field of a large sweep): the
+#: same strings as the general rules of :func:`format_value`, without its ABC checks.
+_FAST: dict[type, Any] = {
+    float: _float_text,
+    str: str,
+    int: str,
+    bool: lambda value: "true" if value else "false",
+    type(None): lambda value: "",
+}
+
+
 def format_value(value: Any) -> str:
     """One CSV field for ``value`` (see the module docstring for the conventions).
 
@@ -38,6 +55,9 @@ def format_value(value: Any) -> str:
     """
     if value is None:
         return ""
+    fast = _FAST.get(type(value))
+    if fast is not None:
+        return fast(value)
     # bool before Integral: True is an int in Python.
     if isinstance(value, bool | np.bool_):
         return "true" if value else "false"
@@ -81,14 +101,16 @@ def write_csv(
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(columns)
         for number, row in enumerate(rows):
-            if set(row) != wanted:
+            if row.keys() != wanted:
                 missing = sorted(wanted - set(row))
                 extra = sorted(set(row) - wanted)
                 raise ValueError(
                     f"{Path(path).name}: row {number} does not match the columns"
                     f" (missing {missing}, unexpected {extra})"
                 )
-            writer.writerow([format_value(row[c]) for c in columns])
+            writer.writerow(
+                [_FAST.get(type(v), format_value)(v) for v in map(row.__getitem__, columns)]
+            )
     return Path(path)
 
 

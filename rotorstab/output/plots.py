@@ -128,29 +128,67 @@ def _footer(result: Any) -> str:
 # ----------------------------------------------------------------------------- grouping
 
 
-def _groups(points: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> dict[tuple, list]:
-    """Points grouped by their values of ``keys``, groups in first-appearance (grid) order."""
-    groups: dict[tuple, list] = {}
-    for point in points:
-        groups.setdefault(tuple(point[k] for k in keys), []).append(point)
+Table = dict[str, np.ndarray]
+
+
+def _table(result: Any, keys: Sequence[str]) -> Table:
+    """Per-point arrays (``index``, ``keys``, ``max_real_exponent``, ``status``).
+
+    Arrays rather than a list of row dicts, so that a 10⁶-point map is plotted in a few
+    tens of MB: from :meth:`SweepResult.columns`, else from one pass over the points.
+    """
+    columns = getattr(result, "columns", None)
+    if callable(columns):
+        return columns(list(dict.fromkeys(keys)))
+    cols: dict[str, list[Any]] = {k: [] for k in ("index", *dict.fromkeys(keys), "status")}
+    mre = []
+    for row in result.points:
+        for key, values in cols.items():
+            values.append(row.get(key))
+        value = row.get("max_real_exponent")
+        mre.append(np.nan if value is None else float(value))
+    out = {}
+    for key, values in cols.items():
+        array = np.empty(len(values), dtype=object)
+        array[:] = values
+        out[key] = array
+    out["max_real_exponent"] = np.array(mre, dtype=float)
+    return out
+
+
+def _groups(table: Table, keys: Sequence[str], members: np.ndarray | None = None) -> dict:
+    """Positions of the points (of ``members``) grouped by their values of ``keys``.
+
+    Groups in first-appearance (grid) order; each maps the tuple of values to an array
+    of positions into the table.
+    """
+    if members is None:
+        members = np.arange(len(table["max_real_exponent"]))
+    if not keys or not members.size:
+        return {(): members}
+    codes = np.zeros(members.size, dtype=np.int64)
+    for key in keys:
+        uniques, inverse = np.unique(table[key][members], return_inverse=True)
+        codes = codes * len(uniques) + inverse.reshape(-1)
+    found, first = np.unique(codes, return_index=True)
+    groups: dict[tuple, np.ndarray] = {}
+    for code in found[np.argsort(first)]:
+        sel = members[codes == code]
+        groups[tuple(table[k][sel[0]] for k in keys)] = sel
     return groups
 
 
-def _plane_grid(points: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _plane_grid(table: Table, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ω_ζ values, p values, Z) with Z[i, j] = max_real_exponent at (p_i, ω_j); NaN if missing.
 
     Built by lookup rather than reshape: the grid order puts p and ω_ζ before μ etc.,
     and a group may have holes (failed points).
     """
-    ps = np.array(sorted({float(pt["p"]) for pt in points}))
-    ws = np.array(sorted({float(pt["omega_zeta"]) for pt in points}))
+    p = table["p"][sel].astype(float)
+    w = table["omega_zeta"][sel].astype(float)
+    ps, ws = np.unique(p), np.unique(w)
     z = np.full((ps.size, ws.size), np.nan)
-    row = {v: i for i, v in enumerate(ps)}
-    col = {v: j for j, v in enumerate(ws)}
-    for pt in points:
-        value = pt.get("max_real_exponent")
-        if value is not None:
-            z[row[float(pt["p"])], col[float(pt["omega_zeta"])]] = float(value)
+    z[np.searchsorted(ps, p), np.searchsorted(ws, w)] = table["max_real_exponent"][sel]
     return ws, ps, z
 
 
@@ -204,8 +242,9 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
     case = result.case
     panel_keys = list(result.panels)
     series_keys = [k for k in case.swept() if k not in ("p", "omega_zeta", *panel_keys)]
-    panels = _groups(result.points, panel_keys)
-    series_values = list(_groups(result.points, series_keys))
+    table = _table(result, ["p", "omega_zeta", *panel_keys, *series_keys])
+    panels = _groups(table, panel_keys)
+    series_values = list(_groups(table, series_keys))
     colors = dict(zip(series_values, _colors(len(series_values)), strict=True))
 
     nrows, ncols = _panel_grid(len(panels))
@@ -220,7 +259,7 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
         curves = [
             c for c in result.boundaries if all(c.fixed.get(k) == v for k, v in panel.items())
         ]
-        for handle in _draw_plane(ax, panel_points, curves, series_keys, colors):
+        for handle in _draw_plane(ax, table, panel_points, curves, series_keys, colors):
             legend.setdefault(handle.get_label(), handle)  # the same series in every panel
         if panel:
             ax.set_title(_label_values(panel), fontsize=10)
@@ -240,17 +279,18 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
 
 def _draw_plane(
     ax: Axes,
-    points: Sequence[Mapping[str, Any]],
+    table: Table,
+    points: np.ndarray,
     curves: Sequence[Any],
     series_keys: Sequence[str],
     colors: Mapping[Hashable, Any],
 ) -> list:
     """Shade, draw boundaries and failed points of one panel; return the legend handles."""
     handles: list = []
-    all_ws, all_ps, _ = _plane_grid(points)
-    for values, group in _groups(points, series_keys).items():
+    all_ws, all_ps, _ = _plane_grid(table, points)
+    for values, group in _groups(table, series_keys, points).items():
         color = colors[values]
-        ws, ps, z = _plane_grid(group)
+        ws, ps, z = _plane_grid(table, group)
         zmax = np.nanmax(z) if np.isfinite(z).any() else np.nan
         if ws.size >= 2 and ps.size >= 2 and zmax > 0:
             # Fill between the 0 level and the top: the interpolated unstable region.
@@ -271,15 +311,15 @@ def _draw_plane(
         handles.append(Line2D([], [], color=color, lw=1.8, label=label))
 
     handles.append(Patch(facecolor="0.5", alpha=_UNSTABLE_ALPHA * 1.5, label="unstable (shaded)"))
-    failed = [pt for pt in points if pt.get("status") == "failed"]
-    if failed:
-        ax.plot([pt["omega_zeta"] for pt in failed], [pt["p"] for pt in failed], "x",
-                color="0.25", ms=4, mew=0.8)  # fmt: skip
+    failed = points[table["status"][points] == "failed"]
+    if failed.size:
+        ax.plot(table["omega_zeta"][failed].astype(float), table["p"][failed].astype(float),
+                "x", color="0.25", ms=4, mew=0.8)  # fmt: skip
         handles.append(Line2D([], [], ls="", marker="x", color="0.25", label="failed"))
-    suspect = [pt for pt in points if pt.get("status") == "suspect"]
-    if suspect:
-        ax.plot([pt["omega_zeta"] for pt in suspect], [pt["p"] for pt in suspect], "+",
-                color="0.1", ms=5, mew=0.8)  # fmt: skip
+    suspect = points[table["status"][points] == "suspect"]
+    if suspect.size:
+        ax.plot(table["omega_zeta"][suspect].astype(float), table["p"][suspect].astype(float),
+                "+", color="0.1", ms=5, mew=0.8)  # fmt: skip
         handles.append(Line2D([], [], ls="", marker="+", color="0.1", label="suspect"))
 
     ax.set_xlim(all_ws.min(), all_ws.max())
@@ -324,10 +364,21 @@ def plot_exponents(result: Any, path: str | os.PathLike[str]) -> Path:
     if not swept:
         raise ValueError("nothing is swept: there is no parameter to plot the exponents against")
     x_key, series_keys = swept[0], swept[1:]
-    by_index = {pt["index"]: pt for pt in result.points}
-    series = _groups(result.points, series_keys)
+    table = _table(result, [x_key, *series_keys])
+    series = _groups(table, series_keys)
     colors = dict(zip(series, _colors(len(series)), strict=True))
-    _, categories = _positions([pt[x_key] for pt in result.points])
+    x_all, categories = _positions(table[x_key])
+    position_of = {int(index): k for k, index in enumerate(table["index"])}
+    # The exponents as two arrays (point position, real part): one pass, no row list.
+    ex_point, ex_real = [], []
+    for r in result.exponents:
+        real = r.get("real")
+        if real is not None and math.isfinite(real) and int(r["index"]) in position_of:
+            ex_point.append(position_of[int(r["index"])])
+            ex_real.append(float(real))
+    ex_point_a = np.array(ex_point, dtype=np.int64)
+    ex_real_a = np.array(ex_real, dtype=float)
+    mre = table["max_real_exponent"]
 
     fig = _new_figure(7.5, 7.0)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
@@ -335,29 +386,22 @@ def plot_exponents(result: Any, path: str | os.PathLike[str]) -> Path:
     for values, group in series.items():
         color = colors[values]
         label = _label_values(dict(zip(series_keys, values, strict=True))) or None
-        members = {pt["index"] for pt in group}
-        rows = [
-            r
-            for r in result.exponents
-            if r["index"] in members and r.get("real") is not None and math.isfinite(r["real"])
-        ]
-        if rows:
-            xs, _ = _positions([by_index[r["index"]][x_key] for r in rows])
-            reals = np.array([float(r["real"]) for r in rows])
-            top.plot(xs, reals, ".", color=color, ms=3.5, label=label)
+        mine = np.isin(ex_point_a, group)
+        if mine.any():
+            reals = ex_real_a[mine]
+            top.plot(x_all[ex_point_a[mine]], reals, ".", color=color, ms=3.5, label=label)
             top_range += [float(reals.min()), float(reals.max())]
-        good = [pt for pt in group if pt.get("max_real_exponent") is not None]
-        if good:
-            gx, _ = _positions([pt[x_key] for pt in good])
-            gy = np.array([float(pt["max_real_exponent"]) for pt in good])
+        good = group[np.isfinite(mre[group])]
+        if good.size:
+            gx, gy = x_all[good], mre[good]
             order = np.argsort(gx, kind="stable")
             bottom.plot(gx[order], gy[order], "o-", color=color, ms=3, lw=1.4, label=label)
             bottom_range += [float(gy.min()), float(gy.max())]
 
-    failed = [pt for pt in result.points if pt.get("max_real_exponent") is None]
-    if failed:
+    failed = np.flatnonzero(~np.isfinite(mre))
+    if failed.size:
         # At the foot of the lower panel: failed points have no exponent to plot.
-        fx, _ = _positions([pt[x_key] for pt in failed])
+        fx = x_all[failed]
         bottom.plot(fx, np.full(fx.size, 0.04), "x", color="0.25", ms=5, mew=0.9,
                     transform=bottom.get_xaxis_transform(), label="failed")  # fmt: skip
 

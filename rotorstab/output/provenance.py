@@ -144,6 +144,7 @@ def provenance(
         "counts": dict(result.counts),
         "resumed": result.resumed,
         "workers": result.workers,
+        "backend": getattr(result, "backend", "loky"),
         "timings": dict(result.timings),
         "notes": list(getattr(result, "notes", [])),
         "started": _timestamp(started),

@@ -15,6 +15,8 @@ count or on what a resumed run still had to compute.
 from __future__ import annotations
 
 import math
+import os
+import signal
 from typing import Any
 
 import numpy as np
@@ -50,6 +52,19 @@ SUBINTERVALS = 4
 
 Item = tuple[int, dict[str, Any]]
 
+#: Test hook: when this environment variable holds a grid index, the process that
+#: evaluates that point kills itself (SIGKILL), as an out-of-memory kill would. It
+#: is read only when set, by :func:`evaluate_items`, and exists for the tests of the
+#: worker-death handling (tests/test_worker_death.py); never set it for real runs
+#: (and never with ``--workers 1``, where the process it kills is the sweep itself).
+KILL_INDEX_VARIABLE = "ROTORSTAB_TEST_KILL_INDEX"
+
+
+def _test_kill_hook(items: list[Item]) -> None:
+    target = os.environ.get(KILL_INDEX_VARIABLE)
+    if target is not None and any(index == int(target) for index, _ in items):
+        os.kill(os.getpid(), signal.SIGKILL)
+
 
 def vectorizable(method: str, options: dict[str, Any]) -> bool:
     """Whether a sweep's settings allow the batch path (no method options given)."""
@@ -83,6 +98,8 @@ def evaluate_items(
     list of dict
         In the order of ``items``.
     """
+    if KILL_INDEX_VARIABLE in os.environ:
+        _test_kill_hook(items)
     out: dict[int, dict[str, Any]] = {}
     groups: dict[str, list[tuple[int, Item, RotorParameters]]] = {}
     for position, item in enumerate(items):

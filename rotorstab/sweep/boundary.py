@@ -17,9 +17,10 @@ never crosses their edges.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 
 from rotorstab.sweep.batch import max_real_exponents_items
 from rotorstab.sweep.case import Case
+from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import _NUMERICAL_FAILURES, PARAMETER_COLUMNS, max_real_exponent_at
 from rotorstab.sweep.workers import stream
 
@@ -98,10 +100,11 @@ def plane_axes(case: Case) -> tuple[str, str] | None:
 
 def find_boundaries(
     case: Case,
-    points: list[dict[str, Any]],
+    points: Sequence[dict[str, Any]] | NDArray[np.float64],
     *,
     workers: int = 1,
     max_real: Callable[..., float] = max_real_exponent_at,
+    backend: str = "loky",
 ) -> tuple[list[BoundaryCurve], dict[str, int]]:
     """Refined stability boundaries of a finished sweep.
 
@@ -110,10 +113,14 @@ def find_boundaries(
     case : Case
         The sweep (its method and options are used for refinement, its tol capped at
         :data:`REFINE_TOL`).
-    points : list of dict
-        Rows in grid order (as in :attr:`SweepResult.points`).
+    points : sequence of dict, or ndarray
+        Rows in grid order (as in :attr:`SweepResult.points`), or just the largest
+        real exponent of each grid point in grid order, NaN where the point failed
+        (what :func:`~rotorstab.sweep.runner.run_sweep` passes: no rows in memory).
     workers : int
         Worker processes for the refinement (1: in this process).
+    backend : str
+        ``"loky"`` or ``"dask"`` (see :func:`~rotorstab.sweep.workers.stream`).
     max_real : callable
         ``max_real(point, method, tol, options, full_mbc) -> float``, raising on
         failure; a module-level function (it is sent to the workers).
@@ -128,25 +135,42 @@ def find_boundaries(
     stats = {"vertices": 0, "edges": 0, "refined": 0, "dropped": 0}
     if plane_axes(case) is None:
         return [], stats
-    p_values = np.array(sorted(case.parameters["p"]), dtype=float)
-    oz_values = np.array(sorted(case.parameters["omega_zeta"]), dtype=float)
+    grid = Grid(case)
+    if isinstance(points, np.ndarray):
+        values = np.asarray(points, dtype=float)
+    else:
+        values = np.array([_value(row) for row in points], dtype=float)
+    if values.shape != (len(grid),):
+        raise ValueError(f"{values.size} values for a grid of {len(grid)} points")
+    nu = values.reshape(grid.shape)
+    p_order = np.argsort(np.asarray(case.parameters["p"], dtype=float), kind="stable")
+    oz_order = np.argsort(np.asarray(case.parameters["omega_zeta"], dtype=float), kind="stable")
+    p_values = np.asarray(case.parameters["p"], dtype=float)[p_order]
+    oz_values = np.asarray(case.parameters["omega_zeta"], dtype=float)[oz_order]
     others = [k for k in case.swept() if k not in PLANE_AXES]
-    by_key = {(*_plane_key(row, others), row["p"], row["omega_zeta"]): row for row in points}
 
     # 1. Contour every plane; collect the edges its vertices lie on.
     planes = []
     edges: dict[tuple, _Edge] = {}
-    for combo in itertools.product(*(case.parameters[k] for k in others)):
+    for combo_at in itertools.product(*(range(len(case.parameters[k])) for k in others)):
+        combo = tuple(case.parameters[k][j] for k, j in zip(others, combo_at, strict=True))
         fixed = dict(zip(others, combo, strict=True))
-        rows = [[by_key[(*combo, p, oz)] for oz in oz_values] for p in p_values]
-        z = np.array([[_value(r) for r in line] for line in rows], dtype=float)
+        at = dict(zip(others, combo_at, strict=True))
+        # z[i, j] = ν at (p_values[i], oz_values[j]) on this plane.
+        index = tuple(
+            p_order[:, None] if k == "p" else oz_order[None, :] if k == "omega_zeta"
+            else at.get(k, 0)
+            for k in grid.keys
+        )  # fmt: skip
+        z = nu[index]
+        base_at = functools.partial(_base_at, grid, p_order, oz_order, at)
         lines = _zero_lines(oz_values, p_values, z)
         plane_lines = []
         for line in lines:
             keys = []
             for oz, p in line:
                 stats["vertices"] += 1
-                key = _edge_of(oz, p, oz_values, p_values, z, rows, case.tol)
+                key = _edge_of(oz, p, oz_values, p_values, z, base_at, case.tol)
                 if key is None:
                     keys.append(None)
                     continue
@@ -162,7 +186,7 @@ def find_boundaries(
     order = list(edges)
     args = (case.method, tol, dict(case.options), case.full_mbc)
     evaluate = _scalar_evaluator(max_real) if max_real is not max_real_exponent_at else None
-    results = _refine_edges([edges[k] for k in order], args, workers, evaluate)
+    results = _refine_edges([edges[k] for k in order], args, workers, evaluate, backend)
     for key, result in zip(order, results, strict=True):
         edges[key].result = result
     stats["edges"] = len(edges)
@@ -197,8 +221,16 @@ def find_boundaries(
     return curves, stats
 
 
-def _plane_key(row: dict[str, Any], others: list[str]) -> tuple:
-    return tuple(row[k] for k in others)
+def _base_at(
+    grid: Grid, p_order: NDArray, oz_order: NDArray, at: dict[str, int], i: int, j: int
+) -> dict[str, Any]:
+    """The parameters of plane node (p_values[i], oz_values[j])."""
+    positions = [
+        p_order[i] if k == "p" else oz_order[j] if k == "omega_zeta" else at.get(k, 0)
+        for k in grid.keys
+    ]
+    point = grid[grid.flat_index(positions)]
+    return {k: point[k] for k in PARAMETER_COLUMNS}
 
 
 def _value(row: dict[str, Any]) -> float:
@@ -223,7 +255,7 @@ def _edge_of(
     oz_values: NDArray,
     p_values: NDArray,
     z: NDArray,
-    rows: list[list[dict[str, Any]]],
+    base_at: Callable[[int, int], dict[str, Any]],
     grid_tol: float,
 ) -> tuple | None:
     """The grid edge a contour vertex lies on, if its ends bracket a sign change."""
@@ -253,8 +285,7 @@ def _edge_of(
     za, zb = z[a], z[b]
     if not (np.isfinite(za) and np.isfinite(zb)) or za * zb > 0 or za == zb:
         return None
-    row = rows[a[0]][a[1]]
-    base = {k: row[k] for k in PARAMETER_COLUMNS}
+    base = base_at(*a)
 
     def trusted(v: float) -> float:
         # The grid value may stand in for an end of the bracket only where its sign is
@@ -288,6 +319,7 @@ def _evaluate_all(
     args: tuple,
     workers: int,
     evaluate: Callable[..., list[float | None]] | None,
+    backend: str = "loky",
 ) -> list[float]:
     """ν at every point (NaN where it cannot be had), batched over the workers."""
     if not points:
@@ -296,10 +328,18 @@ def _evaluate_all(
         return [math.nan if v is None else v for v in evaluate(points, *args)]
     values: dict[int, float] = {}
     items = list(enumerate(points))
-    for batch in stream(max_real_exponents_items, items, args, workers=workers, vectorized=True):
+    for batch in stream(
+        max_real_exponents_items, items, args, workers=workers, vectorized=True,
+        backend=backend, dead=_dead_value,
+    ):  # fmt: skip
         for index, value in batch:
             values[index] = math.nan if value is None else value
     return [values[i] for i in range(len(points))]
+
+
+def _dead_value(item: tuple[int, dict[str, Any]], reason: str) -> tuple[int, None]:
+    """A refinement point whose worker died under it: no value (the edge is dropped)."""
+    return item[0], None
 
 
 def _refine_edges(
@@ -307,6 +347,7 @@ def _refine_edges(
     args: tuple,
     workers: int,
     evaluate: Callable[..., list[float | None]] | None,
+    backend: str = "loky",
 ) -> list[tuple[float, float] | None]:
     """Roots of ν along every edge by the Illinois method, all edges per round.
 
@@ -333,7 +374,11 @@ def _refine_edges(
         if math.isnan((fa if end == "a" else fb)[i])
     ]
     values = _evaluate_all(
-        [at(i, a[i] if end == "a" else b[i]) for i, end in need], args, workers, evaluate
+        [at(i, a[i] if end == "a" else b[i]) for i, end in need],
+        args,
+        workers,
+        evaluate,
+        backend,
     )
     for (i, end), v in zip(need, values, strict=True):
         (fa if end == "a" else fb)[i] = v
@@ -354,7 +399,9 @@ def _refine_edges(
         outside = ~np.isfinite(c) | (c <= lo) | (c >= hi)
         c[outside] = 0.5 * (a[idx][outside] + b[idx][outside])
         fc = np.array(
-            _evaluate_all([at(i, x) for i, x in zip(idx, c, strict=True)], args, workers, evaluate)
+            _evaluate_all(
+                [at(i, x) for i, x in zip(idx, c, strict=True)], args, workers, evaluate, backend
+            )
         )
         for k, i in enumerate(idx):
             if not math.isfinite(fc[k]):

@@ -321,11 +321,15 @@ class Journal:
                 raise
         return journal, entries
 
-    def append(self, entries: list[dict[str, Any]]) -> None:
-        """Append entries (one JSON line each) and flush them to the OS."""
-        self._write(entries)
+    def append(self, entries: list[dict[str, Any]]) -> list[int]:
+        """Append entries (one JSON line each) and flush them to the OS.
 
-    def _write(self, records: list[dict[str, Any]]) -> None:
+        Returns the byte offset of each entry's line in the file (for reading an
+        entry back by seeking, see :mod:`rotorstab.sweep.store`).
+        """
+        return self._write(entries)
+
+    def _write(self, records: list[dict[str, Any]]) -> list[int]:
         if self._handle is None:
             raise JournalError(f"{self.path} is closed")
         if self._failed:
@@ -333,9 +337,10 @@ class Journal:
                 f"{self.path}: an earlier write failed; rerun the same command to resume"
             )
         # One write per batch: a kill tears at most the last line.
-        blob = b"".join(
+        lines = [
             json.dumps(r, separators=(",", ":"), allow_nan=False).encode() + b"\n" for r in records
-        )
+        ]
+        blob = b"".join(lines)
         fd = self._handle.fileno()
         try:
             _write_all(fd, blob)
@@ -346,7 +351,11 @@ class Journal:
             with contextlib.suppress(OSError):
                 os.ftruncate(fd, self._size)
             raise _with_filename(exc, self.path) from None
-        self._size += len(blob)
+        offsets = []
+        for line in lines:
+            offsets.append(self._size)
+            self._size += len(line)
+        return offsets
 
     def sync(self) -> None:
         """Fsync, so that what was appended survives a crash (writes are unbuffered)."""

@@ -2,31 +2,42 @@
 
 :func:`run_sweep` is the one entry point. It locks the output folder, reads back
 what an earlier run of the same case finished (the journal), computes the missing
-points in batches on the worker pool, appends each result to the journal as it
-arrives, and, when p and ω_ζ are both swept, refines the stability boundaries. The
-numbers do not depend on the worker count or batching: each point is computed the
-same way (single-threaded BLAS) and the rows are put back in grid order.
+points in batches on the worker pool (loky processes, or a dask cluster), appends each
+result to the journal as it arrives, and, when p and ω_ζ are both swept, refines the
+stability boundaries. The numbers do not depend on the worker count, backend or
+batching: each point is computed the same way (single-threaded BLAS) and the rows are
+put back in grid order.
+
+Memory does not grow with the rows: results go to the journal and stay there. The
+sweep keeps only a few numpy arrays over the grid (:class:`~rotorstab.sweep.store.
+ResultStore`: ~19 bytes a point), and :attr:`SweepResult.points` / ``exponents`` are
+lazy sequences that read the journal back in grid order when iterated.
 """
 
 from __future__ import annotations
 
+import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.case import Case
-from rotorstab.sweep.grid import grid_points
-from rotorstab.sweep.journal import Journal, JournalError, RunLock
+from rotorstab.sweep.journal import JOURNAL_NAME, JournalError, RunLock
+from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
     POINT_COLUMNS,
+    _failed,
     evaluate_point,
 )
-from rotorstab.sweep.workers import check_workers, stream
+from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore, open_journal
+from rotorstab.sweep.workers import backend_session, check_backend, check_workers, stream
 
 __all__ = [
     "EXPONENT_COLUMNS",
@@ -57,11 +68,13 @@ class SweepResult:
     ----------
     case : Case
     out_dir : Path
-    points : list of dict
+    points : sequence of dict
         One row per grid point, grid order, keys :data:`POINT_COLUMNS`; None for missing
-        numbers (never NaN).
-    exponents : list of dict
-        Every characteristic exponent of every point, keys :func:`exponent_columns`.
+        numbers (never NaN). From :func:`run_sweep` a lazy sequence read from the
+        journal (iterate it; do not make a list of a large sweep's rows).
+    exponents : sequence of dict
+        Every characteristic exponent of every point, keys :func:`exponent_columns`
+        (lazy like ``points``).
     boundaries : list of BoundaryCurve
         Empty unless p and ω_ζ are both swept.
     plane_axes : tuple of str or None
@@ -78,12 +91,16 @@ class SweepResult:
     notes : list of str
         Facts a reader of the results should know (e.g. single-blade computation of
         multi-blade rotors, boundary vertices dropped).
+    store : ResultStore or None
+        The per-point arrays behind the lazy ``points`` (None for a hand-built result).
+    backend : str
+        ``"loky"`` or ``"dask"``.
     """
 
     case: Case
     out_dir: Path
-    points: list[dict[str, Any]]
-    exponents: list[dict[str, Any]]
+    points: Sequence[dict[str, Any]]
+    exponents: Sequence[dict[str, Any]]
     boundaries: list[BoundaryCurve]
     plane_axes: tuple[str, str] | None
     panels: list[str]
@@ -92,6 +109,36 @@ class SweepResult:
     resumed: int
     workers: int
     notes: list[str] = field(default_factory=list)
+    store: ResultStore | None = None
+    backend: str = "loky"
+
+    def columns(self, keys: Sequence[str]) -> dict[str, np.ndarray]:
+        """Per-point arrays for plotting, without a list of rows.
+
+        Keys ``index``, ``keys``, ``max_real_exponent`` (NaN where missing) and
+        ``status``: from the store when there is one (no journal read), else from one
+        pass over ``points``.
+        """
+        if self.store is not None:
+            return self.store.columns(keys)
+        cols: dict[str, list[Any]] = {k: [] for k in ("index", *keys, "max_real_exponent")}
+        cols["status"] = []
+        for row in self.points:
+            for key in ("index", *keys, "status"):
+                cols[key].append(row[key])
+            value = row.get("max_real_exponent")
+            cols["max_real_exponent"].append(np.nan if value is None else float(value))
+        out = {}
+        for key, values in cols.items():
+            if key == "max_real_exponent":
+                out[key] = np.array(values, dtype=float)
+            elif key == "index":
+                out[key] = np.array(values, dtype=np.int64)
+            else:
+                array = np.empty(len(values), dtype=object)
+                array[:] = values
+                out[key] = array
+        return out
 
 
 def exponent_columns(case: Case) -> list[str]:
@@ -105,6 +152,8 @@ def run_sweep(
     *,
     workers: int = 2,
     progress: Callable[[int, int], None] | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
 ) -> SweepResult:
     """Compute (or finish) a sweep in ``out_dir``.
 
@@ -116,10 +165,16 @@ def run_sweep(
         Output folder; created if needed. Holds ``journal.jsonl`` and, while running,
         ``.lock``.
     workers : int
-        Worker processes (1: everything in this process).
+        Worker processes (1: everything in this process; with ``backend="dask"`` and
+        no ``scheduler``, the LocalCluster's worker processes).
     progress : callable, optional
         ``progress(done, total)``, called in this process: once at the start (with the
         points resumed from the journal) and after each batch of results.
+    backend : str
+        ``"loky"`` (local worker processes, the default) or ``"dask"``.
+    scheduler : str, optional
+        With ``backend="dask"``: address of a running scheduler (``tcp://host:8786``);
+        without it a LocalCluster is started (``workers`` processes, one thread each).
 
     Returns
     -------
@@ -131,72 +186,65 @@ def run_sweep(
         Another live run uses ``out_dir``.
     JournalError
         ``out_dir`` holds the journal of a different case.
+    ConfigError
+        An unknown backend, or dask not installed / its scheduler unreachable.
     KeyboardInterrupt
         Re-raised after the journal is flushed and the lock released; rerunning the
         same command resumes.
     """
     check_workers(workers)
+    check_backend(backend, scheduler)
     started = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    grid = grid_points(case)
+    grid = Grid(case)
     total = len(grid)
-    entries: dict[int, dict[str, Any]] = {}
-    resumed = 0
+    swept = case.swept()
+    store = ResultStore(out_dir / JOURNAL_NAME, grid, swept)
 
-    with RunLock(out_dir):
+    def on_entry(entry: dict[str, Any], offset: int) -> None:
+        _check_entry(entry, grid, store.path)
+        store.record(entry, offset)
+
+    with RunLock(out_dir), backend_session(backend, workers, scheduler):
         header = {"points": total, "case": _relevant(case)}
-        journal, previous = Journal.open(out_dir, case.digest(), header)
+        journal = open_journal(out_dir, case.digest(), header, on_entry)
+        resumed = store.done
         try:
-            for entry in previous:
-                index = _check_entry(entry, grid, journal.path)
-                entries.setdefault(index, entry)
-            resumed = len(entries)
             if progress is not None:
                 progress(resumed, total)
-            missing = [(i, grid[i]) for i in range(total) if i not in entries]
+            missing = _Items(store.missing(), grid)
             args = (case.method, case.tol, dict(case.options), case.full_mbc)
-            for batch in stream(evaluate_items, missing, args, workers=workers, vectorized=True):
-                journal.append(batch)
+            dead = functools.partial(_dead_entry, method=case.method)
+            for batch in stream(
+                evaluate_items, missing, args, workers=workers, vectorized=True,
+                backend=backend, dead=dead,
+            ):  # fmt: skip
+                offsets = journal.append(batch)
                 journal.sync()
-                for entry in batch:
-                    entries[entry["index"]] = entry
+                for entry, offset in zip(batch, offsets, strict=True):
+                    store.record(entry, offset)
                 if progress is not None:
-                    progress(len(entries), total)
+                    progress(store.done, total)
         finally:
             # Also on KeyboardInterrupt: what arrived is on disk, the lock is released
             # by the enclosing block, and the exception goes on to the caller.
             journal.close()
         points_done = time.perf_counter()
 
-        points = [entries[i]["row"] for i in range(total)]
-        boundaries, stats = find_boundaries(case, points, workers=workers)
+        values = np.where(store.status == STATUS_CODES["failed"], np.nan, store.max_real)
+        boundaries, stats = find_boundaries(case, values, workers=workers, backend=backend)
         finished = time.perf_counter()
 
-    swept = case.swept()
-    exponents = [
-        {
-            "index": i,
-            **{k: points[i][k] for k in swept},
-            "real": e[0],
-            "imag": e[1],
-            "modulus": e[2],
-        }
-        for i in range(total)
-        for e in entries[i]["exponents"]
-    ]
-    counts = dict.fromkeys(STATUSES, 0)
-    for row in points:
-        counts[row["status"]] = counts.get(row["status"], 0) + 1
     return SweepResult(
         case=case,
         out_dir=out_dir,
-        points=points,
-        exponents=exponents,
+        points=PointRows(store),
+        exponents=ExponentRows(store),
         boundaries=boundaries,
         plane_axes=plane_axes(case),
         panels=[k for k in swept if k in PANEL_KEYS],
-        counts=counts,
+        counts=store.counts(),
         timings={
             "total_s": finished - started,
             "points_s": points_done - started,
@@ -205,7 +253,37 @@ def run_sweep(
         resumed=resumed,
         workers=workers,
         notes=_notes(case, stats),
+        store=store,
+        backend=backend,
     )
+
+
+class _Items(Sequence[tuple[int, dict[str, Any]]]):
+    """``(index, point)`` of the given grid indices, built when sliced (for stream)."""
+
+    def __init__(self, indices: np.ndarray, grid: Grid) -> None:
+        self._indices = indices
+        self._grid = grid
+
+    def __len__(self) -> int:
+        return len(self._indices)
+
+    def __getitem__(self, k: Any) -> Any:
+        if isinstance(k, slice):
+            return [(int(i), self._grid[int(i)]) for i in self._indices[k]]
+        i = int(self._indices[k])
+        return (i, self._grid[i])
+
+
+def _dead_entry(item: tuple[int, dict[str, Any]], reason: str, *, method: str) -> dict[str, Any]:
+    """The journal entry of a point whose worker process died under it (failed)."""
+    index, point = item
+    row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
+    row["index"] = index
+    for key in PARAMETER_COLUMNS:
+        row[key] = point.get(key)
+    row["method"] = method
+    return {"index": index, "row": _failed(row, reason), "exponents": []}
 
 
 def _relevant(case: Case) -> dict[str, Any]:
@@ -213,7 +291,7 @@ def _relevant(case: Case) -> dict[str, Any]:
     return {"parameters": resolved["parameters"], "solver": resolved["solver"]}
 
 
-def _check_entry(entry: dict[str, Any], grid: list[dict[str, Any]], path: Path) -> int:
+def _check_entry(entry: dict[str, Any], grid: Sequence[dict[str, Any]], path: Path) -> int:
     """The grid index of a journal entry; refuses entries that do not fit the grid."""
     index = entry.get("index")
     row = entry.get("row")
@@ -223,13 +301,17 @@ def _check_entry(entry: dict[str, Any], grid: list[dict[str, Any]], path: Path) 
         and isinstance(row, dict)
         and isinstance(entry.get("exponents"), list)
         and set(POINT_COLUMNS) <= set(row)
-        and all(row[k] == grid[index][k] for k in PARAMETER_COLUMNS)
+        and _same_parameters(row, grid[index])
     ):
         raise JournalError(
             f"{path}: entry for point {index!r} does not match this case's grid; choose "
             "another --out or delete the folder to start over"
         )
     return index
+
+
+def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
+    return all(row[k] == point[k] for k in PARAMETER_COLUMNS)
 
 
 def _notes(case: Case, stats: dict[str, int]) -> list[str]:

@@ -1,4 +1,4 @@
-"""The worker pool: batches of tasks to joblib/loky processes, results streamed back.
+"""The worker pool: batches of tasks to joblib worker processes, results streamed back.
 
 Every sweep stage (grid points, boundary refinement) goes through :func:`stream`, so
 they share one policy:
@@ -6,7 +6,14 @@ they share one policy:
 * ``workers == 1`` runs in this process, no pool (fast start, plain tracebacks).
 * ``workers >= 2`` uses ``joblib.Parallel(return_as="generator_unordered")`` with the
   loky backend; each task is a *batch* of items, so the per-task overhead (pickling,
-  scheduling) is amortized over many points.
+  scheduling) is amortized over many points. Batches are cut from the items lazily,
+  as joblib asks for them, so a 10⁶-point sweep never holds its work list.
+* ``backend="dask"`` sends the same batches to a dask.distributed cluster through
+  joblib's dask backend (:func:`backend_session` connects to a scheduler, or starts a
+  LocalCluster).
+* A worker process that dies (killed, out of memory) does not stop the stage: its
+  batches are rerun once, then item by item in isolated processes, and only an item
+  that kills its process again is given up (see :func:`stream`).
 * BLAS runs single-threaded in every worker (and in-process while a stage runs): the
   matrices are small, so threads only add overhead and oversubscribe the cores — and
   a single thread makes every point's result independent of the worker count.
@@ -16,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
@@ -25,9 +33,13 @@ from joblib import Parallel, delayed, parallel_config
 from rotorstab.errors import ConfigError
 
 __all__ = [
+    "BACKENDS",
+    "backend_session",
     "batch_size",
     "batches",
+    "check_backend",
     "check_workers",
+    "require_distributed",
     "single_blas_thread",
     "stream",
     "vector_batch_size",
@@ -105,6 +117,218 @@ def vector_batch_size(num_items: int, workers: int) -> int:
     return max(MIN_VECTOR_BATCH, min(MAX_VECTOR_BATCH, target))
 
 
+# ----------------------------------------------------------------------------- backends
+#: The pools :func:`stream` can use.
+BACKENDS = ("loky", "dask")
+
+
+def check_backend(backend: str, scheduler: str | None = None) -> str:
+    """Validate a backend name (and that ``scheduler`` goes with ``dask`` only)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
+    if scheduler is not None and backend != "dask":
+        raise ConfigError("a scheduler address needs the dask backend (--backend dask)")
+    return backend
+
+
+def require_distributed() -> Any:
+    """The ``distributed`` module, or a ConfigError saying how to install it."""
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError(
+            "the dask backend needs dask.distributed, which is not installed; install it"
+            " with: pip install 'rotorstab[dask]'"
+        ) from None
+    return distributed
+
+
+@contextlib.contextmanager
+def backend_session(
+    backend: str, workers: int, scheduler: str | None = None
+) -> Iterator[Any | None]:
+    """What a backend needs while a sweep runs: for ``dask``, a distributed Client.
+
+    Parameters
+    ----------
+    backend : str
+        ``"loky"`` (nothing to start) or ``"dask"``.
+    workers : int
+        Worker processes of the LocalCluster started when no ``scheduler`` is given.
+    scheduler : str, optional
+        Address of a running dask scheduler (``tcp://host:8786``).
+
+    Yields
+    ------
+    distributed.Client or None
+        The client, set as dask's default while the block runs (joblib's dask backend
+        uses it); closed, with its LocalCluster, afterwards.
+    """
+    check_backend(backend, scheduler)
+    if backend == "loky":
+        yield None
+        return
+    distributed = require_distributed()
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(
+                distributed.LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                )
+            )
+            address = cluster
+        else:
+            address = scheduler
+        try:
+            client = stack.enter_context(distributed.Client(address))
+        except OSError as exc:  # unreachable scheduler (distributed raises OSError)
+            raise ConfigError(f"cannot connect to the dask scheduler {scheduler}: {exc}") from None
+        yield client
+
+
+def _has_dask_client() -> bool:
+    try:
+        require_distributed().get_client()
+    except ValueError:
+        return False
+    return True
+
+
+# ----------------------------------------------------------------------------- dead workers
+def _death_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions that mean a worker process died under a task (not that it raised)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    errors: list[type[BaseException]] = [BrokenProcessPool]
+    with contextlib.suppress(ImportError):
+        from joblib.externals.loky.process_executor import BrokenProcessPool as LokyBroken
+
+        errors.append(LokyBroken)
+    with contextlib.suppress(ImportError):
+        from distributed.scheduler import KilledWorker
+
+        errors.append(KilledWorker)
+    return tuple(errors)
+
+
+def _death_reason(exc: BaseException) -> str:
+    """``worker died: <how>`` from a loky/dask death exception."""
+    text = " ".join(str(exc).split())
+    codes = re.search(r"exit codes of the workers are \{([^}]*)\}", text)
+    if codes:
+        how = f"terminated ({codes.group(1)})"
+    elif type(exc).__name__ == "KilledWorker":
+        how = "the dask workers running it were lost"
+    else:
+        how = f"{type(exc).__name__}: {text}"[:120]
+    return f"worker died: {how}"
+
+
+def _isolate(
+    runner: Callable[..., list[R]],
+    func: Callable[..., Any],
+    chunk: list[Any],
+    args: tuple,
+    dead: Callable[[Any, str], R] | None,
+    first_reason: str,
+) -> list[R]:
+    """The items of a chunk that died twice, each in its own process.
+
+    One process per item, reused while its items succeed: a death then pins the exact
+    item, which gets ``dead(item, reason)`` (or, without ``dead``, the error is raised).
+    """
+    from joblib.externals.loky import ProcessPoolExecutor
+
+    out: list[R] = []
+    executor = None
+    try:
+        for item in chunk:
+            if executor is None:
+                executor = ProcessPoolExecutor(max_workers=1)
+            try:
+                out.extend(executor.submit(runner, func, [item], args).result())
+            except _death_errors() as exc:
+                executor.shutdown(wait=True)
+                executor = None
+                reason = _death_reason(exc) + " (twice in its batch, again on its own)"
+                if dead is None:
+                    raise RuntimeError(f"{first_reason}; {reason}") from exc
+                out.append(dead(item, reason))
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True)
+    return out
+
+
+def _tagged(
+    runner: Callable[..., list[R]], func: Callable[..., Any], chunk: list[Any], args: tuple, k: int
+) -> tuple[int, list[R]]:
+    """Worker side: a chunk's results with its number (to know which chunks came back)."""
+    return k, runner(func, chunk, args)
+
+
+def _pool_pass(
+    runner: Callable[..., list[R]],
+    func: Callable[..., Any],
+    chunk_of: Callable[[int], list[Any]],
+    ids: Sequence[int],
+    args: tuple,
+    workers: int,
+    backend: str,
+) -> Iterator[tuple[int, list[R]]]:
+    """One pass of chunks ``ids`` over the pool, yielding ``(k, results)`` as they come.
+
+    Raises ``_PoolBrokenError`` (carrying the chunks that were in flight and those never
+    dispatched) when a worker dies.
+    """
+    dispatched: list[int] = []
+    done: set[int] = set()
+
+    def tasks() -> Iterator[Any]:
+        for k in ids:
+            dispatched.append(k)  # (joblib may pull tasks from its callback thread)
+            yield delayed(_tagged)(runner, func, chunk_of(k), args, k)
+
+    if backend == "dask":
+        config = parallel_config(backend="dask")
+        n_jobs = -1
+    else:
+        config = parallel_config(backend="loky", inner_max_num_threads=1)
+        n_jobs = workers
+    try:
+        with config:
+            parallel = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+            results = parallel(tasks())
+            try:
+                for k, out in results:
+                    done.add(k)
+                    yield k, out
+            finally:
+                # Stop the remaining tasks now rather than when the generator is collected.
+                close = getattr(results, "close", None)
+                if close is not None:
+                    with warnings.catch_warnings():
+                        # joblib warns that the cancelled tasks were wasted: expected here.
+                        warnings.filterwarnings("ignore", message=".*have been cancelled")
+                        close()
+    except _death_errors() as exc:
+        sent = set(dispatched)
+        in_flight = [k for k in dispatched if k not in done]
+        rest = [k for k in ids if k not in sent]
+        raise _PoolBrokenError(in_flight, rest, _death_reason(exc)) from exc
+
+
+class _PoolBrokenError(Exception):
+    """A worker died during a pass: which chunks to redo, and how it died."""
+
+    def __init__(self, in_flight: list[int], rest: list[int], reason: str) -> None:
+        super().__init__(reason)
+        self.in_flight, self.rest, self.reason = in_flight, rest, reason
+
+
 def stream(
     func: Callable[..., R],
     items: Sequence[Any],
@@ -113,6 +337,8 @@ def stream(
     workers: int = 1,
     size: int | None = None,
     vectorized: bool = False,
+    backend: str = "loky",
+    dead: Callable[[Any, str], R] | None = None,
 ) -> Iterator[list[R]]:
     """Apply ``func(item, *args)`` to every item, yielding each batch's results.
 
@@ -121,8 +347,9 @@ def stream(
     func : callable
         A module-level function (it is pickled by reference for the workers).
     items : sequence
-        The work; results of a batch keep the batch's order, batches arrive in any
-        order (callers carry an index in each item to re-sort).
+        The work (sliced lazily, one batch at a time: it may be a lazy sequence);
+        results of a batch keep the batch's order, batches arrive in any order
+        (callers carry an index in each item to re-sort).
     args : tuple
         Extra arguments, the same for every item.
     workers : int
@@ -133,6 +360,15 @@ def stream(
     vectorized : bool
         ``func(batch, *args)`` takes a whole batch and returns its list of results
         (the batch path of :mod:`rotorstab.sweep.batch`).
+    backend : str
+        ``"loky"`` (local processes) or ``"dask"`` (the dask.distributed cluster of
+        the current :func:`backend_session`; a LocalCluster of ``workers`` processes
+        is started for the call when there is none). With ``dask`` even
+        ``workers == 1`` goes through the cluster.
+    dead : callable, optional
+        ``dead(item, reason) -> result`` stands in for the result of an item whose
+        worker process died under it (killed, out of memory) twice in its batch and
+        once more on its own; without it, such a death raises RuntimeError.
 
     Yields
     ------
@@ -141,29 +377,51 @@ def stream(
 
     Notes
     -----
-    Closing the generator early (or an exception such as KeyboardInterrupt while it
-    waits) stops submitting work; joblib aborts the outstanding tasks.
+    A worker that dies (loky's TerminatedWorkerError / BrokenProcessPool, dask's
+    KilledWorker) takes the pool down with it. The batches that were in flight are
+    rerun in a fresh pool together with those not yet sent; a batch in flight at a
+    second death is run item by item, each in its own process, so that only the item
+    that kills its process is given up (``dead``). Closing the generator early (or
+    an exception such as KeyboardInterrupt while it waits) stops submitting work.
     """
     check_workers(workers)
-    if not items:
+    check_backend(backend)
+    total = len(items)
+    if not total:
         return
     default = vector_batch_size if vectorized else batch_size
-    chunks = batches(items, size or default(len(items), workers))
+    size = size or default(total, workers)
     runner = _run_vectorized if vectorized else _run_batch
-    if workers == 1:
-        for chunk in chunks:
-            yield runner(func, chunk, args)
+
+    def chunk_of(k: int) -> list[Any]:
+        return list(items[k * size : (k + 1) * size])
+
+    n_chunks = math.ceil(total / size)
+    if workers == 1 and backend == "loky":
+        for k in range(n_chunks):
+            yield runner(func, chunk_of(k), args)
         return
-    with parallel_config(backend="loky", inner_max_num_threads=1):
-        parallel = Parallel(n_jobs=workers, return_as="generator_unordered")
-        results = parallel(delayed(runner)(func, chunk, args) for chunk in chunks)
-        try:
-            yield from results
-        finally:
-            # Stop the remaining tasks now rather than when the generator is collected.
-            close = getattr(results, "close", None)
-            if close is not None:
-                with warnings.catch_warnings():
-                    # joblib warns that the cancelled tasks were wasted: expected here.
-                    warnings.filterwarnings("ignore", message=".*have been cancelled")
-                    close()
+    session = contextlib.nullcontext()
+    if backend == "dask" and not _has_dask_client():
+        session = backend_session("dask", workers)
+    with session:
+        strikes: dict[int, int] = {}
+        reasons: dict[int, str] = {}
+        todo: Sequence[int] = range(n_chunks)
+        while todo:
+            passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
+            try:
+                for _, out in passing:
+                    yield out
+                todo = []
+            except _PoolBrokenError as broken:
+                for k in broken.in_flight:
+                    strikes[k] = strikes.get(k, 0) + 1
+                    reasons[k] = broken.reason
+                twice = [k for k in broken.in_flight if strikes[k] >= 2]
+                for k in twice:
+                    yield _isolate(runner, func, chunk_of(k), args, dead, reasons[k])
+                again = [k for k in broken.in_flight if strikes[k] < 2]
+                todo = sorted({*again, *broken.rest})
+            finally:
+                passing.close()

@@ -1,0 +1,165 @@
+"""Sweep throughput: a single-blade 100 × 100 p–ω_ζ map at μ = 0.4, tol 1e-8.
+
+Measures, each configuration in a fresh Python process (so "cold" includes the
+process's imports, Chebyshev caches and, with 2 workers, the loky pool start) and
+then again in the same process ("warm": caches filled, the loky executor reused):
+
+(a) points/s of the ``cheb`` sweep on 2 workers;
+(b) the same map with ``rk45``, timed on a 20 × 20 subset of the same ranges and
+    extrapolated per point (rk45 is ~100× slower: the full map would take minutes);
+(c) the ``cheb`` sweep on 1 worker (in-process), for the 1 → 2 worker speed-up.
+
+"points/s" is grid points over the wall time of the points stage of
+:func:`~rotorstab.sweep.runner.run_sweep` (journal included; the boundary refinement,
+timed separately, and the output files are not). Writes benchmarks/sweep_results.md.
+
+    python benchmarks/bench_sweep.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+CASE = """
+name: bench-sweep
+parameters:
+  blades: 1
+  p: {{start: 1.0, stop: 1.5, num: {n}}}
+  omega_zeta: {{start: 0.6, stop: 2.0, num: {n}}}
+  mu: 0.4
+solver:
+  method: {method}
+  tol: 1.0e-8
+"""
+TARGETS = {"points_per_s": 5000.0, "vs_rk45": 50.0, "speedup": 1.7}
+
+
+def one(method: str, n: int, workers: int) -> dict:
+    """Child process: the sweep twice (cold, warm); its timings as a dict."""
+    started = time.perf_counter()
+    from rotorstab.sweep.case import parse_case
+    from rotorstab.sweep.runner import run_sweep
+
+    imports = time.perf_counter() - started
+    case = parse_case(CASE.format(n=n, method=method), "bench.yaml")
+    out = {"method": method, "n": n, "points": n * n, "workers": workers, "imports_s": imports}
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in ("cold", "warm"):
+            t0 = time.perf_counter()
+            result = run_sweep(case, Path(tmp) / run, workers=workers)
+            out[run] = {
+                "points_s": result.timings["points_s"],
+                "boundary_s": result.timings["boundary_s"],
+                "wall_s": time.perf_counter() - t0,
+                "counts": result.counts,
+            }
+    return out
+
+
+def measure(method: str, n: int, workers: int) -> dict:
+    """Run :func:`one` in a fresh interpreter."""
+    code = (
+        f"import json, sys; sys.path.insert(0, {str(HERE)!r}); import bench_sweep as b; "
+        f"print(json.dumps(b.one({method!r}, {n}, {workers})))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _rate(m: dict, run: str) -> float:
+    return m["points"] / m[run]["points_s"]
+
+
+def main() -> None:
+    print("bench_sweep: cheb 100x100 on 2 workers ...", file=sys.stderr)
+    cheb2 = measure("cheb", 100, 2)
+    print("bench_sweep: cheb 100x100 on 1 worker ...", file=sys.stderr)
+    cheb1 = measure("cheb", 100, 1)
+    print("bench_sweep: rk45 20x20 on 2 workers ...", file=sys.stderr)
+    rk2 = measure("rk45", 20, 2)
+
+    rows = []
+    summary = {}
+    for run in ("cold", "warm"):
+        r2, r1, rk = _rate(cheb2, run), _rate(cheb1, run), _rate(rk2, run)
+        summary[run] = {"cheb2": r2, "cheb1": r1, "rk45": rk, "ratio": r2 / rk, "speedup": r2 / r1}
+        rows.append(
+            f"| {run} | {r2:,.0f} | {r1:,.0f} | {r2 / r1:.2f}× | {rk:,.1f} | {r2 / rk:,.0f}× "
+            f"| {cheb2[run]['points_s']:.2f} s | {cheb2[run]['boundary_s']:.2f} s |"
+        )
+
+    def verdict(value: float, target: float) -> str:
+        return "met" if value >= target else "**missed**"
+
+    warm, cold = summary["warm"], summary["cold"]
+    text = f"""# Sweep benchmark (benchmarks/bench_sweep.py)
+
+Single-blade 100 × 100 p–ω_ζ map (p 1.0–1.5, ω_ζ 0.6–2.0), μ = 0.4, tol 1e-8, the
+seed-000 rotor defaults. Each configuration runs in a fresh Python process, twice:
+**cold** (first sweep of the process: imports done, but Chebyshev caches empty and,
+on 2 workers, the loky pool started and each worker importing numpy/scipy/rotorstab)
+and **warm** (a second sweep in the same process: caches filled, executor reused).
+points/s = 10⁴ grid points / wall time of the points stage (journal writes included;
+the boundary refinement is timed separately and output files are not written).
+rk45 was timed on a 20 × 20 subset of the same ranges (400 points) and is reported
+per point (its 10⁴-point map would take minutes).
+
+| run | cheb 2 workers (pt/s) | cheb 1 worker (pt/s) | 1 → 2 | rk45 2 workers (pt/s) |\
+ cheb / rk45 | cheb 2w points stage | boundary (2w) |
+|---|---|---|---|---|---|---|---|
+{chr(10).join(rows)}
+
+Targets (issue 6), warm / cold:
+
+- ≥ 5,000 points/s on 2 workers: {warm["cheb2"]:,.0f} / {cold["cheb2"]:,.0f} —
+  {verdict(warm["cheb2"], TARGETS["points_per_s"])} warm,
+  {verdict(cold["cheb2"], TARGETS["points_per_s"])} cold.
+- ≥ 50× faster than rk45: {warm["ratio"]:,.0f}× / {cold["ratio"]:,.0f}× —
+  {verdict(warm["ratio"], TARGETS["vs_rk45"])} warm,
+  {verdict(cold["ratio"], TARGETS["vs_rk45"])} cold.
+- ≥ 1.7× from 1 to 2 workers: {warm["speedup"]:.2f}× / {cold["speedup"]:.2f}× —
+  {verdict(warm["speedup"], TARGETS["speedup"])} warm,
+  {verdict(cold["speedup"], TARGETS["speedup"])} cold.
+
+Cold 2-worker runs pay the loky pool start (two worker processes importing numpy,
+scipy and rotorstab, ~1 s on this machine) inside the points stage: on a 10⁴-point
+map that is a large share of the ~2 s; on 10⁵–10⁶ points it is negligible.
+Imports of the parent process: {cheb2["imports_s"]:.2f} s (not in any number above).
+
+## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
+
+`rotorstab sweep` of a single-blade p 100 × ω_ζ 100 × μ grid, `cheb`, tol 1e-6,
+`--workers 2`, all outputs written (peak RSS of the largest process):
+
+| points | peak RSS | wall time | points stage | boundaries | journal / points.csv / exponents.csv |
+|---|---|---|---|---|---|
+| 10⁵ (μ × 10), before streaming (commit 8862f75) | 569 MB | 44 s | | | |
+| 10⁵ (μ × 10) | 142 MB | 36 s | 15.8 s | 3.3 s | 94 / 36 / 41 MB |
+| 10⁶ (μ × 100) | 286 MB | 273 s | 150 s | 22 s | 955 / 368 / 469 MB |
+
+The sweep keeps ~19 bytes per point in memory (journal offset, ν, status, exponent
+count); points.csv and exponents.csv are streamed from the journal in grid order.
+About 100 s of the 10⁶-point wall time is writing the two CSV files (two passes over
+the 955 MB journal: JSON parsing and float formatting in Python).
+
+Machine: {platform.platform()}, Python {platform.python_version()}, numpy {np.__version__},
+{os.cpu_count()} CPUs.
+
+Raw: `{json.dumps({"cheb2": cheb2, "cheb1": cheb1, "rk45": rk2})}`
+"""
+    (HERE / "sweep_results.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
