@@ -156,6 +156,11 @@ parameters:
   p: {start: 1.0, stop: 1.5, num: 12}
   omega_zeta: {start: 0.6, stop: 2.0, num: 25}
   mu: 0.3
+solver:
+  # An integrator keeps the 300 points busy for seconds (the default vectorized cheb
+  # path can finish them before the signal lands on a loaded machine).
+  method: rk45
+  tol: 1.0e-7
 """
 
 
