@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 from joblib import Parallel, delayed, parallel_config
 
 from rotorstab.errors import ConfigError
+from rotorstab.floquet import single_threaded_blas
 
 __all__ = [
     "BACKENDS",
@@ -40,7 +41,6 @@ __all__ = [
     "check_backend",
     "check_workers",
     "require_distributed",
-    "single_blas_thread",
     "stream",
     "vector_batch_size",
 ]
@@ -74,33 +74,15 @@ def batches(items: Sequence[T], size: int) -> list[list[T]]:
     return [list(items[i : i + size]) for i in range(0, len(items), size)]
 
 
-@contextlib.contextmanager
-def single_blas_thread() -> Iterator[None]:
-    """Limit BLAS/OpenMP to one thread while the block runs (threadpoolctl if present).
-
-    threadpoolctl is optional (it ships with scikit-learn, not with rotorstab). Without
-    it, the loky workers are still limited by the environment variables that joblib's
-    ``inner_max_num_threads=1`` sets for them; only an in-process run keeps numpy's
-    default threading.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        yield
-        return
-    with threadpool_limits(limits=1):
-        yield
-
-
 def _run_batch(func: Callable[..., R], batch: list[Any], args: tuple) -> list[R]:
     """Worker side: one batch, BLAS single-threaded."""
-    with single_blas_thread():
+    with single_threaded_blas():
         return [func(item, *args) for item in batch]
 
 
 def _run_vectorized(func: Callable[..., list[R]], batch: list[Any], args: tuple) -> list[R]:
     """Worker side: one batch handed whole to a vectorized ``func``."""
-    with single_blas_thread():
+    with single_threaded_blas():
         return func(batch, *args)
 
 
