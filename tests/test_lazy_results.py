@@ -9,10 +9,9 @@ import pytest
 
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.grid import grid_points
-from rotorstab.sweep.journal import JOURNAL_NAME, JournalError
+from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.runner import run_sweep
-from rotorstab.sweep.store import open_journal
 
 
 def test_grid_decodes_every_index_like_the_list():
@@ -72,7 +71,7 @@ def test_rows_and_exponents_read_back_from_the_journal(tmp_path):
     assert cols["p"].tolist() == [r["p"] for r in rows]
 
 
-def test_open_journal_streams_what_journal_open_returns(tmp_path):
+def test_open_streaming_hands_over_entries_and_offsets(tmp_path):
     case = parse_case(CASE)
     run_sweep(case, tmp_path, workers=1)
     path = tmp_path / JOURNAL_NAME
@@ -80,7 +79,9 @@ def test_open_journal_streams_what_journal_open_returns(tmp_path):
     # A garbled complete last line is dropped like a torn one.
     path.write_bytes(b"".join(lines[:4]) + b'{"index": 3, "ro\n')
     seen = []
-    journal = open_journal(tmp_path, case.digest(), {}, lambda e, off: seen.append((e, off)))
+    journal = Journal.open_streaming(
+        tmp_path, case.digest(), {}, lambda e, off: seen.append((e, off))
+    )
     journal.close()
     assert journal.dropped_torn_line and path.read_bytes() == b"".join(lines[:4])
     assert [e["index"] for e, _ in seen] == [json.loads(line)["index"] for line in lines[1:4]]
@@ -90,7 +91,7 @@ def test_open_journal_streams_what_journal_open_returns(tmp_path):
     # A garbled line that is not the last is refused.
     path.write_bytes(b"".join(lines[:2]) + b"garbage\n" + b"".join(lines[2:4]))
     with pytest.raises(JournalError, match=":3: not a journal line"):
-        open_journal(tmp_path, case.digest(), {}, lambda e, off: None)
+        Journal.open_streaming(tmp_path, case.digest(), {}, lambda e, off: None)
 
 
 def test_boundaries_from_values_equal_boundaries_from_rows(tmp_path):

@@ -30,6 +30,7 @@ import errno
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -289,24 +290,37 @@ class Journal:
             The journal belongs to another case, or a line other than the last is not
             a journal entry.
         """
-        path = Path(out_dir) / JOURNAL_NAME
         entries: list[dict[str, Any]] = []
-        torn = False
-        data = path.read_bytes() if path.exists() else b""
-        good, lines, torn = _good_prefix(data, path)
-        if lines:
-            _check_header(lines[0], digest, path)
-            entries = lines[1:]
-        if good < len(data):
+        journal = cls.open_streaming(
+            out_dir, digest, header, lambda entry, _: entries.append(entry)
+        )
+        return journal, entries
+
+    @classmethod
+    def open_streaming(
+        cls,
+        out_dir: Path,
+        digest: str,
+        header: dict[str, Any],
+        on_entry: Callable[[dict[str, Any], int], None],
+    ) -> Journal:
+        """Like :meth:`open`, handing each finished entry to ``on_entry`` as it is read.
+
+        ``on_entry(entry, offset)`` gets every entry in file order with the byte offset
+        of its line, so that a sweep of 10⁶ points never holds its journal in memory.
+        """
+        path = Path(out_dir) / JOURNAL_NAME
+        size = path.stat().st_size if path.exists() else 0
+        good, torn = _scan(path, digest, on_entry) if size else (0, False)
+        if good < size:
             # Cut the torn tail so that appends start on a fresh line.
             with path.open("r+b") as fh:
                 fh.truncate(good)
                 fh.flush()
                 os.fsync(fh.fileno())
         # Unbuffered: every byte is either on its way to the disk or reported as failed.
-        handle = path.open("ab", buffering=0)
-        journal = cls(path, handle, torn)
-        if not lines:
+        journal = cls(path, path.open("ab", buffering=0), torn)
+        if good == 0:
             first = {
                 "format": JOURNAL_FORMAT,
                 "version": JOURNAL_VERSION,
@@ -319,7 +333,7 @@ class Journal:
             except BaseException:
                 journal.close()
                 raise
-        return journal, entries
+        return journal
 
     def append(self, entries: list[dict[str, Any]]) -> list[int]:
         """Append entries (one JSON line each) and flush them to the OS.
@@ -384,30 +398,35 @@ class Journal:
                 self._handle = None
 
 
-def _good_prefix(data: bytes, path: Path) -> tuple[int, list[dict[str, Any]], bool]:
-    """Length of the intact part of the journal, its parsed lines, and whether a tail was torn."""
-    good = data.rfind(b"\n") + 1  # everything after the last newline is torn
-    torn = good < len(data)
-    raw = data[:good].split(b"\n")[:-1]
-    lines: list[dict[str, Any]] = []
-    offset = 0
-    for number, line in enumerate(raw, start=1):
-        try:
-            record = json.loads(line)
-            if not isinstance(record, dict):
-                raise ValueError("not an object")
-        except ValueError:
-            if number == len(raw):
-                # A complete but garbled last line: a torn write that happened to end
-                # in a newline. Drop it like a torn tail.
-                return offset, lines, True
-            raise JournalError(
-                f"{path}:{number}: not a journal line; move the folder aside or delete it "
-                "to start over"
-            ) from None
-        lines.append(record)
-        offset += len(line) + 1
-    return good, lines, torn
+def _scan(path: Path, digest: str, on_entry: Callable[[dict, int], None]) -> tuple[int, bool]:
+    """Length of the intact part of the journal and whether a tail was torn."""
+    offset = good = 0
+    bad_line: int | None = None
+    with path.open("rb") as fh:
+        for number, line in enumerate(fh, start=1):
+            if not line.endswith(b"\n"):
+                return good, True  # a torn last line
+            if bad_line is not None:
+                raise JournalError(
+                    f"{path}:{bad_line}: not a journal line; move the folder aside or delete "
+                    "it to start over"
+                )
+            try:
+                record = json.loads(line)
+                if not isinstance(record, dict):
+                    raise ValueError("not an object")
+            except ValueError:
+                # Garbled: fatal unless it is the last line (a torn write ending in "\n").
+                bad_line = number
+                offset += len(line)
+                continue
+            if number == 1:
+                _check_header(record, digest, path)
+            else:
+                on_entry(record, offset)
+            offset += len(line)
+            good = offset
+    return good, bad_line is not None
 
 
 def _check_header(header: dict[str, Any], digest: str, path: Path) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.case import Case
-from rotorstab.sweep.journal import JOURNAL_NAME, JournalError, RunLock
+from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError, RunLock
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
@@ -36,7 +36,7 @@ from rotorstab.sweep.point import (
     _failed,
     evaluate_point,
 )
-from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore, open_journal
+from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore
 from rotorstab.sweep.workers import backend_session, check_backend, check_workers, stream
 
 __all__ = [
@@ -208,7 +208,7 @@ def run_sweep(
 
     with RunLock(out_dir), backend_session(backend, workers, scheduler):
         header = {"points": total, "case": _relevant(case)}
-        journal = open_journal(out_dir, case.digest(), header, on_entry)
+        journal = Journal.open_streaming(out_dir, case.digest(), header, on_entry)
         resumed = store.done
         try:
             if progress is not None:

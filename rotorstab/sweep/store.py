@@ -8,107 +8,28 @@ point: 19 MB for 10⁶ points) — and reads rows back in grid order by seeking 
 offset. :class:`PointRows` and :class:`ExponentRows` are the lazy sequences that
 :class:`~rotorstab.sweep.runner.SweepResult` hands to the output layer.
 
-:func:`open_journal` opens (or creates) the journal like
-:meth:`Journal.open <rotorstab.sweep.journal.Journal.open>` — same header check, same
-treatment of a torn or garbled last line — but reads the existing entries one line at
-a time and hands each to a callback instead of returning a list of them.
+The journal itself is opened by
+:meth:`Journal.open_streaming <rotorstab.sweep.journal.Journal.open_streaming>`, which
+reads the existing entries one line at a time and hands each to a callback.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, overload
 
 import numpy as np
 
-from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError, _check_header
 from rotorstab.sweep.lazygrid import Grid
 
-__all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "open_journal"]
+__all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore"]
 
 #: Status of a point → its code in :attr:`ResultStore.status` (-1: not computed yet).
 STATUS_CODES = {"ok": 0, "unstable": 1, "failed": 2, "suspect": 3}
 _STATUS_NAMES = np.array(list(STATUS_CODES), dtype=object)
-
-
-def open_journal(
-    out_dir: Path, digest: str, header: dict[str, Any], on_entry: Callable[[dict, int], None]
-) -> Journal:
-    """Open (or create) the journal of a case, streaming its entries to ``on_entry``.
-
-    Parameters
-    ----------
-    out_dir : Path
-        The output folder (must exist).
-    digest : str
-        The case's digest; an existing journal must carry the same.
-    header : dict
-        Extra header fields for a new journal.
-    on_entry : callable
-        ``on_entry(entry, offset)`` for every finished entry, in file order, with the
-        byte offset of its line.
-
-    Returns
-    -------
-    Journal
-        Open for appending; ``dropped_torn_line`` says whether a torn tail was cut.
-
-    Raises
-    ------
-    JournalError
-        As :meth:`Journal.open`.
-    """
-    path = Path(out_dir) / JOURNAL_NAME
-    size = path.stat().st_size if path.exists() else 0
-    good = 0
-    torn = False
-    if size:
-        good, torn = _scan(path, digest, on_entry)
-        if good < size:
-            with path.open("r+b") as fh:  # cut the torn tail: appends start a fresh line
-                fh.truncate(good)
-                fh.flush()
-                os.fsync(fh.fileno())
-    if good == 0:  # nothing usable: a new journal (Journal.open writes the header)
-        journal, _ = Journal.open(Path(out_dir), digest, header)
-        journal.dropped_torn_line = torn
-        return journal
-    return Journal(path, path.open("ab", buffering=0), torn)
-
-
-def _scan(path: Path, digest: str, on_entry: Callable[[dict, int], None]) -> tuple[int, bool]:
-    """Length of the intact part of the journal and whether a tail was torn."""
-    offset = good = 0
-    bad_line: int | None = None
-    with path.open("rb") as fh:
-        for number, line in enumerate(fh, start=1):
-            if not line.endswith(b"\n"):
-                return good, True  # a torn last line
-            if bad_line is not None:
-                raise JournalError(
-                    f"{path}:{bad_line}: not a journal line; move the folder aside or delete "
-                    "it to start over"
-                )
-            try:
-                record = json.loads(line)
-                if not isinstance(record, dict):
-                    raise ValueError("not an object")
-            except ValueError:
-                # Garbled: fatal unless it is the last line (a torn write ending in "\n").
-                bad_line = number
-                offset += len(line)
-                continue
-            if number == 1:
-                _check_header(record, digest, path)
-            else:
-                on_entry(record, offset)
-            offset += len(line)
-            good = offset
-    return good, bad_line is not None
 
 
 class ResultStore:
