@@ -125,6 +125,19 @@ def test_health_check_cured_by_the_tighter_tolerance(monkeypatch):
     assert row["liouville"] < 1e-6
 
 
+def test_a_missed_convergence_estimate_is_suspect(monkeypatch):
+    # A method whose own error estimate exceeds the requested tol, at tol and at
+    # tol/100, must not give a plain verdict.
+    real = point_module.floquet
+
+    def unconverged(system, method, tol, **options):
+        return dataclasses.replace(real(system, method, tol, **options), error_estimate=1e-3)
+
+    monkeypatch.setattr(point_module, "floquet", unconverged)
+    row = evaluate_point(HOVER, "cheb", 1e-8, {}, False)
+    assert row["status"] == "suspect" and "error estimate" in row["reason"]
+
+
 def test_trim_residual_above_limit_is_suspect(monkeypatch):
     real_trim = model.trim
 

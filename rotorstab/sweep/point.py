@@ -186,7 +186,7 @@ def evaluate_point_full(
     except _NUMERICAL_FAILURES as exc:
         return _failed(row, _reason(exc)), []
 
-    reasons = _health(result, trim_state)
+    reasons = _health(result, trim_state, tol)
     if reasons:
         # A tighter tolerance often cures a marginal transition matrix; only a result
         # that stays unhealthy is flagged.
@@ -197,7 +197,7 @@ def evaluate_point_full(
         else:
             if math.isfinite(retry.max_real_exponent):
                 result = retry
-                reasons = _health(result, trim_state)
+                reasons = _health(result, trim_state, tol)
     if not math.isfinite(result.max_real_exponent):
         return _failed(row, f"non-finite max real exponent ({result.max_real_exponent})"), []
 
@@ -235,8 +235,13 @@ def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
     )
 
 
-def _health(result: FloquetResult, trim_state: Any) -> list[str]:
+def _health(result: FloquetResult, trim_state: Any, tol: float) -> list[str]:
+    """Why a result cannot be trusted at the accuracy ``tol`` the sweep asked for."""
     reasons = []
+    estimate = result.error_estimate
+    if not (math.isfinite(estimate) and estimate <= tol):
+        # The method's own convergence estimate says it missed the target.
+        reasons.append(f"error estimate {estimate:.2g} > tol {tol:g}")
     liouville = result.liouville
     if not (math.isfinite(liouville) and liouville <= LIOUVILLE_LIMIT):
         reasons.append(f"Liouville check {liouville:.2g} > {LIOUVILLE_LIMIT:g}")
