@@ -28,7 +28,13 @@ import numpy as np
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.case import Case
-from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError, RunLock
+from rotorstab.sweep.journal import (
+    JOURNAL_NAME,
+    Journal,
+    JournalError,
+    RunLock,
+    prepare_output_dir,
+)
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
@@ -195,8 +201,9 @@ def run_sweep(
     check_workers(workers)
     check_backend(backend, scheduler)
     started = time.perf_counter()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # An unusable folder (a path through a file, no write permission, a full disk)
+    # fails here, before any work, for library callers as for the CLI.
+    out_dir = prepare_output_dir(out_dir)
     grid = Grid(case)
     total = len(grid)
     swept = case.swept()
