@@ -49,7 +49,6 @@ from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from rotorstab.errors import ConvergenceError, FloquetInputError
@@ -782,7 +781,9 @@ class _ChebBase(FloquetMethod):
         if not (self.config["expm_constant"] and system.is_constant):
             return None
         A = system.state_matrix(0.0)
-        phi = scipy.linalg.expm(t_end * A)
+        from scipy.linalg import expm  # only here: saves every sweep worker ~0.1 s
+
+        phi = expm(t_end * A)
         dphi = 4.0 * _EPS * np.linalg.norm(phi, 2) * max(1.0, t_end * np.linalg.norm(A, 2))
         err = exponent_error(phi, dphi, t_end)
         return Transition(phi=phi, work={"terms": 0, "subintervals": 1}, error_estimate=err)

@@ -28,7 +28,6 @@ from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
-import scipy.fft
 import scipy.special
 from numpy.typing import NDArray
 
@@ -333,6 +332,9 @@ def chebyshev_interpolate(
     ConvergenceError
         If max_terms points do not resolve the function.
     """
+    # Imported here: scipy.fft costs ~0.15 s at start-up, and only callables need it.
+    from scipy.fft import dct
+
     L = max(int(min_terms), 9)
     m = starts.shape[0]
     while True:
@@ -340,7 +342,7 @@ def chebyshev_interpolate(
         t = (starts[:, None] + 0.5 * h * (x + 1.0)).ravel()
         vals = np.asarray(func(t), dtype=float)
         vals = vals.reshape(m, L, *vals.shape[1:])
-        coef = scipy.fft.dct(vals[:, ::-1], type=2, axis=1) / L
+        coef = dct(vals[:, ::-1], type=2, axis=1) / L
         coef[:, 0] *= 0.5
         coef = np.moveaxis(coef, 1, -1)
         scale = np.max(np.abs(coef))

@@ -13,34 +13,41 @@ Modules, one job each:
 
 from __future__ import annotations
 
-from rotorstab.sweep.boundary import BoundaryCurve
-from rotorstab.sweep.case import Case, CaseError, default_output_dir, load_case, parse_case
-from rotorstab.sweep.grid import grid_points
-from rotorstab.sweep.journal import JournalError, LockError, SweepError
-from rotorstab.sweep.runner import (
-    EXPONENT_COLUMNS,
-    POINT_COLUMNS,
-    SweepResult,
-    evaluate_point,
-    exponent_columns,
-    run_sweep,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "EXPONENT_COLUMNS",
-    "POINT_COLUMNS",
-    "BoundaryCurve",
-    "Case",
-    "CaseError",
-    "JournalError",
-    "LockError",
-    "SweepError",
-    "SweepResult",
-    "default_output_dir",
-    "evaluate_point",
-    "exponent_columns",
-    "grid_points",
-    "load_case",
-    "parse_case",
-    "run_sweep",
-]
+# Names are imported on first use (PEP 562): a sweep worker process imports only the
+# modules its work needs (``rotorstab.sweep.batch``), not the case parser, contourpy or
+# the runner — which shortens the start of every worker pool.
+_EXPORTS = {
+    "BoundaryCurve": "boundary",
+    "Case": "case",
+    "CaseError": "case",
+    "default_output_dir": "case",
+    "load_case": "case",
+    "parse_case": "case",
+    "grid_points": "grid",
+    "JournalError": "journal",
+    "LockError": "journal",
+    "SweepError": "journal",
+    "EXPONENT_COLUMNS": "runner",
+    "POINT_COLUMNS": "runner",
+    "SweepResult": "runner",
+    "evaluate_point": "runner",
+    "exponent_columns": "runner",
+    "run_sweep": "runner",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'rotorstab.sweep' has no attribute {name!r}") from None
+    return getattr(importlib.import_module(f"rotorstab.sweep.{module}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
