@@ -131,3 +131,15 @@ def test_bessel_terms_bounds_the_bessel_functions():
         k = bessel_terms(z, 1e-12)
         assert abs(scipy.special.jv(k, z)) < 1e-12
         assert k > z
+
+
+@pytest.mark.parametrize("x", [0.0, 1e-8, 0.1, 1.0, 2.5, 10.0, 40.0, 150.0, -3.0])
+@pytest.mark.parametrize("L", [1, 2, 20, 95])
+def test_bessel_j_matches_scipy(L, x):
+    # Independent value: scipy.special.jv (Amos/Cephes), to a few ulps of the largest.
+    import scipy.special
+
+    from rotorstab.floquet.chebyshev import bessel_j
+
+    ref = scipy.special.jv(np.arange(L), x)
+    assert np.max(np.abs(bessel_j(L, x) - ref)) <= 1e-14 * max(1.0, np.max(np.abs(ref)))

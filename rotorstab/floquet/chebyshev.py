@@ -28,7 +28,6 @@ from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
-import scipy.special
 from numpy.typing import NDArray
 
 from rotorstab.errors import ConvergenceError
@@ -225,6 +224,51 @@ def product_operator(d: Array, q: int) -> Array:
     return out.reshape(*lead, n * q, p * q)
 
 
+def bessel_j(L: int, x: float) -> Array:
+    """Bessel functions J_0(x) … J_{L−1}(x) of the first kind, integer orders.
+
+    Miller's backward recurrence J_{k−1} = (2k/x) J_k − J_{k+1}, started well above
+    both L and x and normalized by J_0 + 2 Σ J_{2k} = 1: stable for every order, and
+    accurate to a few ulps of the largest J_k (tested against scipy.special.jv). Plain
+    numpy, so that a sweep worker need not import scipy.special.
+
+    Parameters
+    ----------
+    L : int
+        Number of orders.
+    x : float
+        Argument (any sign: J_k(−x) = (−1)^k J_k(x)).
+
+    Returns
+    -------
+    ndarray, shape (L,)
+    """
+    out = np.zeros(L)
+    if L == 0:
+        return out
+    ax = abs(float(x))
+    if ax == 0.0:
+        out[0] = 1.0
+        return out
+    top = L + int(ax) + 30 + int(math.sqrt(40.0 * (L + ax)))
+    top += top % 2  # even, so that the normalization sum ends on an even order
+    values = np.zeros(top + 1)
+    j_next, j = 0.0, 1e-300
+    for k in range(top, 0, -1):
+        values[k] = j
+        j_next, j = j, (2.0 * k / ax) * j - j_next
+        if abs(j) > 1e250:  # rescale: only ratios matter until the normalization
+            values[k:] *= 1e-250
+            j_next *= 1e-250
+            j *= 1e-250
+    values[0] = j
+    norm = values[0] + 2.0 * values[2::2].sum()
+    out[:] = values[:L] / norm
+    if x < 0:
+        out[1::2] *= -1.0
+    return out
+
+
 @lru_cache(maxsize=4096)
 def trig_coefficients(L: int, theta: float) -> tuple[Array, Array]:
     r"""Exact Chebyshev coefficients of cos(θx) and sin(θx) on x ∈ [−1, 1].
@@ -245,7 +289,7 @@ def trig_coefficients(L: int, theta: float) -> tuple[Array, Array]:
     cos_c, sin_c : ndarray, shape (L,)
     """
     k = np.arange(L)
-    jk = scipy.special.jv(k, theta)
+    jk = bessel_j(L, theta)
     # (-1)^m for k = 2m and k = 2m + 1: the pattern + + - - + + ...
     sign = np.where((k // 2) % 2 == 0, 1.0, -1.0)
     c = np.where(k % 2 == 0, 2.0 * sign * jk, 0.0)
