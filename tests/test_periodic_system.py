@@ -139,3 +139,16 @@ def test_fourier_period_mismatch_is_refused():
     s = FourierSeries.constant(np.eye(1), 1.0)
     with pytest.raises(FloquetInputError, match="period"):
         PeriodicSystem.from_first_order(s, 2.0)
+
+
+def test_conjugate_pairs_report_the_positive_frequency():
+    # y'' + 0.2 y' + 1.3 y = 0: exponents -0.1 ± i sqrt(1.29); over T = 1 the
+    # principal branch keeps them as they are (|imag| < pi). Both members of the pair
+    # have the same real part; the reported critical frequency is the positive one.
+    from rotorstab import METHODS, floquet
+
+    system = PeriodicSystem.from_second_order(np.eye(1), [[0.2]], [[1.3]], 1.0)
+    for method in METHODS:
+        result = floquet(system, method, tol=1e-9)
+        assert result.critical_frequency == pytest.approx(math.sqrt(1.29), abs=1e-7)
+        assert result.exponents[0].imag > 0 > result.exponents[1].imag

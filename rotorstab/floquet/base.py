@@ -168,7 +168,9 @@ def analyse(
     with np.errstate(divide="ignore"):
         real = np.log(np.abs(sub_multipliers)) / t_sub
     imag = np.angle(multipliers) / T
-    order = np.argsort(-real, kind="stable")
+    # By decreasing real part; within a conjugate pair (equal real parts) the exponent
+    # with the positive imaginary part first, so critical_frequency is ≥ 0 for a pair.
+    order = np.lexsort((-imag, -real))
     multipliers = multipliers[order]
     exponents = real[order] + 1j * imag[order]
     sign, logdet = np.linalg.slogdet(phi_sub)

@@ -318,7 +318,9 @@ def _analyse(
     with np.errstate(divide="ignore", invalid="ignore"):
         real = np.log(np.abs(lam)) / T
     imag = np.angle(lam) / T
-    order = np.argsort(-np.where(np.isnan(real), -np.inf, real), axis=1, kind="stable")
+    # As floquet.base.analyse: decreasing real part, positive imaginary part first.
+    key_real = -np.where(np.isnan(real), -np.inf, real)
+    order = np.lexsort((-np.nan_to_num(imag), key_real), axis=1)
     real = np.take_along_axis(real, order, axis=1)
     imag = np.take_along_axis(imag, order, axis=1)
     lam = np.take_along_axis(lam, order, axis=1)
