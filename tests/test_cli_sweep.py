@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 import signal
 import subprocess
@@ -201,3 +202,47 @@ def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
     assert again.returncode == 0, again.stderr
     assert f"({entries} resumed)" in again.stdout
     assert len(_rows(out / "points.csv")) == 300
+
+
+@pytest.mark.slow
+def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
+    # A real kill -9 of the sweep and its worker processes (the whole process group),
+    # mid-run; the next run must take over the stale lock, drop a torn last line and
+    # give exactly the points of a run that was never interrupted.
+    case = tmp_path / "long.yaml"
+    case.write_text(LONG_CASE)
+    killed, clean = tmp_path / "killed", tmp_path / "clean"
+    journal = killed / "journal.jsonl"
+
+    def command(out: Path) -> list[str]:
+        return [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
+
+    proc = subprocess.Popen(
+        command(killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep finished before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert (killed / ".lock").exists()  # left behind by the killed run
+    with journal.open("ab") as handle:
+        handle.write(b'{"index": 17, "row": {"p": 1.')  # as if torn mid-write
+    saved = journal.read_bytes().count(b"\n") - 1
+    assert 1 <= saved < 300
+
+    again = subprocess.run(command(killed), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"({saved} resumed)" in again.stdout
+    fresh = subprocess.run(command(clean), capture_output=True, text=True, timeout=300)
+    assert fresh.returncode == 0, fresh.stderr
+    assert _rows(killed / "points.csv") == _rows(clean / "points.csv")
+    assert (killed / "exponents.csv").read_bytes() == (clean / "exponents.csv").read_bytes()
