@@ -61,7 +61,7 @@ from rotorstab.floquet.chebyshev import (
     integrate,
     product_operator,
 )
-from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.floquet.system import SINGULAR_CONDITION, PeriodicSystem
 
 __all__ = [
     "ChebAuto",
@@ -202,7 +202,7 @@ def direct_solve(
         M1inv = np.full_like(M1, np.inf)
     # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
     cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(M1inv).sum(axis=1).max(axis=-1)
-    if not np.all(np.isfinite(cond)) or np.any(cond > 1e14):
+    if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
         raise FloquetInputError(
             "the mass matrix is singular at the end of an interval (condition number "
             f"{np.max(cond):.3g}); y' cannot be recovered"
@@ -793,15 +793,7 @@ class _ChebBase(FloquetMethod):
 
 
 def _state_space_discretization(system: PeriodicSystem, t_end: float) -> _Discretization:
-    if system.order == 2 and system.coefficient("mass").is_constant:
-        M = np.asarray(system.coefficient("mass").const)
-        cond = np.linalg.cond(M)
-        if not np.isfinite(cond) or cond > 1e14:
-            raise FloquetInputError(
-                f"the mass matrix is singular (condition number {cond:.3g}); the state-space "
-                "method needs M invertible — use 'cheb-direct'"
-            )
-    series = system.state_fourier()
+    series = system.state_fourier()  # raises for a singular constant mass matrix
     omega = 2.0 * math.pi / system.period
     if series is not None:
         return _FourierStateSpace(series.cos, series.sin, omega, t_end)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from rotorstab.errors import FloquetInputError
 from rotorstab.floquet.fourier import FourierSeries
 
-__all__ = ["MatrixFunction", "PeriodicSystem"]
+__all__ = ["MatrixFunction", "PeriodicSystem", "require_invertible"]
 
 #: A coefficient: a constant (n, n) array, a callable t -> (n, n) array, or a FourierSeries.
 MatrixFunction = ArrayLike | Callable[[float], ArrayLike] | FourierSeries
@@ -260,12 +260,7 @@ class PeriodicSystem:
         n = self.n
         m = self.mass(ts)
         rhs = np.concatenate([self.stiffness(ts), self.damping(ts)], axis=-1)
-        cond = np.linalg.cond(m)
-        if not np.all(np.isfinite(cond)) or np.any(cond > 1e14):
-            raise FloquetInputError(
-                "the mass matrix is singular (condition number "
-                f"{np.max(cond):.3g}); this method needs M(t) invertible"
-            )
+        require_invertible(m)
         minv_kc = np.linalg.solve(m, rhs)
         a = np.zeros((ts.size, 2 * n, 2 * n))
         a[:, :n, n:] = np.eye(n)
@@ -285,12 +280,7 @@ class PeriodicSystem:
             return None
         n = self.n
         mass = np.asarray(self.coefficient("mass").const)
-        cond = np.linalg.cond(mass)
-        if not np.isfinite(cond) or cond > 1e14:
-            raise FloquetInputError(
-                f"the mass matrix is singular (condition number {cond:.3g}); this method "
-                "needs M invertible"
-            )
+        require_invertible(mass)
         minv = np.linalg.inv(mass)
         damp = self.fourier("damping")
         stiff = self.fourier("stiffness")
@@ -333,6 +323,26 @@ class PeriodicSystem:
                 return value
             previous = value
         return value
+
+
+#: Mass matrices with a larger condition number count as singular.
+SINGULAR_CONDITION = 1e14
+
+
+def require_invertible(mass: ArrayLike) -> None:
+    """Raise FloquetInputError if a mass matrix (or a stack of them) is singular.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n) or (s, n, n)
+        M, or M at s times.
+    """
+    cond = np.linalg.cond(np.asarray(mass, dtype=float))
+    if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
+        raise FloquetInputError(
+            f"the mass matrix is singular (condition number {np.max(cond):.3g}); this "
+            "method needs M invertible (cheb-direct does not)"
+        )
 
 
 def _check_period(period: float) -> float:
