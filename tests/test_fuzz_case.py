@@ -183,7 +183,9 @@ def _check_error(error: CaseError, text: str, source: str = SOURCE) -> None:
     assert message.startswith(source)
     assert message == message.strip() and len(message) < 2000
     if error.line is not None:
-        assert 1 <= error.line <= text.count("\n") + 2, (error.line, message)
+        # YAML breaks lines at \n, \r, \r\n, NEL, LS and PS (YAML 1.1, 5.4).
+        breaks = len(re.findall("\r\n|[\n\r\x85\u2028\u2029]", text))
+        assert 1 <= error.line <= breaks + 2, (error.line, message)
 
 
 def _check_case(case: Case) -> None:
