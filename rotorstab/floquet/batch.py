@@ -23,14 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.floquet.cheb import (
+from rotorstab.floquet.cheb_control import (
     _RESOLVED,
     _TAIL_SAFETY,
     _TAIL_SLOPE,
     SAFETY,
     _terms_for,
-    direct_solve,
 )
+from rotorstab.floquet.cheb_solve import direct_solve
 from rotorstab.floquet.chebyshev import fourier_coefficients
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
@@ -159,7 +159,7 @@ def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
 
 
 def _eigen(phi: Array, dphi: Array, T: float) -> tuple[NDArray[np.complex128], Array]:
-    """Multipliers and the exponent error bound from ‖δΦ‖ (as cheb.exponent_error)."""
+    """Multipliers and the exponent error bound from ‖δΦ‖ (as cheb_control.exponent_error)."""
     lam, V = np.linalg.eig(phi)
     Vinv = np.linalg.inv(V)
     # κ_i = ‖v_i‖ ‖w_i‖ with the left vectors w_i the rows of V⁻¹ (w_iᴴ v_i = 1).

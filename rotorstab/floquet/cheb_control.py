@@ -1,0 +1,309 @@
+"""Accuracy control of the Chebyshev methods: error estimates and the choice of q.
+
+``tol`` is the target absolute error of the real parts of the exponents. The control
+loop :func:`control` picks the number of terms q (and of subintervals) of a
+:class:`Discretization`: a first guess from the bandwidth of the solution (Bessel
+bounds), a first solution accepted outright when its coefficient tail is tiny, and
+otherwise comparisons of successive resolutions (see :mod:`rotorstab.floquet.cheb`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.errors import ConvergenceError
+from rotorstab.floquet.base import Transition
+from rotorstab.floquet.cheb_solve import chain
+from rotorstab.floquet.chebyshev import bessel_terms
+
+__all__ = [
+    "SAFETY",
+    "Discretization",
+    "control",
+    "exponent_error",
+    "exponent_error_and_eigenvalues",
+]
+
+Array = NDArray[np.float64]
+
+#: The estimated exponent error is driven below SAFETY * tol (the estimate itself is
+#: conservative: it credits the better solution with at most a factor 10).
+SAFETY = 0.5
+_EPS = float(np.finfo(float).eps)
+#: Largest q tried on one subinterval before the interval is split instead.
+_MAX_TERMS = 160
+_MIN_TERMS = 6
+_MAX_ITER = 12
+#: Exponents of multipliers below this fraction of the largest are not controlled
+#: (their absolute accuracy is limited by rounding for every method).
+_RESOLVED = math.sqrt(_EPS)
+
+
+class Discretization:
+    """A system prepared for one formulation: solve(q, m) -> (phis, coefficients)."""
+
+    units: int
+    bandwidth: float
+
+    def solve(self, q: int, m: int) -> tuple[Array, Array]:
+        """Φ on each of m equal subintervals and the solution coefficients, q terms each."""
+        raise NotImplementedError
+
+
+def _coefficient_tail(coef: Array) -> tuple[Array, Array, Array]:
+    """Per-subinterval tail estimate ‖δΦ_j‖_F, the rounding floor, and the envelope.
+
+    ``coef`` has shape (m, units, q, columns).
+    """
+    q = coef.shape[2]
+    a = np.abs(coef)
+    last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)  # (m, units, cols)
+    tail = np.sqrt((last**2).sum(axis=(1, 2)))
+    scale = a.max(axis=(1, 2, 3))
+    floor = 32.0 * _EPS * q * scale
+    envelope = a.max(axis=(0, 1, 3))
+    return tail, floor, envelope
+
+
+def exponent_error(phi: Array, dphi: float, t_end: float) -> float:
+    """Estimated absolute error in the real parts of the exponents from ‖δΦ‖.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (N, N)
+        Φ(t_end).
+    dphi : float
+        Estimate of ‖δΦ‖₂.
+    t_end : float
+        Time over which Φ was computed.
+
+    Returns
+    -------
+    float
+        max over the resolved multipliers (|λ_i| ≥ √eps · max |λ|) of
+        min(κ_i δ, 2√(‖Φ‖ δ)) / (|λ_i| t_end), κ_i the eigenvalue condition number.
+    """
+    return exponent_error_and_eigenvalues(phi, dphi, t_end)[0]
+
+
+def exponent_error_and_eigenvalues(
+    phi: Array, dphi: float, t_end: float
+) -> tuple[float, NDArray[np.complex128]]:
+    """:func:`exponent_error` and the eigenvalues of Φ, from one eigen-decomposition."""
+    lam, V = np.linalg.eig(phi)
+    if dphi == 0.0:
+        return 0.0, lam
+    if not math.isfinite(dphi):
+        return math.inf, lam
+    try:
+        Vinv = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return math.inf, lam  # defective: no first-order eigenvalue bound
+    # κ_i = ‖v_i‖‖w_i‖ with the left vectors w_i the rows of V⁻¹ (so that w_iᴴv_i = 1).
+    kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(Vinv, axis=1)
+    mod = np.abs(lam)
+    top = mod.max()
+    if not top > 0:
+        return math.inf, lam
+    sel = mod >= _RESOLVED * top
+    norm = np.linalg.norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
+    dl = np.minimum(kappa[sel] * dphi, 2.0 * np.sqrt(norm * dphi))
+    return float(np.max(dl / (mod[sel] * t_end))), lam
+
+
+def _terms_for(bandwidth: float, h: float, target: float) -> int:
+    # The Bessel bound is pessimistic for the solution (measured: by ~6 terms on the
+    # trig-polynomial and Mathieu cases); the control loop adds terms when needed.
+    return max(bessel_terms(bandwidth * h / 2.0, target) - 4, _MIN_TERMS)
+
+
+def _comparison_terms(q: int) -> int:
+    """Terms q − Δ of the comparison solution (Δ even: even and odd terms decay apart)."""
+    return max(q - 2 * max(1, round(q / 12)), 2)
+
+
+def _choose_subintervals(units: int, bandwidth: float, t_end: float, target: float) -> int:
+    best, best_cost = 1, math.inf
+    for m in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64):
+        q = _terms_for(bandwidth, t_end / m, target / m)
+        if q > _MAX_TERMS:
+            continue
+        cost = 0.0
+        for terms in (q, _comparison_terms(q)):
+            size = units * terms
+            # LU + assembly + a fixed per-subinterval overhead, in units of the LU
+            # flop count; the weights are a least-squares fit of measured run times.
+            cost += m * (size**3 / 3.0 + 580.0 * size * size + 1.3e6)
+        if cost < best_cost:
+            best, best_cost = m, cost
+    return best
+
+
+def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
+    """Largest difference of the real exponents of two transition matrices.
+
+    Both spectra are sorted by real exponent, which is the optimal matching for the
+    ∞-norm of real numbers. Only resolved multipliers (|λ| ≥ √eps max|λ| in ``phi``)
+    count: their exponents are the ones whose absolute accuracy is meaningful.
+    """
+    a = np.abs(np.linalg.eigvals(phi))
+    b = np.abs(np.linalg.eigvals(other))
+    top = a.max()
+    if not top > 0 or not np.all(np.isfinite(b)):
+        return math.inf
+    a.sort()
+    b.sort()
+    keep = a >= _RESOLVED * top
+    with np.errstate(divide="ignore"):
+        diff = np.abs(np.log(a[keep]) - np.log(np.maximum(b[keep], 1e-300))) / t_end
+    return float(diff.max()) if diff.size else 0.0
+
+
+def control(
+    disc: Discretization,
+    t_end: float,
+    tol: float,
+    terms: int | None,
+    subintervals: int | None,
+) -> Transition:
+    """Φ(t_end) of ``disc`` to the accuracy ``tol`` (the module docstring's loop).
+
+    ``terms`` and ``subintervals`` fix the resolution when given (``terms`` alone: one
+    solve with the tail error estimate reported).
+    """
+    target = SAFETY * tol
+    if terms is not None:
+        # The caller fixed the resolution: one solve, and the tail estimate reported.
+        m = subintervals or 1
+        phis, coef = disc.solve(terms, m)
+        phi = chain(phis)
+        if not np.all(np.isfinite(phi)):
+            raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
+        err, lam = _tail_error(phi, coef, t_end)
+        return Transition(
+            phi=phi,
+            work={"terms": int(terms), "subintervals": int(m)},
+            error_estimate=err,
+            eigenvalues=lam,
+        )
+    # Error in Φ that maps to `target` for a well-conditioned multiplier of modulus 1.
+    phi_target = target * t_end
+    if subintervals is not None:
+        m = subintervals
+    elif terms is not None:
+        m = 1
+    else:
+        m = _choose_subintervals(disc.units, disc.bandwidth, t_end, phi_target)
+    if terms is not None:
+        q = terms
+    else:
+        q = _terms_for(disc.bandwidth, t_end / m, phi_target / m)
+        if disc.units * q < 120:
+            # Small systems: a generous first guess is cheaper than a second solve.
+            q += 6
+    previous = math.inf
+    last: tuple[int, int, Array] | None = None
+    for _ in range(_MAX_ITER):
+        phis, coef = disc.solve(q, m)
+        phi = chain(phis)
+        if last is None and terms is None:
+            accepted = _accept_by_tail(phi, coef, t_end, target, q, m)
+            if accepted is not None:
+                return accepted
+        if last is not None and last[1] == m and last[0] < q:
+            # The previous, coarser solution is the comparison: no extra solve.
+            qc, phi_c = last[0], last[2]
+        else:
+            qc = _comparison_terms(q)
+            phi_c = chain(disc.solve(qc, m)[0])
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(phi_c))):
+            raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
+        last = (q, m, phi)
+        # The relative change of Φ, in exponent units, also counts: the real parts
+        # alone miss errors that move multipliers along the circle |λ| = const (as at a
+        # Mathieu transition curve, where a double multiplier splits either way).
+        rel = float(np.linalg.norm(phi - phi_c) / (np.linalg.norm(phi) * t_end))
+        diff = max(exponent_difference(phi, phi_c, t_end), rel)
+        tail, floor, envelope = _coefficient_tail(coef)
+        slope = _decay_slope(envelope)
+        # The difference is the error of the q − Δ solution; the q solution is better
+        # by about the observed coefficient decay over Δ terms (credited at most 10×).
+        err = diff * min(1.0, max(math.exp(min(q - qc, 4) * slope), 0.1))
+        work = {"terms": int(q), "subintervals": int(m)}
+        at_floor = bool(np.all(tail <= floor)) or diff >= 0.5 * previous
+        if err <= target or at_floor or (terms is not None and subintervals is not None):
+            return Transition(phi=phi, work=work, error_estimate=err)
+        previous = diff
+        ratio = err / target
+        if slope < -0.05:
+            q_new = q + math.ceil(math.log(ratio) / -slope) + 1
+            q_new = min(max(q_new, q + 2), 2 * q)
+        else:
+            q_new = math.ceil(1.5 * q) + 2
+        if terms is not None:
+            # q fixed by the caller: refine by splitting the interval instead.
+            m *= 2
+        elif q_new > _MAX_TERMS and subintervals is None:
+            factor = math.ceil(q_new / (0.6 * _MAX_TERMS))
+            m *= factor
+            q = max(math.ceil(q_new / factor) + 6, _MIN_TERMS)
+        else:
+            q = min(q_new, 4 * _MAX_TERMS)
+    raise ConvergenceError(
+        f"Chebyshev expansion did not reach tol={tol:g} (estimate {err:.3g} with "
+        f"{q} terms on {m} subintervals)"
+    )
+
+
+#: The tail test accepts a first solution only when its coefficients fall at least this
+#: fast (log per term) over their last half: well inside the super-geometric regime of
+#: an entire solution, where the first neglected coefficient is far below the last kept.
+_TAIL_SLOPE = -0.5
+#: Safety factor on the tail: the estimate is ten times the last two coefficients.
+_TAIL_SAFETY = 1.0
+
+
+def _accept_by_tail(
+    phi: Array, coef: Array, t_end: float, target: float, q: int, m: int
+) -> Transition | None:
+    """Accept a first solution without a comparison solve when its tail is tiny.
+
+    When the solution's Chebyshev coefficients decay fast, the truncation error of
+    Φ is bounded by the size of the last coefficients; ten times their sum, chained
+    over the subintervals, is mapped to the exponents by :func:`exponent_error`. If
+    that is below the target, the second (comparison) solve is skipped.
+    Returns None when the test is inconclusive.
+    """
+    if not np.all(np.isfinite(phi)):
+        return None
+    if _decay_slope(_coefficient_tail(coef)[2]) > _TAIL_SLOPE:
+        return None
+    err, lam = _tail_error(phi, coef, t_end)
+    if err > target:
+        return None
+    return Transition(
+        phi=phi, work={"terms": int(q), "subintervals": int(m)}, error_estimate=err, eigenvalues=lam
+    )
+
+
+def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
+    """Exponent error estimated from the last two coefficients, and Φ's eigenvalues."""
+    tail, floor, _ = _coefficient_tail(coef)
+    norm = float(np.linalg.norm(phi))  # Frobenius: a cheap upper bound of the 2-norm
+    dphi = _TAIL_SAFETY * float(np.sum(np.maximum(tail, floor))) * max(1.0, norm)
+    return exponent_error_and_eigenvalues(phi, dphi, t_end)
+
+
+def _decay_slope(envelope: Array) -> float:
+    """Average slope of log|coefficient| over the last half of the expansion."""
+    q = envelope.size
+    if q < 8:
+        return 0.0
+    pair = np.maximum(envelope[:-1], envelope[1:])
+    pair = np.maximum(pair, 1e-300)
+    a = q // 2
+    b = q - 2
+    return float((math.log(pair[b]) - math.log(pair[a])) / (b - a))

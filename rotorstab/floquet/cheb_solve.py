@@ -1,0 +1,294 @@
+"""The Chebyshev systems of Wu & Sinha (1994) solved on subintervals: array kernels.
+
+:func:`state_space_solve` (seed eqs. 9-13) and :func:`direct_solve` (eqs. 1-5) assemble
+and solve the algebraic system of one or many subintervals (all initial conditions as
+right-hand sides); :func:`fourier_state_transition` and :func:`fourier_direct_transition`
+do the same for coefficients given as Fourier series. No accuracy control here: see
+:mod:`rotorstab.floquet.cheb_control`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.chebyshev import (
+    endpoint_weights,
+    fourier_coefficients,
+    integrate,
+    product_operator,
+)
+from rotorstab.floquet.system import SINGULAR_CONDITION
+
+__all__ = [
+    "chain",
+    "direct_solve",
+    "fourier_direct_transition",
+    "fourier_state_transition",
+    "state_space_solve",
+]
+
+Array = NDArray[np.float64]
+
+
+def state_space_solve(A: Array, h: float, q: int) -> tuple[Array, Array]:
+    """Transition matrices of x' = A(t) x over subintervals (seed eqs. 9-13).
+
+    Parameters
+    ----------
+    A : ndarray, shape (m, N, N, L)
+        Chebyshev coefficients of A(t0_j + hτ) on each of m subintervals, L ≥ 2q − 1
+        for an exact truncated product (fewer are padded with zeros).
+    h : float
+        Subinterval length (time units).
+    q : int
+        Number of terms of the solution.
+
+    Returns
+    -------
+    phi : ndarray, shape (m, N, N)
+        Φ over each subinterval, from the identity at its start.
+    beta : ndarray, shape (m, N, q, N)
+        Solution coefficients: ``beta[j, i, k, c]`` is coefficient k of state i for
+        the unit initial condition c.
+    """
+    m, N = A.shape[0], A.shape[1]
+    size = N * q
+    # (I ⊗ G) acts on the row coefficient index: view the rows as (state, q).
+    W = integrate(product_operator(A, q).reshape(m, N, q, size)).reshape(m, size, size)
+    W *= -h
+    W[:, np.arange(size), np.arange(size)] += 1.0
+    F = np.zeros((m, size, N))
+    F[:, np.arange(N) * q, np.arange(N)] = 1.0
+    beta = np.linalg.solve(W, F).reshape(m, N, q, N)
+    return beta.sum(axis=2), beta
+
+
+def direct_solve(
+    Mc: Array,
+    Pc: Array,
+    Rc: Array,
+    start: tuple[Array, Array, Array],
+    end: tuple[Array, Array, Array],
+    h: float,
+    q: int,
+) -> tuple[Array, Array]:
+    r"""Transition matrices of M y'' + C y' + K y = 0 by the direct formulation.
+
+    Solves :math:`[Q_M + h(I\otimes G)(Q_P + h(I\otimes G)Q_R)]\alpha = f` (seed eq. 5)
+    with P = C − 2M' and R = M'' − C' + K, for the 2n unit initial conditions
+    (y0, y0') at once, then evaluates y(t1) = Σ α_k and y'(t1) from eq. 2:
+    :math:`M_1 y_1' = M_0 y_0' + (C_0 - M_0') y_0 + (M_1' - C_1) y_1
+    - h\int_0^1 R y\,d\tau`.
+
+    Parameters
+    ----------
+    Mc, Pc, Rc : ndarray, shape (m, n, n, L)
+        Chebyshev coefficients of M, P and R on each subinterval.
+    start, end : tuple of ndarray, each shape (m, n, n)
+        (M, M', C) at the start and at the end of each subinterval.
+    h : float
+        Subinterval length.
+    q : int
+        Number of terms of y.
+
+    Returns
+    -------
+    phi : ndarray, shape (m, 2n, 2n)
+        Φ over each subinterval, state order (y, y').
+    alpha : ndarray, shape (m, n, q, 2n)
+        Coefficients of y for each unit initial condition.
+
+    Raises
+    ------
+    FloquetInputError
+        If M(t1) is singular.
+    """
+    m, n = Mc.shape[0], Mc.shape[1]
+    M0, Mp0, C0 = start
+    M1, Mp1, C1 = end
+    size = n * q
+
+    def rows(X: Array) -> Array:
+        return X.reshape(m, n, q, size)
+
+    QR = product_operator(Rc, q)
+    W = integrate(rows(QR))
+    W *= h
+    W += rows(product_operator(Pc, q))
+    W = integrate(W)
+    W *= h
+    if _is_unit_mass(Mc):
+        # Q(I) is the identity: skip assembling it (a third of the product work).
+        W = W.reshape(m, size, size)
+        W[:, np.arange(size), np.arange(size)] += 1.0
+    else:
+        W += rows(product_operator(Mc, q))
+    W = W.reshape(m, size, size)
+    V = np.concatenate([C0 - Mp0, M0], axis=-1)  # (m, n, 2n)
+    F = np.zeros((m, n, q, 2 * n))
+    F[:, :, 0, :n] = M0
+    F[:, :, 0, :] += 0.5 * h * V
+    if q > 1:
+        F[:, :, 1, :] = 0.5 * h * V
+    alpha = np.linalg.solve(W, F.reshape(m, n * q, 2 * n)).reshape(m, n, q, 2 * n)
+    Y1 = alpha.sum(axis=2)
+    # ∫₀¹ R y dτ = w · (Q_R α) per dof: contract the rows of Q_R with the weights.
+    u = np.matmul(endpoint_weights(q), QR.reshape(m, n, q, size))  # (m, n, n q)
+    Z = u @ alpha.reshape(m, size, 2 * n)
+    D = Mp1 - C1
+    rhs = V + D @ Y1 - h * Z
+    try:
+        M1inv = np.linalg.inv(M1)
+    except np.linalg.LinAlgError:
+        M1inv = np.full_like(M1, np.inf)
+    # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
+    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(M1inv).sum(axis=1).max(axis=-1)
+    if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
+        raise FloquetInputError(
+            "the mass matrix is singular at the end of an interval (condition number "
+            f"{np.max(cond):.3g}); y' cannot be recovered"
+        )
+    Yd = M1inv @ rhs
+    return np.concatenate([Y1, Yd], axis=1), alpha
+
+
+def _is_unit_mass(Mc: Array) -> bool:
+    """Whether Chebyshev coefficients (m, n, n, L) are those of the constant identity."""
+    n = Mc.shape[1]
+    return bool(np.all(Mc[..., 1:] == 0.0) and np.all(Mc[..., 0] == np.eye(n)[None]))
+
+
+def _fourier_values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
+    """Fourier series values, shape (s, n, p), at times t (s,)."""
+    phase = np.multiply.outer(t, np.arange(cos.shape[0]) * omega)
+    return np.tensordot(np.cos(phase), cos, axes=1) + np.tensordot(np.sin(phase), sin, axes=1)
+
+
+def _fourier_derivative(cos: Array, sin: Array, omega: float) -> tuple[Array, Array]:
+    k = (np.arange(cos.shape[0]) * omega)[:, None, None]
+    return k * sin, -k * cos
+
+
+def _pad(a: Array, H: int) -> Array:
+    if a.shape[0] == H + 1:
+        return a
+    out = np.zeros((H + 1, *a.shape[1:]))
+    out[: a.shape[0]] = a
+    return out
+
+
+def fourier_state_transition(
+    cos: Array, sin: Array, omega: float, t_end: float, q: int, m: int = 1
+) -> tuple[Array, Array, Array]:
+    """Φ(t_end) of x' = A(t) x for a Fourier state matrix (state-space formulation).
+
+    Parameters
+    ----------
+    cos, sin : ndarray, shape (H + 1, N, N)
+        Fourier coefficients of A(t), fundamental frequency ``omega`` (rad/time).
+    omega : float
+        2π / period.
+    t_end : float
+        End time (the expansion covers [0, t_end]).
+    q : int
+        Terms per subinterval.
+    m : int
+        Number of equal subintervals.
+
+    Returns
+    -------
+    phi : ndarray, shape (N, N)
+        Φ(t_end) = Φ_m ⋯ Φ_1.
+    phis : ndarray, shape (m, N, N)
+        The subinterval factors.
+    beta : ndarray, shape (m, N, q, N)
+        Solution coefficients (for error estimation).
+    """
+    h = t_end / m
+    starts = np.arange(m) * h
+    Ac = fourier_coefficients(cos, sin, omega, starts, h, 2 * q - 1)
+    phis, beta = state_space_solve(Ac, h, q)
+    return chain(phis), phis, beta
+
+
+def _direct_fourier_parts(
+    mass: tuple[Array, Array],
+    damping: tuple[Array, Array],
+    stiffness: tuple[Array, Array],
+    omega: float,
+    t_end: float,
+    q: int,
+    m: int,
+):
+    H = max(mass[0].shape[0], damping[0].shape[0], stiffness[0].shape[0]) - 1
+    mc, ms = (_pad(a, H) for a in mass)
+    cc, cs = (_pad(a, H) for a in damping)
+    kc, ks = (_pad(a, H) for a in stiffness)
+    m1c, m1s = _fourier_derivative(mc, ms, omega)
+    m2c, m2s = _fourier_derivative(m1c, m1s, omega)
+    c1c, c1s = _fourier_derivative(cc, cs, omega)
+    pc, ps = cc - 2.0 * m1c, cs - 2.0 * m1s
+    rc, rs = m2c - c1c + kc, m2s - c1s + ks
+    h = t_end / m
+    starts = np.arange(m) * h
+    L = 2 * q - 1
+    # One pass over the harmonics for all three series.
+    stacked_c = np.concatenate([mc, pc, rc], axis=1)
+    stacked_s = np.concatenate([ms, ps, rs], axis=1)
+    coef = fourier_coefficients(stacked_c, stacked_s, omega, starts, h, L)
+    n = mc.shape[1]
+    Mc, Pc, Rc = coef[:, :n], coef[:, n : 2 * n], coef[:, 2 * n :]
+    grid = np.arange(m + 1) * h
+    vals = _fourier_values(
+        np.concatenate([mc, m1c, cc], axis=1), np.concatenate([ms, m1s, cs], axis=1), omega, grid
+    )
+    Mv, Mpv, Cv = vals[:, :n], vals[:, n : 2 * n], vals[:, 2 * n :]
+    start = (Mv[:-1], Mpv[:-1], Cv[:-1])
+    end = (Mv[1:], Mpv[1:], Cv[1:])
+    return Mc, Pc, Rc, start, end, h
+
+
+def fourier_direct_transition(
+    mass: tuple[Array, Array],
+    damping: tuple[Array, Array],
+    stiffness: tuple[Array, Array],
+    omega: float,
+    t_end: float,
+    q: int,
+    m: int = 1,
+) -> tuple[Array, Array, Array]:
+    """Φ(t_end) of M y'' + C y' + K y = 0 with Fourier coefficients (direct formulation).
+
+    Parameters
+    ----------
+    mass, damping, stiffness : tuple (cos, sin) of ndarray, shape (H + 1, n, n)
+        Fourier coefficients (harmonic counts may differ), frequency ``omega``.
+    omega : float
+        2π / period (rad/time).
+    t_end : float
+        End time.
+    q : int
+        Terms per subinterval.
+    m : int
+        Number of equal subintervals.
+
+    Returns
+    -------
+    phi : ndarray, shape (2n, 2n)
+        Φ(t_end), state order (y, y').
+    phis : ndarray, shape (m, 2n, 2n)
+    alpha : ndarray, shape (m, n, q, 2n)
+    """
+    Mc, Pc, Rc, start, end, h = _direct_fourier_parts(mass, damping, stiffness, omega, t_end, q, m)
+    phis, alpha = direct_solve(Mc, Pc, Rc, start, end, h, q)
+    return chain(phis), phis, alpha
+
+
+def chain(phis: Array) -> Array:
+    """Φ over consecutive subintervals: Φ_m ⋯ Φ_1, from ``phis`` of shape (m, N, N)."""
+    phi = phis[0]
+    for p in phis[1:]:
+        phi = p @ phi
+    return phi
