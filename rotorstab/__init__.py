@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
+from rotorstab import floquet  # the subpackage, callable as floquet(system, ...)
 from rotorstab.errors import ConfigError, ConvergenceError, FloquetInputError, RotorstabError
-from rotorstab.floquet import METHODS, FloquetResult, FourierSeries, PeriodicSystem, floquet
+from rotorstab.floquet import METHODS, FloquetResult, FourierSeries, PeriodicSystem
 
 try:
     __version__ = version("rotorstab")

@@ -7,6 +7,8 @@ This layer knows nothing of rotors. ``METHODS`` is the one registry of Floquet m
 from __future__ import annotations
 
 import math
+import sys
+import types
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
@@ -126,3 +128,24 @@ def single_threaded_blas() -> Iterator[None]:
     """
     with _controller().limit(limits=1, user_api="blas"):
         yield
+
+
+class _CallableModule(types.ModuleType):
+    """The rotorstab.floquet package, callable as :func:`floquet`.
+
+    ``rotorstab.floquet(system, ...)`` is the documented entry point, and
+    ``rotorstab.floquet`` is also this subpackage: making the module itself callable
+    lets both hold, so that ``import rotorstab.floquet.cheb`` keeps working.
+    """
+
+    def __call__(
+        self,
+        system: PeriodicSystem,
+        method: str | type[FloquetMethod] | FloquetMethod = "cheb",
+        tol: float = 1e-10,
+        **options: Any,
+    ) -> FloquetResult:
+        return floquet(system, method, tol, **options)
+
+
+sys.modules[__name__].__class__ = _CallableModule
