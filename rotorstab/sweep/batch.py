@@ -29,11 +29,11 @@ from rotorstab.model.trim import TrimState
 from rotorstab.sweep.point import (
     LIOUVILLE_LIMIT,
     PARAMETER_COLUMNS,
-    POINT_COLUMNS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     _fill_trim,
     _finite,
+    empty_row,
     evaluate_point_full,
 )
 
@@ -151,10 +151,7 @@ def _evaluate_group(
         if not healthy[j]:
             entries.append(None)
             continue
-        row = dict.fromkeys(POINT_COLUMNS)
-        row["index"] = index
-        for key in PARAMETER_COLUMNS:
-            row[key] = point.get(key)
+        row = empty_row(index, point, method)
         x = trim.unknowns[j]
         _fill_trim(
             row,
@@ -169,7 +166,6 @@ def _evaluate_group(
             critical_frequency=_finite(result.critical_frequency[j]),
             stable=stable,
             status="ok" if stable else "unstable",
-            method=method,
             work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
             error_estimate=_finite(result.error_estimate[j]),
             liouville=_finite(result.liouville[j]),

@@ -24,6 +24,7 @@ __all__ = [
     "TRIM_ANGLE_LIMIT",
     "TRIM_RESIDUAL_LIMIT",
     "compute_exponents",
+    "empty_row",
     "evaluate_point",
     "max_real_exponent_at",
 ]
@@ -169,11 +170,7 @@ def evaluate_point_full(
         Every characteristic exponent (sorted by decreasing real part) with the
         modulus of its multiplier; empty for a failed point.
     """
-    row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
-    row["index"] = point.get("index")
-    for key in PARAMETER_COLUMNS:
-        row[key] = point.get(key)
-    row["method"] = method
+    row = empty_row(point.get("index"), point, method)
     trim_state = None
     try:
         import rotorstab.model as model
@@ -220,6 +217,16 @@ def evaluate_point_full(
         for s, m in zip(result.exponents, result.multipliers, strict=True)
     ]
     return row, exponents
+
+
+def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
+    """A row of ``points`` with the point's parameters and every result column None."""
+    row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
+    row["index"] = index
+    for key in PARAMETER_COLUMNS:
+        row[key] = point.get(key)
+    row["method"] = method
+    return row
 
 
 def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:

@@ -40,6 +40,7 @@ from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
     POINT_COLUMNS,
     _failed,
+    empty_row,
     evaluate_point,
 )
 from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore
@@ -285,12 +286,11 @@ class _Items(Sequence[tuple[int, dict[str, Any]]]):
 def _dead_entry(item: tuple[int, dict[str, Any]], reason: str, *, method: str) -> dict[str, Any]:
     """The journal entry of a point whose worker process died under it (failed)."""
     index, point = item
-    row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
-    row["index"] = index
-    for key in PARAMETER_COLUMNS:
-        row[key] = point.get(key)
-    row["method"] = method
-    return {"index": index, "row": _failed(row, reason), "exponents": []}
+    return {
+        "index": index,
+        "row": _failed(empty_row(index, point, method), reason),
+        "exponents": [],
+    }
 
 
 def _relevant(case: Case) -> dict[str, Any]:
