@@ -65,17 +65,9 @@ from rotorstab.floquet.cheb_control import (
     control,
     exponent_error,
 )
-from rotorstab.floquet.cheb_solve import (
-    direct_solve,
-    fourier_direct_transition,
-    state_space_solve,
-)
-from rotorstab.floquet.chebyshev import (
-    bessel_terms,
-    chebyshev_interpolate,
-    endpoint_weights,
-    fourier_coefficients,
-)
+from rotorstab.floquet.cheb_fourier import FourierDirect, FourierStateSpace
+from rotorstab.floquet.cheb_solve import direct_solve, state_space_solve
+from rotorstab.floquet.chebyshev import bessel_terms, chebyshev_interpolate, endpoint_weights
 from rotorstab.floquet.system import PeriodicSystem
 
 __all__ = ["ChebAuto", "ChebDirect", "ChebStateSpace"]
@@ -100,15 +92,14 @@ class _FourierStateSpace(Discretization):
     def __init__(self, series_cos: Array, series_sin: Array, omega: float, t_end: float) -> None:
         self.cos, self.sin, self.omega, self.t_end = series_cos, series_sin, omega, t_end
         self.units = series_cos.shape[1]
+        self.kernel = FourierStateSpace(series_cos, series_sin, omega)
 
     @functools.cached_property
     def bandwidth(self) -> float:  # only needed when q is chosen automatically
         return _spectral_radius(self.cos[0]) + _top_harmonic(self.cos, self.sin) * self.omega
 
     def solve(self, q: int, m: int) -> tuple[Array, Array]:
-        h = self.t_end / m
-        Ac = fourier_coefficients(self.cos, self.sin, self.omega, np.arange(m) * h, h, 2 * q - 1)
-        return state_space_solve(Ac, h, q)
+        return self.kernel.solve(self.t_end, q, m)
 
 
 class _CallableStateSpace(Discretization):
@@ -139,6 +130,7 @@ class _FourierDirect(Discretization):
         self.omega = 2.0 * math.pi / system.period
         self.t_end = t_end
         self.units = system.n
+        self.kernel = FourierDirect(*self.parts, self.omega)
 
     @functools.cached_property
     def bandwidth(self) -> float:  # only needed when q is chosen automatically
@@ -147,8 +139,7 @@ class _FourierDirect(Discretization):
         return _second_order_radius(*mean) + top * self.omega
 
     def solve(self, q: int, m: int) -> tuple[Array, Array]:
-        _, phis, alpha = fourier_direct_transition(*self.parts, self.omega, self.t_end, q, m)
-        return phis, alpha
+        return self.kernel.solve(self.t_end, q, m)
 
 
 class _CallableDirect(Discretization):
@@ -272,6 +263,12 @@ def _state_space_discretization(system: PeriodicSystem, t_end: float) -> Discret
     return _CallableStateSpace(system.state_matrix, t_end)
 
 
+def _direct_discretization(system: PeriodicSystem, t_end: float) -> Discretization:
+    if system.is_fourier:
+        return _FourierDirect(system, t_end)
+    return _CallableDirect(system, t_end)
+
+
 class ChebStateSpace(_ChebBase):
     r"""Chebyshev state-space formulation (Wu & Sinha 1994, section 2.2, eqs. 9-13).
 
@@ -297,7 +294,10 @@ class ChebStateSpace(_ChebBase):
         const = self._constant(system, t_end)
         if const is not None:
             return const
-        return self._run(_state_space_discretization(system, t_end), t_end, tol)
+        disc = system.prepared(
+            ("cheb-ss", t_end), lambda: _state_space_discretization(system, t_end)
+        )
+        return self._run(disc, t_end, tol)
 
 
 class ChebDirect(_ChebBase):
@@ -326,8 +326,8 @@ class ChebDirect(_ChebBase):
         const = self._constant(system, t_end)
         if const is not None:
             return const
-        disc = (
-            _FourierDirect(system, t_end) if system.is_fourier else _CallableDirect(system, t_end)
+        disc = system.prepared(
+            ("cheb-direct", t_end), lambda: _direct_discretization(system, t_end)
         )
         return self._run(disc, t_end, tol)
 

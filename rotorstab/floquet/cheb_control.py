@@ -18,6 +18,7 @@ from rotorstab.errors import ConvergenceError
 from rotorstab.floquet.base import Transition
 from rotorstab.floquet.cheb_solve import chain
 from rotorstab.floquet.chebyshev import bessel_terms
+from rotorstab.floquet.lapack import eig_condition
 
 __all__ = [
     "SAFETY",
@@ -93,24 +94,19 @@ def exponent_error_and_eigenvalues(
     phi: Array, dphi: float, t_end: float
 ) -> tuple[float, NDArray[np.complex128]]:
     """:func:`exponent_error` and the eigenvalues of Φ, from one eigen-decomposition."""
-    lam, V = np.linalg.eig(phi)
+    lam, kappa = eig_condition(phi)
     if dphi == 0.0:
         return 0.0, lam
     if not math.isfinite(dphi):
         return math.inf, lam
-    try:
-        Vinv = np.linalg.inv(V)
-    except np.linalg.LinAlgError:
-        return math.inf, lam  # defective: no first-order eigenvalue bound
-    # κ_i = ‖v_i‖‖w_i‖ with the left vectors w_i the rows of V⁻¹ (so that w_iᴴv_i = 1).
-    kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(Vinv, axis=1)
     mod = np.abs(lam)
     top = mod.max()
     if not top > 0:
         return math.inf, lam
     sel = mod >= _RESOLVED * top
     norm = np.linalg.norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
-    dl = np.minimum(kappa[sel] * dphi, 2.0 * np.sqrt(norm * dphi))
+    # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
+    dl = np.minimum(kappa[sel] * dphi, 2.0 * math.sqrt(norm * dphi))
     return float(np.max(dl / (mod[sel] * t_end))), lam
 
 

@@ -43,6 +43,7 @@ __all__ = [
     "product_indices",
     "product_matrices",
     "product_operator",
+    "product_tables",
     "trig_coefficients",
 ]
 
@@ -190,6 +191,37 @@ def product_matrices(d: Array, q: int) -> Array:
     Q[..., 0, :] = 0.5 * d[..., :q]
     Q[..., 0, 0] = d[..., 0]
     return Q
+
+
+@lru_cache(maxsize=256)
+def product_tables(q: int) -> Array:
+    r"""Q(e_k) and what the direct formulation makes of it, for every k < 2q − 1.
+
+    Q(d) is linear in d, so :math:`Q(d) = \sum_k d_k Q(e_k)`: contracting
+    coefficients with this table gives the product operator and its integrals in one
+    matrix product.
+
+    Returns
+    -------
+    ndarray, shape (2q − 1, 3q² + q)
+        Row k is [G Q(e_k), G² Q(e_k), Q(e_k), w Q(e_k)], each matrix flattened
+        row-major and w the weights of :func:`endpoint_weights` (so that the last q
+        columns give :math:`\int_0^1 T^*_k\,y\,d\tau` as a row acting on y's coefficients).
+    """
+    L = 2 * q - 1
+    Q = product_matrices(np.eye(L), q)  # (L, q, q)
+    G = integration_matrix(q)
+    GQ = G @ Q
+    table = np.concatenate(
+        [
+            GQ.reshape(L, q * q),
+            (G @ GQ).reshape(L, q * q),
+            Q.reshape(L, q * q),
+            endpoint_weights(q) @ Q,
+        ],
+        axis=1,
+    )
+    return _readonly(table)
 
 
 def product_operator(d: Array, q: int) -> Array:

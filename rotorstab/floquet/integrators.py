@@ -86,10 +86,12 @@ class ScipyIntegrator(FloquetMethod):
         rtol = self.config["rtol"] if self.config["rtol"] is not None else rtol
         atol = self.config["atol"] if self.config["atol"] is not None else atol
         N = system.state_dim
-        state_matrix = _fast_state_matrix(system)
+        state_matrix = system.prepared("state-matrix", lambda: _fast_state_matrix(system))
         if system.order == 2:
-            # Fails early, with a clear message, when M is singular.
-            system.state_matrix(np.linspace(0.0, t_end, 5))
+            # Fails early, with a clear message, when M is singular (once per system).
+            system.prepared(
+                ("mass-check", t_end), lambda: system.state_matrix(np.linspace(0.0, t_end, 5))
+            )
         if self.config["passes"] == "single":
             eye = np.eye(N)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,6 +17,8 @@ __all__ = ["MatrixFunction", "PeriodicSystem", "require_invertible"]
 
 #: A coefficient: a constant (n, n) array, a callable t -> (n, n) array, or a FourierSeries.
 MatrixFunction = ArrayLike | Callable[[float], ArrayLike] | FourierSeries
+
+_T = TypeVar("_T")
 
 _Role = Literal["mass", "damping", "stiffness", "A"]
 
@@ -202,6 +204,30 @@ class PeriodicSystem:
         return cls.from_second_order(mass, damping, stiffness, period)
 
     # -------------------------------------------------------------- queries
+    def prepared(self, key: object, build: Callable[[], _T]) -> _T:
+        """A value derived from this system's coefficients, built once and kept.
+
+        The system is immutable, so what a method prepares from it (expansions,
+        amplitude tables, the trace integral) is reused by every later call on the
+        same system: a tighter tolerance, another method, the steps of a search.
+        Nothing computed from a result is kept, only preparations. A failed build
+        (an exception) is not kept.
+
+        Parameters
+        ----------
+        key : hashable
+            What is prepared (methods use their name, plus e.g. the interval).
+        build : callable
+            Makes the value.
+        """
+        memo: dict[object, object] | None = self.__dict__.get("_prepared")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_prepared", memo)
+        if key not in memo:
+            memo[key] = build()
+        return memo[key]  # type: ignore[return-value]
+
     @property
     def state_dim(self) -> int:
         """Dimension of the first-order state (2n for second order)."""
@@ -301,7 +327,11 @@ class PeriodicSystem:
 
         Exact for Fourier systems with a constant mass matrix; otherwise
         Gauss-Legendre quadrature refined until it stops changing (to 1e-14).
+        Computed once per system.
         """
+        return self.prepared("trace-integral", self._trace_integral)
+
+    def _trace_integral(self) -> float:
         T = self.period
         if self.order == 1 and self.coefficient("A").series is not None:
             return float(T * np.trace(self.coefficient("A").series.mean()))

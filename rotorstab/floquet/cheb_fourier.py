@@ -1,0 +1,334 @@
+r"""Chebyshev systems of Fourier-coefficient equations, assembled harmonic by harmonic.
+
+When every coefficient is a trigonometric polynomial,
+:math:`F(t) = \sum_s \hat F_s\, b_s(t)` over the basis
+:math:`b = (1, \cos k_1\omega t, \ldots, \sin k_1\omega t, \ldots)` of the harmonics
+actually present, the product operational matrix is linear in the coefficients:
+
+.. math:: Q_F = \sum_s \hat F_s \otimes Q(b_s).
+
+So only the few q × q operators :math:`G\,Q(b_s)` and :math:`G^2 Q(b_s)` of the basis
+functions are built per (q, subinterval), and the whole algebraic system of either
+formulation of :mod:`rotorstab.floquet.cheb` follows from one matrix product with the
+amplitudes :math:`\hat F_s`. This is the same system that
+:func:`~rotorstab.floquet.cheb_solve.direct_solve` and
+:func:`~rotorstab.floquet.cheb_solve.state_space_solve` assemble entry by entry (tested
+to rounding), with a fraction of the work and of the numpy calls: a rotor in
+multi-blade coordinates has two or three basis functions (1, cos bψ, sin bψ), not the
+n² separate expansions of its entries.
+
+The amplitudes and their derivatives are prepared once per system
+(:class:`FourierDirect`, :class:`FourierStateSpace`); ``solve(t_end, q, m)`` then costs
+one stacked solve plus small products.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.chebyshev import product_tables, trig_coefficients
+from rotorstab.floquet.lapack import solve_transposed
+from rotorstab.floquet.system import SINGULAR_CONDITION
+
+__all__ = ["FourierDirect", "FourierStateSpace", "HarmonicBasis"]
+
+Array = NDArray[np.float64]
+
+
+class HarmonicBasis:
+    """The basis (1, cos kωt …, sin kωt …) of the harmonics present in some series.
+
+    Parameters
+    ----------
+    parts : sequence of (cos, sin) pairs of ndarray, shape (H_i + 1, n, p)
+        Fourier coefficients of matrix functions of one shape (harmonic counts may
+        differ), all of frequency ``omega``.
+    omega : float
+        2π / period (rad per time unit).
+
+    Attributes
+    ----------
+    frequencies : tuple of float
+        kω (rad per time unit) for the harmonics k ≥ 1 with a non-zero coefficient.
+    size : int
+        S = 1 + 2K, the number of basis functions.
+    """
+
+    def __init__(self, parts: Sequence[tuple[Array, Array]], omega: float) -> None:
+        present = np.zeros(max(c.shape[0] for c, _ in parts), dtype=bool)
+        for c, s in parts:
+            H = c.shape[0]
+            if H > 1:
+                present[1:H] |= np.any(c[1:] != 0.0, axis=(1, 2)) | np.any(
+                    s[1:] != 0.0, axis=(1, 2)
+                )
+        self._index = np.flatnonzero(present)
+        self._kw = self._index * float(omega)
+        self.frequencies = tuple(float(f) for f in self._kw)
+        self.size = 1 + 2 * self._index.size
+
+    def amplitudes(self, parts: Sequence[tuple[Array, Array]]) -> Array:
+        """Amplitudes of each series on this basis, shape (S, len(parts), n, p)."""
+        idx, K = self._index, self._index.size
+        first = parts[0][0]
+        out = np.zeros((self.size, len(parts), *first.shape[1:]))
+        for i, (c, s) in enumerate(parts):
+            out[0, i] = c[0]
+            if c.shape[0] > 1:
+                k = idx[idx < c.shape[0]]
+                at = np.searchsorted(idx, k)
+                out[1 + at, i] = c[k]
+                out[1 + K + at, i] = s[k]
+        return out
+
+    def derivative_matrix(self) -> Array:
+        """D (S, S) with D @ amplitudes = amplitudes of the time derivative."""
+        K = self._index.size
+        D = np.zeros((self.size, self.size))
+        j = np.arange(K)
+        # d/dt cos kωt = −kω sin kωt, d/dt sin kωt = kω cos kωt.
+        D[1 + j, 1 + K + j] = self._kw
+        D[1 + K + j, 1 + j] = -self._kw
+        return D
+
+    def tables(self, t_end: float, q: int, m: int) -> tuple[Array, Array]:
+        """The basis functions' product tables and end values on m subintervals.
+
+        Returns
+        -------
+        ops : ndarray, shape (m, S, 3q² + q), read-only
+            Per subinterval and basis function b_s: [G Q(b_s), G² Q(b_s), Q(b_s),
+            w Q(b_s)] flattened (see :func:`~rotorstab.floquet.chebyshev.product_tables`).
+        values : ndarray, shape (m + 1, S), read-only
+            b_s at the subinterval ends.
+        """
+        return _basis_tables(self.frequencies, float(t_end), int(q), int(m))
+
+
+def _chebyshev_of_basis(frequencies: tuple[float, ...], h: float, m: int, L: int) -> Array:
+    """Shifted Chebyshev coefficients of the basis on [jh, (j + 1)h], shape (m, S, L).
+
+    On such an interval kωt = φ + θx with θ = kωh/2 and φ = kωt0 + θ, so
+    cos kωt = cos φ cos θx − sin φ sin θx and sin kωt = sin φ cos θx + cos φ sin θx;
+    the expansions of cos θx and sin θx are exact (Jacobi-Anger) and cached.
+    """
+    K = len(frequencies)
+    out = np.zeros((m, 1 + 2 * K, L))
+    out[:, 0, 0] = 1.0
+    if K == 0:
+        return out
+    tc = np.empty((K, L))
+    ts = np.empty((K, L))
+    for i, kw in enumerate(frequencies):
+        tc[i], ts[i] = trig_coefficients(L, kw * h / 2.0)
+    kw = np.array(frequencies)
+    phase = np.multiply.outer(np.arange(m) * h, kw) + kw * (h / 2.0)  # (m, K)
+    cp, sp = np.cos(phase)[:, :, None], np.sin(phase)[:, :, None]
+    out[:, 1 : 1 + K] = cp * tc - sp * ts
+    out[:, 1 + K :] = sp * tc + cp * ts
+    return out
+
+
+@lru_cache(maxsize=512)
+def _basis_tables(
+    frequencies: tuple[float, ...], t_end: float, q: int, m: int
+) -> tuple[Array, Array]:
+    # Cached: they depend only on the harmonics present and the discretization, so a
+    # sweep of rotors of one blade count and the refinement steps of one call share them.
+    h = t_end / m
+    ops = np.matmul(_chebyshev_of_basis(frequencies, h, m, 2 * q - 1), product_tables(q))
+    phase = np.multiply.outer(np.arange(m + 1) * h, np.array(frequencies, dtype=float))
+    values = np.concatenate([np.ones((m + 1, 1)), np.cos(phase), np.sin(phase)], axis=1)
+    ops.setflags(write=False)
+    values.setflags(write=False)
+    return ops, values
+
+
+def _transposed_system(coef: Array, ops: Array, n: int, q: int, identity: bool) -> Array:
+    r"""The transposes of W_j = Σ_s coef_s ⊗ ops_j,s (+ I), C-contiguous.
+
+    Parameters
+    ----------
+    coef : ndarray, shape (n·n, S')
+        Amplitudes, rows the matrix entries (a, b) (row-major), columns the terms.
+    ops : ndarray, shape (m, S', q·q)
+        The q × q operators of the terms on each subinterval, flattened.
+    identity : bool
+        Add the identity.
+
+    Returns
+    -------
+    ndarray, shape (m, n·q, n·q)
+        ``WT[j]`` = W_jᵀ, so that ``WT[j].T`` is W_j in Fortran order, as LAPACK
+        takes it; W_j's block (a, b) is Σ_s coef[(a, b), s] ops[j, s].
+    """
+    m = ops.shape[0]
+    blocks = np.matmul(coef, ops).reshape(m, n, n, q, q)  # (j, a, b, i, k)
+    # rows (b, k), columns (a, i); a copy (for n = 1 the transpose alone would be a view,
+    # and the identity below must land in WT itself).
+    WT = np.ascontiguousarray(blocks.transpose(0, 2, 4, 1, 3)).reshape(m, n * q, n * q)
+    if identity:
+        WT.reshape(m, -1)[:, :: n * q + 1] += 1.0
+    return WT
+
+
+def _solve(WT: Array, F: Array) -> Array:
+    """X_j with W_j X_j = F_j, from W_jᵀ (m, N, N) and F (m, N, r); X as (m, r, N).
+
+    One system goes straight to LAPACK, W factorized in place (numpy's stacked solve
+    adds copies and ~40 µs to a 130-row system, a quarter of it; measured).
+    """
+    if WT.shape[0] == 1:
+        return solve_transposed(WT[0], F[0]).T[None]
+    return np.linalg.solve(WT.transpose(0, 2, 1), F).transpose(0, 2, 1)
+
+
+@lru_cache(maxsize=64)
+def _eye(n: int) -> Array:
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
+
+
+class FourierDirect:
+    r"""The direct formulation (seed eqs. 1-5) of M y'' + C y' + K y = 0 with Fourier M, C, K.
+
+    The system is :math:`[Q_M + h G(Q_P + h G Q_R)]\,\alpha = f` with P = C − 2M' and
+    R = M'' − C' + K, for the 2n unit initial conditions (y0, y0') at once; y(t1) = Σ α_k
+    and y'(t1) follow from the once-integrated equation (eq. 2):
+    :math:`M_1 y_1' = M_0 y_0' + (C_0 - M_0') y_0 + (M_1' - C_1) y_1 - h\int_0^1 R y\,d\tau`.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : (cos, sin) pairs of ndarray, shape (H + 1, n, n)
+        Fourier coefficients of M, C and K (harmonic counts may differ).
+    omega : float
+        2π / period (rad per time unit).
+    """
+
+    def __init__(
+        self,
+        mass: tuple[Array, Array],
+        damping: tuple[Array, Array],
+        stiffness: tuple[Array, Array],
+        omega: float,
+    ) -> None:
+        parts = (mass, damping, stiffness)
+        n = mass[0].shape[1]
+        basis = HarmonicBasis(parts, omega)
+        S = basis.size
+        A = basis.amplitudes(parts).reshape(S, 3 * n * n)  # (S, [M, C, K])
+        D = basis.derivative_matrix()
+        A1 = D @ A
+        A2 = D @ A1
+        nn = n * n
+        M, C, K = A[:, :nn], A[:, nn : 2 * nn], A[:, 2 * nn :]
+        Mp, Cp, Mpp = A1[:, :nn], A1[:, nn : 2 * nn], A2[:, :nn]
+        R = Mpp - Cp + K
+        self.basis, self.n = basis, n
+        self.unit_mass = mass[0].shape[0] == 1 and np.array_equal(mass[0][0], _eye(n))
+        self._terms = 2 if self.unit_mass else 3
+        # Rows: entries (a, b) of the matrices; columns: (basis function, term), the
+        # order of the product tables' blocks [G Q, G² Q, Q].
+        terms = [C - 2.0 * Mp, R, M][: self._terms]
+        self._coef = np.stack(terms, axis=1).reshape(S * self._terms, nn).T.copy()
+        self._power = np.tile([1, 2, 0][: self._terms], S)  # power of h of each column
+        self._r = R.T.copy()  # (n², S)
+        self._ends = np.concatenate([M, Mp, C], axis=1)  # (S, 3n²)
+
+    def solve(self, t_end: float, q: int, m: int) -> tuple[Array, Array]:
+        """Φ over each of m equal subintervals of [0, t_end], q terms each.
+
+        Returns
+        -------
+        phi : ndarray, shape (m, 2n, 2n)
+            Φ over each subinterval, state order (y, y').
+        alpha : ndarray, shape (m, n, q, 2n)
+            Coefficients of y for each unit initial condition.
+
+        Raises
+        ------
+        FloquetInputError
+            If M is singular at the end of a subinterval.
+        """
+        n, t, qq = self.n, self._terms, q * q
+        size = n * q
+        h = t_end / m
+        ops, values = self.basis.tables(t_end, q, m)
+        S = self.basis.size
+        WT = _transposed_system(
+            self._coef * h**self._power,
+            ops[..., : t * qq].reshape(m, S * t, qq),
+            n,
+            q,
+            identity=self.unit_mass,
+        )
+        ends = (values @ self._ends).reshape(m + 1, 3, n, n)  # M, M', C at the ends
+        M0, Mp0, C0 = ends[:-1, 0], ends[:-1, 1], ends[:-1, 2]
+        M1, Mp1, C1 = ends[1:, 0], ends[1:, 1], ends[1:, 2]
+        V = np.concatenate([C0 - Mp0, M0], axis=-1)  # (m, n, 2n)
+        # f: M0 y0 + (t − t0)(M0 y0' + (C0 − M0') y0), with t − t0 = h (T*_0 + T*_1)/2.
+        F = np.zeros((m, n, q, 2 * n))
+        F[:, :, 1, :] = 0.5 * h * V
+        F[:, :, 0, :] = F[:, :, 1, :]
+        F[:, :, 0, :n] += M0
+        X = _solve(WT, F.reshape(m, size, 2 * n))  # (m, 2n, n q): α, columns first
+        Y1 = X.reshape(m, 2 * n, n, q).sum(axis=3).transpose(0, 2, 1)
+        # ∫₀¹ R y dτ = Σ_s R̂_s (w · Q(b_s) α): the weights contracted first.
+        U = np.matmul(self._r, ops[..., 3 * qq :]).reshape(m, n, size)
+        rhs = V + (Mp1 - C1) @ Y1 - h * (U @ X.transpose(0, 2, 1))
+        Yd = rhs if self.unit_mass else _solve_end_mass(M1, rhs)
+        alpha = X.reshape(m, 2 * n, n, q).transpose(0, 2, 3, 1)
+        return np.concatenate([Y1, Yd], axis=1), alpha
+
+
+def _solve_end_mass(M1: Array, rhs: Array) -> Array:
+    """M1⁻¹ rhs for a stack of end masses, refusing a singular one."""
+    try:
+        inv = np.linalg.inv(M1)
+    except np.linalg.LinAlgError:
+        inv = np.full_like(M1, np.inf)
+    # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
+    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(inv).sum(axis=1).max(axis=-1)
+    if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
+        raise FloquetInputError(
+            "the mass matrix is singular at the end of an interval (condition number "
+            f"{np.max(cond):.3g}); y' cannot be recovered"
+        )
+    return inv @ rhs
+
+
+class FourierStateSpace:
+    r"""The state-space formulation (seed eqs. 9-13) of x' = A x with Fourier A.
+
+    :math:`[I - h (I\otimes G) Q_A]\,\beta = f` for the N unit initial conditions, and
+    :math:`\Phi = \sum_k \beta_k` (:math:`T^*_k(1) = 1`).
+
+    Parameters
+    ----------
+    cos, sin : ndarray, shape (H + 1, N, N)
+        Fourier coefficients of A(t).
+    omega : float
+        2π / period.
+    """
+
+    def __init__(self, cos: Array, sin: Array, omega: float) -> None:
+        basis = HarmonicBasis([(cos, sin)], omega)
+        N = cos.shape[1]
+        self.basis, self.N = basis, N
+        self._coef = -basis.amplitudes([(cos, sin)]).reshape(basis.size, N * N).T.copy()
+
+    def solve(self, t_end: float, q: int, m: int) -> tuple[Array, Array]:
+        """Φ over each of m equal subintervals, shape (m, N, N), and β (m, N, q, N)."""
+        N = self.N
+        ops, _ = self.basis.tables(t_end, q, m)
+        WT = _transposed_system(self._coef * (t_end / m), ops[..., : q * q], N, q, identity=True)
+        F = np.zeros((m, N, q, N))
+        F[:, np.arange(N), 0, np.arange(N)] = 1.0
+        X = _solve(WT, F.reshape(m, N * q, N)).reshape(m, N, N, q)  # (m, column, state, k)
+        return X.sum(axis=3).transpose(0, 2, 1), X.transpose(0, 2, 3, 1)
