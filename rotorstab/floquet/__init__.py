@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import types
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -117,17 +118,33 @@ def _controller() -> ThreadpoolController:
     return ThreadpoolController()
 
 
+_LIMITED = threading.local()
+
+
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
-    """Run BLAS/LAPACK on one thread inside the block.
+    """Run BLAS/LAPACK on one thread inside the block (re-entrant).
 
     Floquet problems are small dense matrices (tens to a few hundred rows): a second
     BLAS thread only adds synchronisation, and on a busy 2-core machine it made a
     140×140 solve 50 times slower (measured: 9.7 ms against 0.19 ms). Sweeps get their
-    parallelism from worker processes instead. The limit costs about 8 µs per call.
+    parallelism from worker processes instead. Setting and restoring the limit costs
+    about 20 µs; inside an enclosing block (a sweep worker's batch, a timing loop)
+    nested blocks cost nothing.
     """
+    if getattr(_LIMITED, "depth", 0):
+        _LIMITED.depth += 1
+        try:
+            yield
+        finally:
+            _LIMITED.depth -= 1
+        return
     with _controller().limit(limits=1, user_api="blas"):
-        yield
+        _LIMITED.depth = 1
+        try:
+            yield
+        finally:
+            _LIMITED.depth = 0
 
 
 class _CallableModule(types.ModuleType):

@@ -175,8 +175,8 @@ def control(
         # The caller fixed the resolution: one solve, and the tail estimate reported.
         m = subintervals or 1
         phis, coef = disc.solve(terms, m)
-        phi = chain(phis)
-        if not np.all(np.isfinite(phi)):
+        phi = phis[0] if m == 1 else chain(phis)
+        if not np.isfinite(phi).all():
             raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
         err, lam = _tail_error(phi, coef, t_end)
         return Transition(
@@ -286,10 +286,19 @@ def _accept_by_tail(
 
 
 def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
-    """Exponent error estimated from the last two coefficients, and Φ's eigenvalues."""
-    tail, floor, _ = _coefficient_tail(coef)
+    """Exponent error estimated from the last two coefficients, and Φ's eigenvalues.
+
+    ‖δΦ_j‖ on subinterval j is taken as the Frobenius norm of the sum of the magnitudes
+    of the last two coefficients (never below the rounding floor), and the chain's
+    error as their sum times max(1, ‖Φ‖_F).
+    """
+    q = coef.shape[2]
+    a = np.abs(coef)
+    last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)  # (m, units, cols)
+    tail = np.sqrt(np.einsum("jac,jac->j", last, last))
+    floor = (32.0 * _EPS * q) * a.max(axis=(1, 2, 3))
     norm = float(np.linalg.norm(phi))  # Frobenius: a cheap upper bound of the 2-norm
-    dphi = _TAIL_SAFETY * float(np.sum(np.maximum(tail, floor))) * max(1.0, norm)
+    dphi = _TAIL_SAFETY * float(np.maximum(tail, floor).sum()) * max(1.0, norm)
     return exponent_error_and_eigenvalues(phi, dphi, t_end)
 
 

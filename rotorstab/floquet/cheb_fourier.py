@@ -96,14 +96,16 @@ class HarmonicBasis:
         D[1 + K + j, 1 + j] = -self._kw
         return D
 
-    def tables(self, t_end: float, q: int, m: int) -> tuple[Array, Array]:
+    def tables(self, t_end: float, q: int, m: int) -> tuple[Array, Array, Array]:
         """The basis functions' product tables and end values on m subintervals.
 
         Returns
         -------
-        ops : ndarray, shape (m, S, 3q² + q), read-only
-            Per subinterval and basis function b_s: [G Q(b_s), G² Q(b_s), Q(b_s),
-            w Q(b_s)] flattened (see :func:`~rotorstab.floquet.chebyshev.product_tables`).
+        ops : ndarray, shape (m, 3S, q²), read-only
+            Row 3s + j on subinterval i: [G Q(b_s), G² Q(b_s), Q(b_s)][j] flattened
+            (see :func:`~rotorstab.floquet.chebyshev.product_tables`).
+        weights : ndarray, shape (m, S, q), read-only
+            w Q(b_s): the row giving ∫₀¹ b_s y dτ from y's coefficients.
         values : ndarray, shape (m + 1, S), read-only
             b_s at the subinterval ends.
         """
@@ -137,20 +139,24 @@ def _chebyshev_of_basis(frequencies: tuple[float, ...], h: float, m: int, L: int
 @lru_cache(maxsize=512)
 def _basis_tables(
     frequencies: tuple[float, ...], t_end: float, q: int, m: int
-) -> tuple[Array, Array]:
+) -> tuple[Array, Array, Array]:
     # Cached: they depend only on the harmonics present and the discretization, so a
     # sweep of rotors of one blade count and the refinement steps of one call share them.
     h = t_end / m
-    ops = np.matmul(_chebyshev_of_basis(frequencies, h, m, 2 * q - 1), product_tables(q))
+    S = 1 + 2 * len(frequencies)
+    basis = _chebyshev_of_basis(frequencies, h, m, 2 * q - 1)
+    operators, weights = product_tables(q)
+    ops = np.matmul(basis, operators.reshape(2 * q - 1, 3 * q * q)).reshape(m, 3 * S, q * q)
+    w = np.matmul(basis, weights)
     phase = np.multiply.outer(np.arange(m + 1) * h, np.array(frequencies, dtype=float))
     values = np.concatenate([np.ones((m + 1, 1)), np.cos(phase), np.sin(phase)], axis=1)
-    ops.setflags(write=False)
-    values.setflags(write=False)
-    return ops, values
+    for a in (ops, w, values):
+        a.setflags(write=False)
+    return ops, w, values
 
 
-def _transposed_system(coef: Array, ops: Array, n: int, q: int, identity: bool) -> Array:
-    r"""The transposes of W_j = Σ_s coef_s ⊗ ops_j,s (+ I), C-contiguous.
+def _transposed_system(coef: Array, ops: Array, n: int, q: int) -> Array:
+    r"""The transposes of W_j = Σ_s coef_s ⊗ ops_j,s, C-contiguous.
 
     Parameters
     ----------
@@ -158,8 +164,6 @@ def _transposed_system(coef: Array, ops: Array, n: int, q: int, identity: bool) 
         Amplitudes, rows the matrix entries (a, b) (row-major), columns the terms.
     ops : ndarray, shape (m, S', q·q)
         The q × q operators of the terms on each subinterval, flattened.
-    identity : bool
-        Add the identity.
 
     Returns
     -------
@@ -169,12 +173,9 @@ def _transposed_system(coef: Array, ops: Array, n: int, q: int, identity: bool) 
     """
     m = ops.shape[0]
     blocks = np.matmul(coef, ops).reshape(m, n, n, q, q)  # (j, a, b, i, k)
-    # rows (b, k), columns (a, i); a copy (for n = 1 the transpose alone would be a view,
-    # and the identity below must land in WT itself).
-    WT = np.ascontiguousarray(blocks.transpose(0, 2, 4, 1, 3)).reshape(m, n * q, n * q)
-    if identity:
-        WT.reshape(m, -1)[:, :: n * q + 1] += 1.0
-    return WT
+    # Rows (b, k), columns (a, i): one copy (made explicit: for n = 1 the transpose
+    # alone is a view, and LAPACK overwrites WT).
+    return np.ascontiguousarray(blocks.transpose(0, 2, 4, 1, 3)).reshape(m, n * q, n * q)
 
 
 def _solve(WT: Array, F: Array) -> Array:
@@ -232,12 +233,10 @@ class FourierDirect:
         R = Mpp - Cp + K
         self.basis, self.n = basis, n
         self.unit_mass = mass[0].shape[0] == 1 and np.array_equal(mass[0][0], _eye(n))
-        self._terms = 2 if self.unit_mass else 3
         # Rows: entries (a, b) of the matrices; columns: (basis function, term), the
-        # order of the product tables' blocks [G Q, G² Q, Q].
-        terms = [C - 2.0 * Mp, R, M][: self._terms]
-        self._coef = np.stack(terms, axis=1).reshape(S * self._terms, nn).T.copy()
-        self._power = np.tile([1, 2, 0][: self._terms], S)  # power of h of each column
+        # order of the tables' rows [G Q, G² Q, Q] (for a unit mass, Q(1) ⊗ I = I).
+        self._coef = np.stack([C - 2.0 * Mp, R, M], axis=1).reshape(3 * S, nn).T.copy()
+        self._power = np.tile([1, 2, 0], S)  # power of h of each column
         self._r = R.T.copy()  # (n², S)
         self._ends = np.concatenate([M, Mp, C], axis=1)  # (S, 3n²)
 
@@ -256,18 +255,11 @@ class FourierDirect:
         FloquetInputError
             If M is singular at the end of a subinterval.
         """
-        n, t, qq = self.n, self._terms, q * q
+        n = self.n
         size = n * q
         h = t_end / m
-        ops, values = self.basis.tables(t_end, q, m)
-        S = self.basis.size
-        WT = _transposed_system(
-            self._coef * h**self._power,
-            ops[..., : t * qq].reshape(m, S * t, qq),
-            n,
-            q,
-            identity=self.unit_mass,
-        )
+        ops, weights, values = self.basis.tables(t_end, q, m)
+        WT = _transposed_system(self._coef * h**self._power, ops, n, q)
         ends = (values @ self._ends).reshape(m + 1, 3, n, n)  # M, M', C at the ends
         M0, Mp0, C0 = ends[:-1, 0], ends[:-1, 1], ends[:-1, 2]
         M1, Mp1, C1 = ends[1:, 0], ends[1:, 1], ends[1:, 2]
@@ -280,7 +272,7 @@ class FourierDirect:
         X = _solve(WT, F.reshape(m, size, 2 * n))  # (m, 2n, n q): α, columns first
         Y1 = X.reshape(m, 2 * n, n, q).sum(axis=3).transpose(0, 2, 1)
         # ∫₀¹ R y dτ = Σ_s R̂_s (w · Q(b_s) α): the weights contracted first.
-        U = np.matmul(self._r, ops[..., 3 * qq :]).reshape(m, n, size)
+        U = np.matmul(self._r, weights).reshape(m, n, size)
         rhs = V + (Mp1 - C1) @ Y1 - h * (U @ X.transpose(0, 2, 1))
         Yd = rhs if self.unit_mass else _solve_end_mass(M1, rhs)
         alpha = X.reshape(m, 2 * n, n, q).transpose(0, 2, 3, 1)
@@ -321,13 +313,21 @@ class FourierStateSpace:
         basis = HarmonicBasis([(cos, sin)], omega)
         N = cos.shape[1]
         self.basis, self.N = basis, N
-        self._coef = -basis.amplitudes([(cos, sin)]).reshape(basis.size, N * N).T.copy()
+        S = basis.size
+        A = basis.amplitudes([(cos, sin)]).reshape(S, N * N)
+        # Columns (basis function, term) as the tables' rows [G Q, G² Q, Q]: −h A on
+        # G Q, and the identity as Q(1) ⊗ I.
+        coef = np.zeros((S, 3, N * N))
+        coef[:, 0] = -A
+        coef[0, 2] = _eye(N).ravel()
+        self._coef = coef.reshape(3 * S, N * N).T.copy()
+        self._power = np.tile([1, 0, 0], S)
 
     def solve(self, t_end: float, q: int, m: int) -> tuple[Array, Array]:
         """Φ over each of m equal subintervals, shape (m, N, N), and β (m, N, q, N)."""
         N = self.N
-        ops, _ = self.basis.tables(t_end, q, m)
-        WT = _transposed_system(self._coef * (t_end / m), ops[..., : q * q], N, q, identity=True)
+        ops, _, _ = self.basis.tables(t_end, q, m)
+        WT = _transposed_system(self._coef * (t_end / m) ** self._power, ops, N, q)
         F = np.zeros((m, N, q, N))
         F[:, np.arange(N), 0, np.arange(N)] = 1.0
         X = _solve(WT, F.reshape(m, N * q, N)).reshape(m, N, N, q)  # (m, column, state, k)

@@ -38,7 +38,8 @@ Timing
     Each found setting is run repeatedly — at least 3 times and until ``min_time``
     seconds are spent, at most 50 runs — and the best wall time is reported (the
     search has already warmed every cache). Everything runs in one process, one
-    BLAS thread (see :func:`rotorstab.floquet.single_threaded_blas`).
+    BLAS thread, set once around the timed runs of a setting (see
+    :func:`rotorstab.floquet.single_threaded_blas`).
 
 The multi-blade systems are the full nonrotating MBC systems (4b states), whose
 coefficients repeat b times per revolution (twice for even b): every method computes
@@ -61,7 +62,7 @@ from typing import Any
 import numpy as np
 
 from rotorstab.errors import ConfigError, RotorstabError
-from rotorstab.floquet import METHODS, PeriodicSystem, floquet
+from rotorstab.floquet import METHODS, PeriodicSystem, floquet, single_threaded_blas
 from rotorstab.model import RotorParameters, build_system, trim
 
 __all__ = [
@@ -368,15 +369,17 @@ def _best_time(fn: Callable[[], object], min_time: float) -> tuple[float, int]:
     best = math.inf
     runs = 0
     spent = 0.0
-    while runs < 3 or spent < min_time:
-        start = time.perf_counter()
-        fn()
-        elapsed = time.perf_counter() - start
-        best = min(best, elapsed)
-        spent += elapsed
-        runs += 1
-        if runs >= MAX_RUNS:
-            break
+    # One BLAS limit around all runs: every call inside is then spared setting it.
+    with single_threaded_blas():
+        while runs < 3 or spent < min_time:
+            start = time.perf_counter()
+            fn()
+            elapsed = time.perf_counter() - start
+            best = min(best, elapsed)
+            spent += elapsed
+            runs += 1
+            if runs >= MAX_RUNS:
+                break
     return best, runs
 
 
