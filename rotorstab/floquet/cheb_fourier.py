@@ -24,14 +24,21 @@ one stacked solve plus small products.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.errors import FloquetInputError
-from rotorstab.floquet.chebyshev import product_tables, trig_coefficients
+from rotorstab.floquet.chebyshev import (
+    endpoint_weights,
+    integration_matrix,
+    product_matrices,
+    trig_coefficients,
+)
 from rotorstab.floquet.lapack import solve_transposed
 from rotorstab.floquet.system import SINGULAR_CONDITION
 
@@ -103,7 +110,7 @@ class HarmonicBasis:
         -------
         ops : ndarray, shape (m, 3S, q²), read-only
             Row 3s + j on subinterval i: [G Q(b_s), G² Q(b_s), Q(b_s)][j] flattened
-            (see :func:`~rotorstab.floquet.chebyshev.product_tables`).
+            (G the integration matrix, Q the product matrix).
         weights : ndarray, shape (m, S, q), read-only
             w Q(b_s): the row giving ∫₀¹ b_s y dτ from y's coefficients.
         values : ndarray, shape (m + 1, S), read-only
@@ -136,23 +143,61 @@ def _chebyshev_of_basis(frequencies: tuple[float, ...], h: float, m: int, L: int
     return out
 
 
-@lru_cache(maxsize=512)
+class _TableCache:
+    """Least-recently-used tables, bounded by their total size in bytes."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self._items: OrderedDict[object, tuple[Array, ...]] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: object, build: Callable[[], tuple[Array, ...]]) -> tuple[Array, ...]:
+        with self._lock:
+            if key in self._items:
+                self._items.move_to_end(key)
+                return self._items[key]
+        value = build()
+        size = sum(a.nbytes for a in value)
+        with self._lock:
+            if key not in self._items and size <= self.max_bytes:
+                self._items[key] = value
+                self._bytes += size
+                while self._bytes > self.max_bytes:
+                    _, old = self._items.popitem(last=False)
+                    self._bytes -= sum(a.nbytes for a in old)
+        return value
+
+
+#: The basis tables of recent discretizations: they depend only on the harmonics
+#: present and (t_end, q, m), so a sweep of rotors of one blade count, and the steps
+#: of one control loop, share them. 64 MB holds thousands of the usual sizes.
+_TABLES = _TableCache(64 * 2**20)
+
+
 def _basis_tables(
     frequencies: tuple[float, ...], t_end: float, q: int, m: int
 ) -> tuple[Array, Array, Array]:
-    # Cached: they depend only on the harmonics present and the discretization, so a
-    # sweep of rotors of one blade count and the refinement steps of one call share them.
+    return _TABLES.get(  # type: ignore[return-value]
+        (frequencies, t_end, q, m), lambda: _build_tables(frequencies, t_end, q, m)
+    )
+
+
+def _build_tables(
+    frequencies: tuple[float, ...], t_end: float, q: int, m: int
+) -> tuple[Array, Array, Array]:
     h = t_end / m
     S = 1 + 2 * len(frequencies)
-    basis = _chebyshev_of_basis(frequencies, h, m, 2 * q - 1)
-    operators, weights = product_tables(q)
-    ops = np.matmul(basis, operators.reshape(2 * q - 1, 3 * q * q)).reshape(m, 3 * S, q * q)
-    w = np.matmul(basis, weights)
+    Q = product_matrices(_chebyshev_of_basis(frequencies, h, m, 2 * q - 1), q)  # (m, S, q, q)
+    G = integration_matrix(q)
+    GQ = np.matmul(G, Q)
+    ops = np.stack([GQ, np.matmul(G, GQ), Q], axis=2).reshape(m, 3 * S, q * q)
+    weights = np.matmul(endpoint_weights(q), Q)  # (m, S, q)
     phase = np.multiply.outer(np.arange(m + 1) * h, np.array(frequencies, dtype=float))
     values = np.concatenate([np.ones((m + 1, 1)), np.cos(phase), np.sin(phase)], axis=1)
-    for a in (ops, w, values):
+    for a in (ops, weights, values):
         a.setflags(write=False)
-    return ops, w, values
+    return ops, weights, values
 
 
 def _transposed_system(coef: Array, ops: Array, n: int, q: int) -> Array:

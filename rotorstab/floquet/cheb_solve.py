@@ -1,10 +1,11 @@
-"""The Chebyshev systems of Wu & Sinha (1994) solved on subintervals: array kernels.
+"""The Chebyshev systems of Wu & Sinha (1994) from coefficient expansions: array kernels.
 
-:func:`state_space_solve` (seed eqs. 9-13) and :func:`direct_solve` (eqs. 1-5) assemble
-and solve the algebraic system of one or many subintervals (all initial conditions as
-right-hand sides); :func:`fourier_state_transition` and :func:`fourier_direct_transition`
-do the same for coefficients given as Fourier series. No accuracy control here: see
-:mod:`rotorstab.floquet.cheb_control`.
+:func:`state_space_solve` (seed eqs. 9-13) and :func:`direct_solve` (eqs. 1-5) assemble,
+entry by entry, and solve the algebraic system of one or many subintervals (all initial
+conditions as right-hand sides) from the Chebyshev coefficients of the matrix entries:
+the path of callable coefficients and of the batched sweeps. Fourier coefficients have
+the faster assembly of :mod:`rotorstab.floquet.cheb_fourier`. No accuracy control here:
+see :mod:`rotorstab.floquet.cheb_control`.
 """
 
 from __future__ import annotations
@@ -15,19 +16,12 @@ from numpy.typing import NDArray
 from rotorstab.errors import FloquetInputError
 from rotorstab.floquet.chebyshev import (
     endpoint_weights,
-    fourier_coefficients,
     integrate,
     product_operator,
 )
 from rotorstab.floquet.system import SINGULAR_CONDITION
 
-__all__ = [
-    "chain",
-    "direct_solve",
-    "fourier_direct_transition",
-    "fourier_state_transition",
-    "state_space_solve",
-]
+__all__ = ["chain", "direct_solve", "state_space_solve"]
 
 Array = NDArray[np.float64]
 
@@ -158,132 +152,6 @@ def _is_unit_mass(Mc: Array) -> bool:
     """Whether Chebyshev coefficients (m, n, n, L) are those of the constant identity."""
     n = Mc.shape[1]
     return bool(np.all(Mc[..., 1:] == 0.0) and np.all(Mc[..., 0] == np.eye(n)[None]))
-
-
-def _fourier_values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
-    """Fourier series values, shape (s, n, p), at times t (s,)."""
-    phase = np.multiply.outer(t, np.arange(cos.shape[0]) * omega)
-    return np.tensordot(np.cos(phase), cos, axes=1) + np.tensordot(np.sin(phase), sin, axes=1)
-
-
-def _fourier_derivative(cos: Array, sin: Array, omega: float) -> tuple[Array, Array]:
-    k = (np.arange(cos.shape[0]) * omega)[:, None, None]
-    return k * sin, -k * cos
-
-
-def _pad(a: Array, H: int) -> Array:
-    if a.shape[0] == H + 1:
-        return a
-    out = np.zeros((H + 1, *a.shape[1:]))
-    out[: a.shape[0]] = a
-    return out
-
-
-def fourier_state_transition(
-    cos: Array, sin: Array, omega: float, t_end: float, q: int, m: int = 1
-) -> tuple[Array, Array, Array]:
-    """Φ(t_end) of x' = A(t) x for a Fourier state matrix (state-space formulation).
-
-    Parameters
-    ----------
-    cos, sin : ndarray, shape (H + 1, N, N)
-        Fourier coefficients of A(t), fundamental frequency ``omega`` (rad/time).
-    omega : float
-        2π / period.
-    t_end : float
-        End time (the expansion covers [0, t_end]).
-    q : int
-        Terms per subinterval.
-    m : int
-        Number of equal subintervals.
-
-    Returns
-    -------
-    phi : ndarray, shape (N, N)
-        Φ(t_end) = Φ_m ⋯ Φ_1.
-    phis : ndarray, shape (m, N, N)
-        The subinterval factors.
-    beta : ndarray, shape (m, N, q, N)
-        Solution coefficients (for error estimation).
-    """
-    h = t_end / m
-    starts = np.arange(m) * h
-    Ac = fourier_coefficients(cos, sin, omega, starts, h, 2 * q - 1)
-    phis, beta = state_space_solve(Ac, h, q)
-    return chain(phis), phis, beta
-
-
-def _direct_fourier_parts(
-    mass: tuple[Array, Array],
-    damping: tuple[Array, Array],
-    stiffness: tuple[Array, Array],
-    omega: float,
-    t_end: float,
-    q: int,
-    m: int,
-):
-    H = max(mass[0].shape[0], damping[0].shape[0], stiffness[0].shape[0]) - 1
-    mc, ms = (_pad(a, H) for a in mass)
-    cc, cs = (_pad(a, H) for a in damping)
-    kc, ks = (_pad(a, H) for a in stiffness)
-    m1c, m1s = _fourier_derivative(mc, ms, omega)
-    m2c, m2s = _fourier_derivative(m1c, m1s, omega)
-    c1c, c1s = _fourier_derivative(cc, cs, omega)
-    pc, ps = cc - 2.0 * m1c, cs - 2.0 * m1s
-    rc, rs = m2c - c1c + kc, m2s - c1s + ks
-    h = t_end / m
-    starts = np.arange(m) * h
-    L = 2 * q - 1
-    # One pass over the harmonics for all three series.
-    stacked_c = np.concatenate([mc, pc, rc], axis=1)
-    stacked_s = np.concatenate([ms, ps, rs], axis=1)
-    coef = fourier_coefficients(stacked_c, stacked_s, omega, starts, h, L)
-    n = mc.shape[1]
-    Mc, Pc, Rc = coef[:, :n], coef[:, n : 2 * n], coef[:, 2 * n :]
-    grid = np.arange(m + 1) * h
-    vals = _fourier_values(
-        np.concatenate([mc, m1c, cc], axis=1), np.concatenate([ms, m1s, cs], axis=1), omega, grid
-    )
-    Mv, Mpv, Cv = vals[:, :n], vals[:, n : 2 * n], vals[:, 2 * n :]
-    start = (Mv[:-1], Mpv[:-1], Cv[:-1])
-    end = (Mv[1:], Mpv[1:], Cv[1:])
-    return Mc, Pc, Rc, start, end, h
-
-
-def fourier_direct_transition(
-    mass: tuple[Array, Array],
-    damping: tuple[Array, Array],
-    stiffness: tuple[Array, Array],
-    omega: float,
-    t_end: float,
-    q: int,
-    m: int = 1,
-) -> tuple[Array, Array, Array]:
-    """Φ(t_end) of M y'' + C y' + K y = 0 with Fourier coefficients (direct formulation).
-
-    Parameters
-    ----------
-    mass, damping, stiffness : tuple (cos, sin) of ndarray, shape (H + 1, n, n)
-        Fourier coefficients (harmonic counts may differ), frequency ``omega``.
-    omega : float
-        2π / period (rad/time).
-    t_end : float
-        End time.
-    q : int
-        Terms per subinterval.
-    m : int
-        Number of equal subintervals.
-
-    Returns
-    -------
-    phi : ndarray, shape (2n, 2n)
-        Φ(t_end), state order (y, y').
-    phis : ndarray, shape (m, 2n, 2n)
-    alpha : ndarray, shape (m, n, q, 2n)
-    """
-    Mc, Pc, Rc, start, end, h = _direct_fourier_parts(mass, damping, stiffness, omega, t_end, q, m)
-    phis, alpha = direct_solve(Mc, Pc, Rc, start, end, h, q)
-    return chain(phis), phis, alpha
 
 
 def chain(phis: Array) -> Array:

@@ -43,7 +43,6 @@ __all__ = [
     "product_indices",
     "product_matrices",
     "product_operator",
-    "product_tables",
     "trig_coefficients",
 ]
 
@@ -191,30 +190,6 @@ def product_matrices(d: Array, q: int) -> Array:
     Q[..., 0, :] = 0.5 * d[..., :q]
     Q[..., 0, 0] = d[..., 0]
     return Q
-
-
-@lru_cache(maxsize=256)
-def product_tables(q: int) -> tuple[Array, Array]:
-    r"""Q(e_k) and what the direct formulation makes of it, for every k < 2q − 1.
-
-    Q(d) is linear in d, so :math:`Q(d) = \sum_k d_k Q(e_k)`: contracting
-    coefficients with these tables gives the product operator and its integrals in
-    one matrix product.
-
-    Returns
-    -------
-    operators : ndarray, shape (2q − 1, 3, q²)
-        Row k is [G Q(e_k), G² Q(e_k), Q(e_k)], each flattened row-major.
-    weights : ndarray, shape (2q − 1, q)
-        Row k is w Q(e_k), w the weights of :func:`endpoint_weights`: the row acting
-        on y's coefficients that gives :math:`\int_0^1 T^*_k\,y\,d\tau`.
-    """
-    L = 2 * q - 1
-    Q = product_matrices(np.eye(L), q)  # (L, q, q)
-    G = integration_matrix(q)
-    GQ = G @ Q
-    operators = np.stack([GQ, G @ GQ, Q], axis=1).reshape(L, 3, q * q)
-    return _readonly(operators), _readonly(endpoint_weights(q) @ Q)
 
 
 def product_operator(d: Array, q: int) -> Array:
