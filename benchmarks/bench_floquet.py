@@ -39,6 +39,41 @@ def _ratio(rows: dict[tuple[str, str], CompareRow]) -> float:
     return rk.seconds / base.seconds
 
 
+def lapack_floor(rows: list[CompareRow], blades: int, digits: int) -> tuple[float, int] | None:
+    """Best time of the two LAPACK calls of one cheb-direct transition matrix, alone.
+
+    dgesv of the n·q-row Chebyshev system with 2n right-hand sides and dgeev (both
+    eigenvector sets) of a 2n × 2n matrix, at the setting found for ``blades`` and
+    ``digits`` — what no implementation of the method on LAPACK can avoid.
+    Returns (seconds, n·q) or None when that row is missing.
+    """
+    from scipy.linalg import lapack
+
+    from rotorstab.floquet import single_threaded_blas
+
+    found = [
+        r
+        for r in rows
+        if r.method == "cheb-direct" and r.blades == blades and r.digits == digits and r.reached
+    ]
+    if not found:
+        return None
+    n = 2 * blades
+    size = n * int(found[0].kwargs["terms"])
+    rng = np.random.default_rng(0)
+    W = np.asfortranarray(np.eye(size) + 0.05 * rng.standard_normal((size, size)))
+    F = rng.standard_normal((size, 2 * n))
+    phi = rng.standard_normal((2 * n, 2 * n))
+    best = math.inf
+    with single_threaded_blas():
+        for _ in range(200):
+            start = time.perf_counter()
+            lapack.dgesv(W, F)
+            lapack.dgeev(phi)
+            best = min(best, time.perf_counter() - start)
+    return best, size
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="b = 1 and 5 only, 7 digits")
@@ -101,6 +136,16 @@ def main() -> None:
             ]
             lines.append(f"- b = {ref.blades}: " + "; ".join(parts))
         lines.append("")
+    top = max(spec.blades)
+    floor = lapack_floor(rows, top, max(spec.digits))
+    if floor is not None:
+        seconds, size = floor
+        lines += [
+            f"LAPACK floor at b = {top}, {max(spec.digits)} digits: dgesv of the {size}-row "
+            f"system with {4 * top} right-hand sides plus dgeev of the {4 * top} × {4 * top} "
+            f"Φ take {seconds * 1e3:.3f} ms by themselves.",
+            "",
+        ]
     text = "\n".join(lines)
     (HERE / "results.md").write_text(text)
     print(text)

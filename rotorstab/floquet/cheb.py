@@ -21,10 +21,12 @@ conditions at once:
   M(t1) only.
 
 This module holds the method classes and the discretizations of a system (Fourier or
-callable coefficients, either formulation); the array kernels that assemble and solve
-the Chebyshev systems are in :mod:`rotorstab.floquet.cheb_solve` (reused by the batched
-sweeps of :mod:`rotorstab.floquet.batch`), the accuracy control in
-:mod:`rotorstab.floquet.cheb_control`.
+callable coefficients, either formulation). The kernels that assemble and solve the
+Chebyshev systems are :mod:`rotorstab.floquet.cheb_fourier` for Fourier coefficients
+(harmonic by harmonic) and :mod:`rotorstab.floquet.cheb_solve` for expanded ones
+(callables, and the batched sweeps of :mod:`rotorstab.floquet.batch`); the accuracy
+control is :mod:`rotorstab.floquet.cheb_control`. A discretization is prepared once
+per system and interval (:meth:`PeriodicSystem.prepared`).
 
 Accuracy control
 ----------------
