@@ -55,3 +55,14 @@ def test_hover_rotor_is_expm_exactly():
     A = system.state_matrix(0.0)
     result = floquet(system, "cheb", tol=1e-10)
     np.testing.assert_allclose(result.ftm, expm(2 * math.pi * A), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("terms", [8, 11, 14, 17, 20])
+def test_fixed_terms_error_estimate_bounds_the_actual_error(rotor, terms):
+    # The tail estimate credits the observed coefficient decay (floquet.cheb_control);
+    # it must still bound the actual error of every exponent's real part, measured
+    # against the DOP853 reference.
+    system, ref = rotor
+    res = floquet(system, "cheb-direct", tol=1e-6, terms=terms, subintervals=1)
+    actual = np.max(np.abs(np.sort(res.exponents.real) - np.sort(ref.exponents.real)))
+    assert actual <= res.error_estimate + 1e-12

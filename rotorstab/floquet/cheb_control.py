@@ -10,6 +10,7 @@ otherwise comparisons of successive resolutions (see :mod:`rotorstab.floquet.che
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -121,18 +122,46 @@ def _comparison_terms(q: int) -> int:
     return max(q - 2 * max(1, round(q / 12)), 2)
 
 
+def _first_terms(units: int, bandwidth: float, h: float, target: float) -> int:
+    """The first q tried on subintervals of length h."""
+    q = _terms_for(bandwidth, h, target)
+    if units * q < 120:
+        # Small systems: a generous first guess is cheaper than a second solve.
+        q += 6
+    return q
+
+
+def _solve_cost(units: int, q: int, m: int) -> float:
+    """Modelled cost of the first solve and its comparison on m subintervals.
+
+    LU + assembly + a fixed per-subinterval overhead, in units of the LU flop count;
+    the weights are a least-squares fit of measured run times of cheb_fourier's solve
+    (n = 10, q = 8…48, m = 1…8; within ±20 %).
+    """
+    cost = 0.0
+    for terms in (q, _comparison_terms(q)):
+        size = units * terms
+        cost += m * (size**3 / 3.0 + 46.0 * size * size + 3.8e5)
+    return cost
+
+
+#: More subintervals must promise at least this saving over one: a single interval
+#: takes LAPACK's unstacked path and needs no chaining, which the model does not see.
+_SPLIT_GAIN = 0.7
+
+
+@lru_cache(maxsize=4096)
 def _choose_subintervals(units: int, bandwidth: float, t_end: float, target: float) -> int:
-    best, best_cost = 1, math.inf
-    for m in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64):
-        q = _terms_for(bandwidth, t_end / m, target / m)
+    q1 = _first_terms(units, bandwidth, t_end, target)
+    one = _solve_cost(units, q1, 1) if q1 <= _MAX_TERMS else math.inf
+    best, best_cost = 1, _SPLIT_GAIN * one
+    for m in (2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64):
+        if _solve_cost(units, _MIN_TERMS, m) > best_cost:
+            break  # even the fewest terms cost more from here on
+        q = _first_terms(units, bandwidth, t_end / m, target / m)
         if q > _MAX_TERMS:
             continue
-        cost = 0.0
-        for terms in (q, _comparison_terms(q)):
-            size = units * terms
-            # LU + assembly + a fixed per-subinterval overhead, in units of the LU
-            # flop count; the weights are a least-squares fit of measured run times.
-            cost += m * (size**3 / 3.0 + 580.0 * size * size + 1.3e6)
+        cost = _solve_cost(units, q, m)
         if cost < best_cost:
             best, best_cost = m, cost
     return best
@@ -196,10 +225,7 @@ def control(
     if terms is not None:
         q = terms
     else:
-        q = _terms_for(disc.bandwidth, t_end / m, phi_target / m)
-        if disc.units * q < 120:
-            # Small systems: a generous first guess is cheaper than a second solve.
-            q += 6
+        q = _first_terms(disc.units, disc.bandwidth, t_end / m, phi_target / m)
     previous = math.inf
     last: tuple[int, int, Array] | None = None
     for _ in range(_MAX_ITER):
@@ -258,8 +284,11 @@ def control(
 #: fast (log per term) over their last half: well inside the super-geometric regime of
 #: an entire solution, where the first neglected coefficient is far below the last kept.
 _TAIL_SLOPE = -0.5
-#: Safety factor on the tail: the estimate is ten times the last two coefficients.
+#: Safety factor on the tail estimate (see :func:`_tail_estimate`).
 _TAIL_SAFETY = 1.0
+#: The decay credit of :func:`_tail_estimate` is never below this (no more than
+#: ~2.3 decades per term of observed decay is believed).
+_CREDIT_FLOOR = 0.01
 
 
 def _accept_by_tail(
@@ -267,17 +296,18 @@ def _accept_by_tail(
 ) -> Transition | None:
     """Accept a first solution without a comparison solve when its tail is tiny.
 
-    When the solution's Chebyshev coefficients decay fast, the truncation error of
-    Φ is bounded by the size of the last coefficients; ten times their sum, chained
-    over the subintervals, is mapped to the exponents by :func:`exponent_error`. If
-    that is below the target, the second (comparison) solve is skipped.
+    When the solution's Chebyshev coefficients decay fast (slope ≤ ``_TAIL_SLOPE``),
+    the truncation error of Φ is estimated from its last coefficients
+    (:func:`_tail_estimate`) and mapped to the exponents by :func:`exponent_error`.
+    If that is below the target, the second (comparison) solve is skipped.
     Returns None when the test is inconclusive.
     """
     if not np.all(np.isfinite(phi)):
         return None
-    if _decay_slope(_coefficient_tail(coef)[2]) > _TAIL_SLOPE:
+    dphi, slope = _tail_estimate(coef)
+    if slope > _TAIL_SLOPE:
         return None
-    err, lam = _tail_error(phi, coef, t_end)
+    err, lam = _tail_exponent_error(phi, dphi, t_end)
     if err > target:
         return None
     return Transition(
@@ -285,21 +315,49 @@ def _accept_by_tail(
     )
 
 
-def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
-    """Exponent error estimated from the last two coefficients, and Φ's eigenvalues.
+def _tail_estimate(coef: Array) -> tuple[float, float]:
+    """‖δΦ‖ of one solution estimated from its last coefficients, and their decay slope.
 
-    ‖δΦ_j‖ on subinterval j is taken as the Frobenius norm of the sum of the magnitudes
-    of the last two coefficients (never below the rounding floor), and the chain's
-    error as their sum times max(1, ‖Φ‖_F).
+    Per subinterval: the Frobenius norm of the summed magnitudes of the last two
+    coefficients, times the decay observed over the last half of the expansion carried
+    two terms further, 2·exp(2·slope) (capped at 1, floored at ``_CREDIT_FLOOR``), and
+    never below the rounding floor; summed over the subintervals. The credit is what the
+    first neglected coefficients are likely to be; measured on rotors (b = 1…5,
+    μ = 0.1, 0.4), Mathieu and random trigonometric systems with q = 8…38, the actual
+    exponent error stayed at least 3.7 times below the estimate without the factor 2
+    (typically 10–100 times).
+
+    Parameters
+    ----------
+    coef : ndarray, shape (m, units, q, columns)
+
+    Returns
+    -------
+    dphi_per_norm : float
+        The estimate divided by max(1, ‖Φ‖_F) (the caller scales it).
+    slope : float
+        log|coefficient| per term over the last half (see :func:`_decay_slope`).
     """
     q = coef.shape[2]
     a = np.abs(coef)
     last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)  # (m, units, cols)
     tail = np.sqrt(np.einsum("jac,jac->j", last, last))
     floor = (32.0 * _EPS * q) * a.max(axis=(1, 2, 3))
+    slope = _decay_slope(a.max(axis=(0, 1, 3)))
+    credit = min(1.0, max(_CREDIT_FLOOR, 2.0 * math.exp(2.0 * min(slope, 0.0))))
+    return _TAIL_SAFETY * float(np.maximum(credit * tail, floor).sum()), slope
+
+
+def _tail_exponent_error(
+    phi: Array, dphi_per_norm: float, t_end: float
+) -> tuple[float, NDArray[np.complex128]]:
     norm = float(np.linalg.norm(phi))  # Frobenius: a cheap upper bound of the 2-norm
-    dphi = _TAIL_SAFETY * float(np.maximum(tail, floor).sum()) * max(1.0, norm)
-    return exponent_error_and_eigenvalues(phi, dphi, t_end)
+    return exponent_error_and_eigenvalues(phi, dphi_per_norm * max(1.0, norm), t_end)
+
+
+def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
+    """Exponent error from the last coefficients (:func:`_tail_estimate`); eigenvalues."""
+    return _tail_exponent_error(phi, _tail_estimate(coef)[0], t_end)
 
 
 def _decay_slope(envelope: Array) -> float:
