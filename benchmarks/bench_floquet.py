@@ -26,7 +26,16 @@ import numpy as np
 import scipy
 
 from rotorstab import __version__
-from rotorstab.sweep.compare import CompareRow, CompareSpec, is_chebyshev, run_compare
+from rotorstab.floquet import floquet, single_threaded_blas
+from rotorstab.model import RotorParameters
+from rotorstab.sweep.compare import (
+    CompareRow,
+    CompareSpec,
+    correct_digits_threshold,
+    is_chebyshev,
+    rotor_system,
+    run_compare,
+)
 
 METHODS = ("cheb-direct", "cheb-ss", "rk45", "dop853", "radau", "bdf", "lsoda")
 HERE = Path(__file__).resolve().parent
@@ -37,6 +46,28 @@ def _ratio(rows: dict[tuple[str, str], CompareRow]) -> float:
     if base is None or rk is None or not (base.reached and rk.reached) or base.seconds <= 0:
         return math.nan
     return rk.seconds / base.seconds
+
+
+def automatic(
+    rotor: RotorParameters, blades: int, digits: int, reference: float, full_period: bool
+) -> tuple[float, float]:
+    """`cheb` choosing q itself for tol = the error allowed for ``digits`` digits.
+
+    Returns (best seconds, achieved error): what a user asking for those digits gets,
+    without the search that finds each method's cheapest setting.
+    """
+    system = rotor_system(
+        RotorParameters(p=1.2, omega_zeta=1.2), blades, 0.4, full_period=full_period
+    )
+    tol = correct_digits_threshold(reference, digits)
+    value = floquet(system, "cheb", tol=tol).max_real_exponent
+    best = math.inf
+    with single_threaded_blas():
+        for _ in range(50):
+            start = time.perf_counter()
+            floquet(system, "cheb", tol=tol)
+            best = min(best, time.perf_counter() - start)
+    return best, abs(value - reference)
 
 
 def lapack_floor(rows: list[CompareRow], blades: int, digits: int) -> tuple[float, int] | None:
@@ -113,7 +144,7 @@ def main() -> None:
         lines += [f"## {digits} correct digits in the largest real exponent (ms)", ""]
         head = ["b", "states", "ν_ref"]
         head += [m if is_chebyshev(m) else f"{m} {p}" for m, p in columns]
-        head += ["rk45 single / cheb-direct"]
+        head += ["rk45 single / cheb-direct", "cheb, own q (error)"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for ref in refs:
             by = {
@@ -126,6 +157,10 @@ def main() -> None:
                 r = by.get(key)
                 cells.append(f"{r.seconds * 1e3:.2f}" if r is not None and r.reached else "n/r")
             cells.append(f"{_ratio(by):.1f}×")
+            auto_s, auto_err = automatic(
+                spec.rotor, ref.blades, digits, ref.max_real_exponent, args.full_period
+            )
+            cells.append(f"{auto_s * 1e3:.2f} ({auto_err:.0e})")
             lines.append("| " + " | ".join(cells) + " |")
         lines += ["", "Settings found (terms q for Chebyshev, rtol = atol for integrators):", ""]
         for ref in refs:
