@@ -31,7 +31,8 @@ per system and interval (:meth:`PeriodicSystem.prepared`).
 Accuracy control
 ----------------
 With ``terms`` given, one solve, and the error estimated from the solution's last two
-Chebyshev coefficients. Otherwise a first solution whose coefficients decay fast
+Chebyshev coefficients, credited with their observed decay carried two terms further
+(``cheb_control._tail_estimate``). Otherwise a first solution whose coefficients decay fast
 (super-geometrically, as for an entire solution) and whose tail maps to an exponent
 error below the target is accepted at once; else each resolution (q terms on m equal
 subintervals) is solved twice: with q and with a
@@ -46,7 +47,8 @@ factor 10. q starts from a Bessel-function estimate of the bandwidth of the solu
 (spectral radius of the mean state matrix plus the highest harmonic) and is raised,
 using the coefficient decay rate, until the estimate is below ``SAFETY * tol``, or the
 coefficients reach the rounding floor. When not given, the number of subintervals is
-chosen by a fitted run-time model (LU + assembly + per-interval overhead).
+chosen by a fitted run-time model (LU + assembly + per-interval overhead); a split
+must promise a 30 % saving over a single interval.
 """
 
 from __future__ import annotations
