@@ -201,6 +201,25 @@ def test_preparations_are_kept_per_system_and_not_shared():
     np.testing.assert_array_equal(a.ftm, b.ftm)
 
 
+def test_a_system_with_preparations_pickles_and_copies_without_them():
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(1)
+    cos, sin = _series(rng, 2, [1], scale=0.3, base=np.diag([0.2, 0.3]))
+    system = PeriodicSystem.from_fourier(
+        2 * math.pi,
+        damping=FourierSeries(cos=cos, sin=sin, period=2 * math.pi),
+        stiffness=np.eye(2),
+    )
+    before = floquet(system, "rk45", tol=1e-8)  # keeps a closure among the preparations
+    floquet(system, "cheb", tol=1e-10)
+    for other in (pickle.loads(pickle.dumps(system)), copy.deepcopy(system), copy.copy(system)):
+        assert "_prepared" not in other.__dict__
+        again = floquet(other, "rk45", tol=1e-8)
+        np.testing.assert_array_equal(again.ftm, before.ftm)
+
+
 def _blas_threads() -> list[int]:
     return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
 

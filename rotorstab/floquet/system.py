@@ -203,6 +203,12 @@ class PeriodicSystem:
             mass = np.eye(stiffness.shape[0])
         return cls.from_second_order(mass, damping, stiffness, period)
 
+    def __getstate__(self) -> dict[str, object]:
+        # Preparations are a cache (some hold closures): never pickled or copied.
+        state = dict(self.__dict__)
+        state.pop("_prepared", None)
+        return state
+
     # -------------------------------------------------------------- queries
     def prepared(self, key: object, build: Callable[[], _T]) -> _T:
         """A value derived from this system's coefficients, built once and kept.
