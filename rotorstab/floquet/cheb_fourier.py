@@ -32,7 +32,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.cheb_solve import initial_rhs, solve_end_mass
 from rotorstab.floquet.chebyshev import (
     endpoint_weights,
     integration_matrix,
@@ -40,7 +40,6 @@ from rotorstab.floquet.chebyshev import (
     trig_coefficients,
 )
 from rotorstab.floquet.lapack import solve_transposed
-from rotorstab.floquet.system import SINGULAR_CONDITION
 
 __all__ = ["FourierDirect", "FourierStateSpace", "HarmonicBasis"]
 
@@ -308,36 +307,15 @@ class FourierDirect:
         ends = (values @ self._ends).reshape(m + 1, 3, n, n)  # M, M', C at the ends
         M0, Mp0, C0 = ends[:-1, 0], ends[:-1, 1], ends[:-1, 2]
         M1, Mp1, C1 = ends[1:, 0], ends[1:, 1], ends[1:, 2]
-        V = np.concatenate([C0 - Mp0, M0], axis=-1)  # (m, n, 2n)
-        # f: M0 y0 + (t − t0)(M0 y0' + (C0 − M0') y0), with t − t0 = h (T*_0 + T*_1)/2.
-        F = np.zeros((m, n, q, 2 * n))
-        F[:, :, 1, :] = 0.5 * h * V
-        F[:, :, 0, :] = F[:, :, 1, :]
-        F[:, :, 0, :n] += M0
+        V, F = initial_rhs(M0, Mp0, C0, h, q)
         X = _solve(WT, F.reshape(m, size, 2 * n))  # (m, 2n, n q): α, columns first
         Y1 = X.reshape(m, 2 * n, n, q).sum(axis=3).transpose(0, 2, 1)
         # ∫₀¹ R y dτ = Σ_s R̂_s (w · Q(b_s) α): the weights contracted first.
         U = np.matmul(self._r, weights).reshape(m, n, size)
         rhs = V + (Mp1 - C1) @ Y1 - h * (U @ X.transpose(0, 2, 1))
-        Yd = rhs if self.unit_mass else _solve_end_mass(M1, rhs)
+        Yd = rhs if self.unit_mass else solve_end_mass(M1, rhs)
         alpha = X.reshape(m, 2 * n, n, q).transpose(0, 2, 3, 1)
         return np.concatenate([Y1, Yd], axis=1), alpha
-
-
-def _solve_end_mass(M1: Array, rhs: Array) -> Array:
-    """M1⁻¹ rhs for a stack of end masses, refusing a singular one."""
-    try:
-        inv = np.linalg.inv(M1)
-    except np.linalg.LinAlgError:
-        inv = np.full_like(M1, np.inf)
-    # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
-    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(inv).sum(axis=1).max(axis=-1)
-    if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
-        raise FloquetInputError(
-            "the mass matrix is singular at the end of an interval (condition number "
-            f"{np.max(cond):.3g}); y' cannot be recovered"
-        )
-    return inv @ rhs
 
 
 class FourierStateSpace:

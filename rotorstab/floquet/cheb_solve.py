@@ -21,7 +21,7 @@ from rotorstab.floquet.chebyshev import (
 )
 from rotorstab.floquet.system import SINGULAR_CONDITION
 
-__all__ = ["chain", "direct_solve", "state_space_solve"]
+__all__ = ["chain", "direct_solve", "initial_rhs", "solve_end_mass", "state_space_solve"]
 
 Array = NDArray[np.float64]
 
@@ -120,32 +120,63 @@ def direct_solve(
     else:
         W += rows(product_operator(Mc, q))
     W = W.reshape(m, size, size)
-    V = np.concatenate([C0 - Mp0, M0], axis=-1)  # (m, n, 2n)
-    F = np.zeros((m, n, q, 2 * n))
-    F[:, :, 0, :n] = M0
-    F[:, :, 0, :] += 0.5 * h * V
-    if q > 1:
-        F[:, :, 1, :] = 0.5 * h * V
+    V, F = initial_rhs(M0, Mp0, C0, h, q)
     alpha = np.linalg.solve(W, F.reshape(m, n * q, 2 * n)).reshape(m, n, q, 2 * n)
     Y1 = alpha.sum(axis=2)
     # ∫₀¹ R y dτ = w · (Q_R α) per dof: contract the rows of Q_R with the weights.
     u = np.matmul(endpoint_weights(q), QR.reshape(m, n, q, size))  # (m, n, n q)
     Z = u @ alpha.reshape(m, size, 2 * n)
-    D = Mp1 - C1
-    rhs = V + D @ Y1 - h * Z
+    Yd = solve_end_mass(M1, V + (Mp1 - C1) @ Y1 - h * Z)
+    return np.concatenate([Y1, Yd], axis=1), alpha
+
+
+def initial_rhs(M0: Array, Mp0: Array, C0: Array, h: float, q: int) -> tuple[Array, Array]:
+    """The right-hand sides of eq. 5 for the 2n unit initial conditions (y0, y0').
+
+    f = M0 y0 + (t − t0)(M0 y0' + (C0 − M0') y0), with t − t0 = h (T*_0 + T*_1)/2.
+
+    Parameters
+    ----------
+    M0, Mp0, C0 : ndarray, shape (m, n, n)
+        M, M' and C at the start of each subinterval.
+
+    Returns
+    -------
+    V : ndarray, shape (m, n, 2n)
+        [C0 − M0', M0]: the once-integrated equation's constant (eq. 2).
+    F : ndarray, shape (m, n, q, 2n)
+        f's Chebyshev coefficients, dof-major like the unknowns.
+    """
+    m, n = M0.shape[0], M0.shape[1]
+    V = np.concatenate([C0 - Mp0, M0], axis=-1)
+    F = np.zeros((m, n, q, 2 * n))
+    F[:, :, 0, :] = 0.5 * h * V
+    if q > 1:
+        F[:, :, 1, :] = F[:, :, 0, :]
+    F[:, :, 0, :n] += M0
+    return V, F
+
+
+def solve_end_mass(M1: Array, rhs: Array) -> Array:
+    """M1⁻¹ rhs for a stack (m, n, n) of end masses (eq. 2 for y'(t1)).
+
+    Raises
+    ------
+    FloquetInputError
+        If an M1 is singular (1-norm condition number above SINGULAR_CONDITION).
+    """
     try:
-        M1inv = np.linalg.inv(M1)
+        inv = np.linalg.inv(M1)
     except np.linalg.LinAlgError:
-        M1inv = np.full_like(M1, np.inf)
+        inv = np.full_like(M1, np.inf)
     # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
-    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(M1inv).sum(axis=1).max(axis=-1)
+    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(inv).sum(axis=1).max(axis=-1)
     if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
         raise FloquetInputError(
             "the mass matrix is singular at the end of an interval (condition number "
             f"{np.max(cond):.3g}); y' cannot be recovered"
         )
-    Yd = M1inv @ rhs
-    return np.concatenate([Y1, Yd], axis=1), alpha
+    return inv @ rhs
 
 
 def _is_unit_mass(Mc: Array) -> bool:
