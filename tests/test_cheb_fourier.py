@@ -173,14 +173,15 @@ def test_singular_chebyshev_system_is_a_clear_error():
         floquet(system, "cheb-ss", terms=2, subintervals=1, expm_constant=False, tol=1e-6)
 
 
+def _damped_system(seed: int) -> PeriodicSystem:
+    """y'' + C(t) y' + y = 0 with a random once-per-period damping (two dof)."""
+    cos, sin = _series(np.random.default_rng(seed), 2, [1], scale=0.3, base=np.diag([0.2, 0.3]))
+    damping = FourierSeries(cos=cos, sin=sin, period=2 * math.pi)
+    return PeriodicSystem.from_fourier(2 * math.pi, damping=damping, stiffness=np.eye(2))
+
+
 def test_preparations_are_kept_per_system_and_not_shared():
-    rng = np.random.default_rng(0)
-    cos, sin = _series(rng, 2, [1], scale=0.3, base=np.diag([0.2, 0.3]))
-    system = PeriodicSystem.from_fourier(
-        2 * math.pi,
-        damping=FourierSeries(cos=cos, sin=sin, period=2 * math.pi),
-        stiffness=np.eye(2),
-    )
+    system = _damped_system(0)
     calls = []
     assert system.prepared("x", lambda: calls.append(1) or 42) == 42
     assert system.prepared("x", lambda: calls.append(1) or 43) == 42
@@ -205,13 +206,7 @@ def test_a_system_with_preparations_pickles_and_copies_without_them():
     import copy
     import pickle
 
-    rng = np.random.default_rng(1)
-    cos, sin = _series(rng, 2, [1], scale=0.3, base=np.diag([0.2, 0.3]))
-    system = PeriodicSystem.from_fourier(
-        2 * math.pi,
-        damping=FourierSeries(cos=cos, sin=sin, period=2 * math.pi),
-        stiffness=np.eye(2),
-    )
+    system = _damped_system(1)
     before = floquet(system, "rk45", tol=1e-8)  # keeps a closure among the preparations
     floquet(system, "cheb", tol=1e-10)
     for other in (pickle.loads(pickle.dumps(system)), copy.deepcopy(system), copy.copy(system)):
