@@ -7,19 +7,21 @@ actually present, the product operational matrix is linear in the coefficients:
 
 .. math:: Q_F = \sum_s \hat F_s \otimes Q(b_s).
 
-So only the few q × q operators :math:`G\,Q(b_s)` and :math:`G^2 Q(b_s)` of the basis
-functions are built per (q, subinterval), and the whole algebraic system of either
+So only the few q × q operators :math:`G\,Q(b_s)`, :math:`G^2 Q(b_s)` and :math:`Q(b_s)`
+of the basis functions are built per (q, subinterval) — and kept in a bounded cache,
+since they do not depend on the system — and the whole algebraic system of either
 formulation of :mod:`rotorstab.floquet.cheb` follows from one matrix product with the
 amplitudes :math:`\hat F_s`. This is the same system that
 :func:`~rotorstab.floquet.cheb_solve.direct_solve` and
 :func:`~rotorstab.floquet.cheb_solve.state_space_solve` assemble entry by entry (tested
 to rounding), with a fraction of the work and of the numpy calls: a rotor in
-multi-blade coordinates has two or three basis functions (1, cos bψ, sin bψ), not the
-n² separate expansions of its entries.
+multi-blade coordinates has three basis functions (1, cos bψ, sin bψ), not the n²
+separate expansions of its entries.
 
 The amplitudes and their derivatives are prepared once per system
 (:class:`FourierDirect`, :class:`FourierStateSpace`); ``solve(t_end, q, m)`` then costs
-one stacked solve plus small products.
+one product, one copy, one LAPACK solve (in place, for a single subinterval) and small
+products.
 """
 
 from __future__ import annotations
