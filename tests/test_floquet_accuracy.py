@@ -92,3 +92,78 @@ def test_integrator_tolerance_rule_meets_tol(case, method, tol):
     r = floquet(system, method, tol=tol)
     assert _real_error(r, ref) / tol <= 1.0
     assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
+
+
+# --------------------------------------------------------------- random systems
+_EPS = float(np.finfo(float).eps)
+
+
+def random_system(seed: int, trial: int) -> PeriodicSystem:
+    """Trial ``trial`` of a seeded stream of random trigonometric second-order systems.
+
+    1-4 dof, harmonics 1-6 present with probability 0.6, periods π, 2π, 1 or 5, and
+    amplitudes 0.1, 0.5 or 1.5 (the last are far from any small-parameter regime).
+    """
+    rng = np.random.default_rng(seed)
+    for _ in range(trial + 1):
+        n = int(rng.integers(1, 5))
+        H = int(rng.integers(1, 7))
+        period = float(rng.choice([math.pi, TWO_PI, 1.0, 5.0]))
+        amp = float(rng.choice([0.1, 0.5, 1.5]))
+
+        def series(base, n=n, H=H, period=period, amp=amp):
+            cos = np.zeros((H + 1, n, n))
+            sin = np.zeros_like(cos)
+            cos[0] = base
+            for k in range(1, H + 1):
+                if rng.random() < 0.6:
+                    cos[k] = amp * rng.normal(size=(n, n)) / k
+                    sin[k] = amp * rng.normal(size=(n, n)) / k
+            return FourierSeries(cos=cos, sin=sin, period=period)
+
+        K0 = np.diag(rng.uniform(0.5, 4.0, n) ** 2)
+        C0 = np.diag(rng.uniform(0.0, 0.5, n))
+        system = PeriodicSystem.from_fourier(period, damping=series(C0), stiffness=series(K0))
+    return system
+
+
+def _resolved_real(result) -> np.ndarray:
+    mod = np.abs(result.multipliers)
+    return np.sort(result.exponents.real[mod >= math.sqrt(_EPS) * mod.max()])
+
+
+def _random_case_error(seed: int, trial: int, tol: float) -> float:
+    system = random_system(seed, trial)
+    # Independent value: DOP853 at rtol 1e-13, checked against Radau at rtol 1e-13.
+    ref = floquet(system, "dop853", tol=1e-12, rtol=1e-13, atol=1e-13)
+    check = floquet(system, "radau", tol=1e-12, rtol=1e-13, atol=1e-13)
+    a, b = _resolved_real(ref), _resolved_real(check)
+    if a.shape != b.shape or np.max(np.abs(a - b)) > 0.1 * tol:
+        pytest.skip("the two references do not agree to tol/10")
+    got = _resolved_real(floquet(system, "cheb", tol=tol))
+    assert got.shape == a.shape
+    return float(np.max(np.abs(got - a)))
+
+
+@pytest.mark.parametrize(
+    ("seed", "trial", "tol"),
+    [
+        # Each failed once (the error above tol): a stagnation read as the rounding
+        # floor (1, 17), two coarse solutions agreeing by chance (3, 37) and (5, 24),
+        # and a geometric-decay credit without its 1/(1 − ρ) (6, 14).
+        (1, 17, 1e-8),
+        (3, 37, 1e-4),
+        (5, 24, 1e-4),
+        (6, 14, 1e-6),
+    ],
+)
+def test_cheb_meets_tol_on_random_systems_that_once_failed(seed, trial, tol):
+    assert _random_case_error(seed, trial, tol) <= tol
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 2])
+@pytest.mark.parametrize("trial", range(0, 40, 3))
+def test_cheb_meets_tol_on_random_systems(seed, trial):
+    for tol in TOLS:
+        assert _random_case_error(seed, trial, tol) <= tol

@@ -35,6 +35,8 @@ Array = NDArray[np.float64]
 #: conservative: it credits the better solution with at most a factor 10).
 SAFETY = 0.5
 _EPS = float(np.finfo(float).eps)
+#: A first comparison is believed only if the tail estimate is within this factor.
+_CORROBORATION = 1e3
 #: Largest q tried on one subinterval before the interval is split instead.
 _MAX_TERMS = 160
 _MIN_TERMS = 6
@@ -227,6 +229,7 @@ def control(
     else:
         q = _first_terms(disc.units, disc.bandwidth, t_end / m, phi_target / m)
     previous = math.inf
+    stalled = False
     last: tuple[int, int, Array] | None = None
     for _ in range(_MAX_ITER):
         phis, coef = disc.solve(q, m)
@@ -235,7 +238,8 @@ def control(
             accepted = _accept_by_tail(phi, coef, t_end, target, q, m)
             if accepted is not None:
                 return accepted
-        if last is not None and last[1] == m and last[0] < q:
+        fresh = not (last is not None and last[1] == m and last[0] < q)
+        if not fresh:
             # The previous, coarser solution is the comparison: no extra solve.
             qc, phi_c = last[0], last[2]
         else:
@@ -251,13 +255,32 @@ def control(
         diff = max(exponent_difference(phi, phi_c, t_end), rel)
         tail, floor, envelope = _coefficient_tail(coef)
         slope = _decay_slope(envelope)
-        # The difference is the error of the q − Δ solution; the q solution is better
-        # by about the observed coefficient decay over Δ terms (credited at most 10×).
-        err = diff * min(1.0, max(math.exp(min(q - qc, 4) * slope), 0.1))
+        # The difference is about the error of the q − Δ solution. If the errors fall
+        # geometrically, by ρ = exp(Δ·slope) over the Δ terms (the observed coefficient
+        # decay), the q solution's error is diff·ρ/(1 − ρ): credited at most 10× when
+        # the decay is fast, and above diff when it is slow (ρ > 1/2; at most 9×).
+        rho = min(math.exp(min(q - qc, 4) * slope), 0.9)
+        err = diff * max(rho / (1.0 - rho), 0.1)
         work = {"terms": int(q), "subintervals": int(m)}
-        at_floor = bool(np.all(tail <= floor)) or diff >= 0.5 * previous
+        # The rounding floor: the coefficients are there, or the difference has stopped
+        # shrinking twice running. Once is not enough: two coarse solutions can agree
+        # by chance before the expansion converges (seen on a random 3-dof system:
+        # q = 22 and 26 agreed, q = 34 did not, and q = 48 met tol = 1e-8).
+        stalling = diff >= 0.5 * previous
+        at_floor = bool(np.all(tail <= floor)) or (stalling and stalled)
+        if err <= target and fresh and not at_floor and terms is None:
+            # q and q − Δ can also agree by chance before the expansion converges
+            # (seen on random systems: both off by ~2e-4, agreeing to 2e-5). Their
+            # coefficient tail, which overstates the error by up to ~10⁴ when they
+            # have converged (measured), must agree; if not, refine once and compare
+            # with this solution.
+            if _tail_error(phi, coef, t_end)[0] > _CORROBORATION * target:
+                previous, stalled = diff, False
+                q = min(q + max(4, q // 4), 4 * _MAX_TERMS)
+                continue
         if err <= target or at_floor or (terms is not None and subintervals is not None):
             return Transition(phi=phi, work=work, error_estimate=err)
+        stalled = stalling
         previous = diff
         ratio = err / target
         if slope < -0.05:
