@@ -268,22 +268,24 @@ def control(
         # q = 22 and 26 agreed, q = 34 did not, and q = 48 met tol = 1e-8).
         stalling = diff >= 0.5 * previous
         at_floor = bool(np.all(tail <= floor)) or (stalling and stalled)
+        corroborated = True
         if err <= target and fresh and not at_floor and terms is None:
             # q and q − Δ can also agree by chance before the expansion converges
             # (seen on random systems: both off by ~2e-4, agreeing to 2e-5). Their
-            # coefficient tail, which overstates the error by up to ~10⁴ when they
-            # have converged (measured), must agree; if not, refine once and compare
-            # with this solution.
-            if _tail_error(phi, coef, t_end)[0] > _CORROBORATION * target:
-                previous, stalled = diff, False
-                q = min(q + max(4, q // 4), 4 * _MAX_TERMS)
-                continue
-        if err <= target or at_floor or (terms is not None and subintervals is not None):
+            # coefficient tail must then not say otherwise by more than _CORROBORATION
+            # (it overstates the error 10–10⁴ times when they have converged, measured:
+            # a converged pair held back costs one refinement, not accuracy).
+            corroborated = _tail_error(phi, coef, t_end)[0] <= _CORROBORATION * target
+        if corroborated and (
+            err <= target or at_floor or (terms is not None and subintervals is not None)
+        ):
             return Transition(phi=phi, work=work, error_estimate=err)
-        stalled = stalling
+        stalled = stalling and corroborated
         previous = diff
         ratio = err / target
-        if slope < -0.05:
+        if not corroborated:
+            q_new = q + max(4, q // 4)  # refine once; this solution is the comparison
+        elif slope < -0.05:
             q_new = q + math.ceil(math.log(ratio) / -slope) + 1
             q_new = min(max(q_new, q + 2), 2 * q)
         else:
