@@ -1,9 +1,8 @@
 """Achieved accuracy of the exponents against tight references, in units of tol.
 
-Each method must meet tol in the largest real exponent (and, for the Chebyshev
-methods, in every resolved real exponent) for tol = 1e-4 … 1e-10, without the caller
-choosing a resolution; the integrators are held to their documented tolerance rule
-(integrators.tolerances_for).
+Each method must meet tol in every resolved real exponent for tol = 1e-4 … 1e-10,
+without the caller choosing a resolution; the integrators start from their documented
+tolerance rule (integrators.tolerances_for) and check it against a coarser run.
 """
 
 from __future__ import annotations
@@ -91,7 +90,20 @@ def test_integrator_tolerance_rule_meets_tol(case, method, tol):
     _, system, ref = case
     r = floquet(system, method, tol=tol)
     assert _real_error(r, ref) / tol <= 1.0
+    keep = np.abs(ref.multipliers) > 1e-6 * np.abs(ref.multipliers).max()
+    err_all = np.max(np.abs(np.sort(r.exponents.real[keep]) - np.sort(ref.exponents.real[keep])))
+    assert err_all / tol <= 1.0
+    # The estimate (the change from a run 10x coarser) is honest and meets tol.
+    assert err_all <= r.error_estimate + 1e-13
+    assert r.error_estimate <= tol
     assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
+
+
+@pytest.mark.parametrize("method", ["rk45", "bdf"])
+def test_integrator_with_fixed_tolerances_estimates_nothing(method):
+    r = floquet(mathieu(2.5, 0.8), method, rtol=1e-8, atol=1e-10)
+    assert math.isnan(r.error_estimate)
+    assert r.work["pieces"] == 1
 
 
 # --------------------------------------------------------------- random systems

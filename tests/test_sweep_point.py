@@ -163,3 +163,31 @@ def test_a_folded_blade_trim_root_is_suspect_not_a_verdict():
     row, _ = evaluate_point_full({**point, "index": 0}, "cheb", 1e-8, {}, False)
     assert row["status"] == "suspect" and "beta0" in row["reason"]
     assert evaluate_items([(0, point)], "cheb", 1e-8, {}, False)[0]["row"] == row
+
+
+def test_liouville_limit_follows_what_double_precision_allows():
+    from rotorstab.sweep.point import LIOUVILLE_LIMIT, liouville_limit
+
+    assert liouville_limit([1.0, 0.5j, -0.5j]) == LIOUVILLE_LIMIT
+    # A multiplier 1e-7 of the largest is resolved, and det Φ good to ~64 eps / 1e-7.
+    assert liouville_limit([1.0, 1e-7]) == max(
+        LIOUVILLE_LIMIT, 64 * 2.220446049250313e-16 * 1.0000001e7
+    )
+    # Below √eps it is rounding noise: no check (stacked, as the batch path uses it).
+    np.testing.assert_array_equal(
+        liouville_limit(np.array([[1.0, 1e-9], [1.0, 0.9]])), [math.inf, LIOUVILLE_LIMIT]
+    )
+
+
+def test_a_heavily_damped_rotor_is_ok_not_suspect():
+    # Structural damping of several times critical: multipliers e^-40 and below, whose
+    # product det Φ no method resolves. The least-damped exponent is still exact.
+    for method in ("cheb", "dop853"):
+        params = {**HOVER, "mu": 0.4, "zeta_beta": 6.0, "zeta_zeta": 3.0}
+        row = evaluate_point({**params, "index": 0}, method, 1e-9, {}, False)
+        assert row["status"] == "ok", row["reason"]
+        rotor = model.RotorParameters(**params)
+        ref = floquet(
+            model.build_system(rotor, model.trim(rotor)), "cheb", 1e-12, terms=60, subintervals=8
+        )
+        assert abs(row["max_real_exponent"] - ref.max_real_exponent) <= 1e-9

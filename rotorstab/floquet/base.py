@@ -29,7 +29,7 @@ class Transition:
         ``nfev`` (and ``passes``) for integrators.
     error_estimate : float
         The method's own estimate of the absolute error in the real parts of the
-        exponents (for integrators, the nominal value of the tolerance rule).
+        exponents; NaN when an integrator's rtol/atol were fixed by the caller.
     eigenvalues : ndarray of complex, shape (N,), optional
         Eigenvalues of ``phi`` when the method already computed them (for its error
         estimate); :func:`analyse` then does not decompose Φ again.
@@ -174,8 +174,7 @@ def analyse(
     multipliers = multipliers[order]
     exponents = real[order] + 1j * imag[order]
     sign, logdet = np.linalg.slogdet(phi_sub)
-    expected = system.trace_integral() / m
-    liouville = float(abs(sign * math.exp(logdet - expected) - 1.0)) if sign != 0 else math.inf
+    liouville = _liouville(float(sign), float(logdet), system.trace_integral() / m)
     return FloquetResult(
         ftm=ftm,
         multipliers=multipliers,
@@ -189,3 +188,17 @@ def analyse(
         liouville=liouville,
         period=T,
     )
+
+
+def _liouville(sign: float, logdet: float, expected: float) -> float:
+    """|det Φ / exp(∫ tr A) − 1| from slogdet's (sign, log|det Φ|), without overflow.
+
+    ``inf`` when det Φ is zero, of the wrong sign, or off by more than e^700 (the
+    determinant of a strongly decaying system can underflow to an exact zero).
+    """
+    gap = logdet - expected
+    if sign == 0 or not math.isfinite(gap):
+        return math.inf
+    if sign < 0:
+        return 1.0 + math.exp(gap) if gap < 700.0 else math.inf
+    return abs(math.expm1(gap)) if gap < 700.0 else math.inf

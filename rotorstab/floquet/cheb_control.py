@@ -19,6 +19,7 @@ from rotorstab.errors import ConvergenceError
 from rotorstab.floquet.base import Transition
 from rotorstab.floquet.cheb_solve import chain
 from rotorstab.floquet.chebyshev import bessel_terms
+from rotorstab.floquet.estimates import RESOLVED, change_of, pieces_for_decay
 from rotorstab.floquet.lapack import eig_condition
 
 __all__ = [
@@ -41,9 +42,8 @@ _CORROBORATION = 1e3
 _MAX_TERMS = 160
 _MIN_TERMS = 6
 _MAX_ITER = 12
-#: Exponents of multipliers below this fraction of the largest are not controlled
-#: (their absolute accuracy is limited by rounding for every method).
-_RESOLVED = math.sqrt(_EPS)
+#: Exponents of multipliers below this fraction of the largest are not controlled.
+_RESOLVED = RESOLVED
 
 
 class Discretization:
@@ -169,26 +169,6 @@ def _choose_subintervals(units: int, bandwidth: float, t_end: float, target: flo
     return best
 
 
-def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
-    """Largest difference of the real exponents of two transition matrices.
-
-    Both spectra are sorted by real exponent, which is the optimal matching for the
-    ∞-norm of real numbers. Only resolved multipliers (|λ| ≥ √eps max|λ| in ``phi``)
-    count: their exponents are the ones whose absolute accuracy is meaningful.
-    """
-    a = np.abs(np.linalg.eigvals(phi))
-    b = np.abs(np.linalg.eigvals(other))
-    top = a.max()
-    if not top > 0 or not np.all(np.isfinite(b)):
-        return math.inf
-    a.sort()
-    b.sort()
-    keep = a >= _RESOLVED * top
-    with np.errstate(divide="ignore"):
-        diff = np.abs(np.log(a[keep]) - np.log(np.maximum(b[keep], 1e-300))) / t_end
-    return float(diff.max()) if diff.size else 0.0
-
-
 def control(
     disc: Discretization,
     t_end: float,
@@ -234,6 +214,15 @@ def control(
     for _ in range(_MAX_ITER):
         phis, coef = disc.solve(q, m)
         phi = chain(phis)
+        if subintervals is None and np.all(np.isfinite(phi)):
+            pieces = pieces_for_decay(phi, m)
+            if pieces > m:
+                # Everything decays too fast for one solve per subinterval to keep its
+                # relative accuracy: more subintervals, and start afresh on them.
+                m = pieces
+                q = _first_terms(disc.units, disc.bandwidth, t_end / m, phi_target / m)
+                last, previous, stalled = None, math.inf, False
+                continue
         if last is None and terms is None:
             accepted = _accept_by_tail(phi, coef, t_end, target, q, m)
             if accepted is not None:
@@ -248,11 +237,7 @@ def control(
         if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(phi_c))):
             raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
         last = (q, m, phi)
-        # The relative change of Φ, in exponent units, also counts: the real parts
-        # alone miss errors that move multipliers along the circle |λ| = const (as at a
-        # Mathieu transition curve, where a double multiplier splits either way).
-        rel = float(np.linalg.norm(phi - phi_c) / (np.linalg.norm(phi) * t_end))
-        diff = max(exponent_difference(phi, phi_c, t_end), rel)
+        diff = change_of(phi, phi_c, t_end)
         tail, floor, envelope = _coefficient_tail(coef)
         slope = _decay_slope(envelope)
         # The difference is about the error of the q − Δ solution. If the errors fall

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any, ClassVar
 
@@ -10,6 +11,7 @@ from numpy.typing import NDArray
 
 from rotorstab.errors import ConvergenceError, FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, Transition
+from rotorstab.floquet.estimates import change_of, pieces_for_decay
 from rotorstab.floquet.system import PeriodicSystem
 
 __all__ = [
@@ -26,8 +28,10 @@ __all__ = [
 #: atol = ATOL_PER_TOL * tol. The local error control of solve_ivp bounds each step's
 #: error, and errors accumulate over the period and are amplified by the growing
 #: modes; the factors were calibrated on the rotor and Mathieu problems so that the
-#: real parts of the exponents are within tol for tol = 1e-4 ... 1e-10 (verified in
-#: tests/test_floquet_accuracy.py).
+#: real parts of the exponents are within tol for tol = 1e-4 ... 1e-10. Because that is
+#: a calibration, not a bound, every run is checked against one 10x coarser: their
+#: difference is the error estimate, and rtol and atol are divided by 10 until it is
+#: below tol (verified in tests/test_floquet_accuracy.py and test_floquet_exact.py).
 RTOL_PER_TOL = 0.01
 ATOL_PER_TOL = 0.01
 #: solve_ivp refuses rtol below 100 machine epsilons.
@@ -51,7 +55,13 @@ class ScipyIntegrator(FloquetMethod):
         ``"n"``: N integrations, one per unit initial condition (the classical
         N-pass scheme).
     rtol, atol : float, optional
-        Override the tolerance rule :func:`tolerances_for`.
+        Override the tolerance rule :func:`tolerances_for`: one run at exactly these
+        tolerances, with no coarser run and an error estimate of NaN.
+
+    The period is integrated in pieces, each from the identity, when the solution
+    decays by more than e^3 over one (:func:`~rotorstab.floquet.estimates.pieces_for_decay`):
+    atol is an absolute error and would otherwise swamp a decaying Φ. ``work`` holds
+    ``nfev`` (all runs), ``passes`` and ``pieces``.
     """
 
     solver: ClassVar[str]
@@ -81,10 +91,50 @@ class ScipyIntegrator(FloquetMethod):
             self.config[key] = float(value)
 
     def transition(self, system: PeriodicSystem, t_end: float, tol: float) -> Transition:
-        """Integrate over [0, t_end] from the identity."""
+        """Integrate over [0, t_end] from the identity, checked against a coarser run."""
+        fixed = self.config["rtol"] is not None or self.config["atol"] is not None
         rtol, atol = tolerances_for(tol)
         rtol = self.config["rtol"] if self.config["rtol"] is not None else rtol
         atol = self.config["atol"] if self.config["atol"] is not None else atol
+        integrate = self._integrator(system, t_end)
+        nfev = 0
+
+        def run(rtol: float, atol: float, pieces: int) -> tuple[NDArray[np.float64], int]:
+            # Pieces until the dominant solution decays by at most e^MAX_PIECE_DECAY
+            # over each: atol is an absolute error, and it must stay small against the
+            # solution, which starts from the identity on every piece.
+            nonlocal nfev
+            while True:
+                phi, used = integrate(rtol, atol, pieces)
+                nfev += used
+                more = pieces_for_decay(phi, pieces)
+                if more == pieces:
+                    return phi, pieces
+                pieces = more
+
+        phi, pieces = run(rtol, atol, 1)
+        work = {"nfev": 0, "passes": self._passes(system), "pieces": pieces}
+        if fixed:
+            # The caller chose the tolerances: one run, no estimate of its error.
+            return Transition(phi=phi, work={**work, "nfev": nfev}, error_estimate=math.nan)
+        # The estimate: the change from a run COARSER by 10 (the error of the coarser
+        # run, which bounds that of the finer one when the error falls with rtol);
+        # refined by 10 until it is below tol or rtol reaches its floor.
+        coarse, _ = run(min(10.0 * rtol, 0.1), 10.0 * atol, pieces)
+        estimate = change_of(phi, coarse, t_end)
+        while estimate > tol and rtol > _MIN_RTOL:
+            rtol, atol = max(rtol / 10.0, _MIN_RTOL), max(atol / 10.0, 1e-300)
+            finer, pieces = run(rtol, atol, pieces)
+            estimate = change_of(finer, phi, t_end)
+            phi = finer
+        work.update(nfev=nfev, pieces=pieces)
+        return Transition(phi=phi, work=work, error_estimate=estimate)
+
+    def _passes(self, system: PeriodicSystem) -> int:
+        return 1 if self.config["passes"] == "single" else system.state_dim
+
+    def _integrator(self, system: PeriodicSystem, t_end: float):
+        """A callable (rtol, atol, pieces) -> (Φ(t_end), nfev) for this system."""
         N = system.state_dim
         state_matrix = system.prepared("state-matrix", lambda: _fast_state_matrix(system))
         if system.order == 2:
@@ -116,24 +166,28 @@ class ScipyIntegrator(FloquetMethod):
         # at start-up although most sweeps never integrate.
         from scipy.integrate import solve_ivp
 
-        parts = []
-        nfev = 0
-        for x0, f, j in columns:
-            kwargs = {"jac": j} if self.implicit else {}
-            sol = solve_ivp(f, (0.0, t_end), x0, method=self.solver, rtol=rtol, atol=atol, **kwargs)
-            if sol.status != 0:
-                raise ConvergenceError(f"{self.name}: {sol.message}")
-            nfev += int(sol.nfev)
-            parts.append(sol.y[:, -1])
-        if self.config["passes"] == "single":
-            phi = parts[0].reshape(N, N)
-        else:
-            phi = np.column_stack(parts)
-        return Transition(
-            phi=phi,
-            work={"nfev": nfev, "passes": len(columns)},
-            error_estimate=tol,
-        )
+        single = self.config["passes"] == "single"
+
+        def integrate(rtol: float, atol: float, pieces: int) -> tuple[NDArray[np.float64], int]:
+            nfev = 0
+            phi = np.eye(N)
+            bounds = np.linspace(0.0, t_end, pieces + 1)
+            for t0, t1 in itertools.pairwise(bounds):
+                parts = []
+                for x0, f, j in columns:
+                    kwargs = {"jac": j} if self.implicit else {}
+                    sol = solve_ivp(
+                        f, (t0, t1), x0, method=self.solver, rtol=rtol, atol=atol, **kwargs
+                    )
+                    if sol.status != 0:
+                        raise ConvergenceError(f"{self.name}: {sol.message}")
+                    nfev += int(sol.nfev)
+                    parts.append(sol.y[:, -1])
+                piece = parts[0].reshape(N, N) if single else np.column_stack(parts)
+                phi = piece if pieces == 1 else piece @ phi
+            return phi, nfev
+
+        return integrate
 
 
 def _fast_state_matrix(system: PeriodicSystem):

@@ -27,7 +27,6 @@ from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
 from rotorstab.model.trim import TrimState
 from rotorstab.sweep.point import (
-    LIOUVILLE_LIMIT,
     PARAMETER_COLUMNS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
@@ -35,6 +34,7 @@ from rotorstab.sweep.point import (
     _finite,
     empty_row,
     evaluate_point_full,
+    liouville_limit,
 )
 
 __all__ = [
@@ -141,7 +141,7 @@ def _evaluate_group(
         & series.valid
         & result.ok
         & np.isfinite(result.max_real_exponent)
-        & (result.liouville <= LIOUVILLE_LIMIT)
+        & (result.liouville <= liouville_limit(result.multipliers))
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)

@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet import FloquetResult, floquet
@@ -26,6 +27,7 @@ __all__ = [
     "compute_exponents",
     "empty_row",
     "evaluate_point",
+    "liouville_limit",
     "max_real_exponent_at",
 ]
 
@@ -47,6 +49,7 @@ POINT_COLUMNS: list[str] = [
 #: Health limits: a result beyond them is recomputed at ``tol / TIGHTER_TOL_FACTOR``
 #: and marked ``"suspect"`` if it is still beyond them.
 LIOUVILLE_LIMIT = 1e-6
+_EPS = float(np.finfo(float).eps)
 TRIM_RESIDUAL_LIMIT = 1e-10
 TIGHTER_TOL_FACTOR = 100.0
 #: Steady flap or lag beyond ±π/2 (the blade folded past the hub plane) is flagged.
@@ -242,16 +245,44 @@ def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
     )
 
 
+def liouville_limit(multipliers: ArrayLike) -> NDArray[np.float64]:
+    """The Liouville check's limit: LIOUVILLE_LIMIT, or what double precision allows.
+
+    det Φ is the product of the multipliers, each computed to about eps·‖Φ‖ absolute
+    (‖Φ‖ ≈ max |λ|): a multiplier far below the largest (a strongly damped mode) is
+    known to a relative accuracy of only eps·max|λ|/|λ_i|, and so is det Φ. The limit
+    is the larger of LIOUVILLE_LIMIT and 64·eps·Σ_i max|λ|/|λ_i|, and inf (no check)
+    when a multiplier is below √eps·max|λ|: its computed value is rounding noise, and
+    so is det Φ. Such points are not flagged for what no method can do; their
+    exponents are still checked by the method's own error estimate.
+
+    Parameters
+    ----------
+    multipliers : array_like of complex, shape (..., N)
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    mod = np.abs(np.asarray(multipliers))
+    top = mod.max(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        spread = np.where(mod >= math.sqrt(_EPS) * top, top / mod, np.inf).sum(axis=-1)
+    return np.maximum(LIOUVILLE_LIMIT, 64.0 * _EPS * spread)
+
+
 def _health(result: FloquetResult, trim_state: Any, tol: float) -> list[str]:
     """Why a result cannot be trusted at the accuracy ``tol`` the sweep asked for."""
     reasons = []
     estimate = result.error_estimate
-    if not (math.isfinite(estimate) and estimate <= tol):
-        # The method's own convergence estimate says it missed the target.
+    if not math.isnan(estimate) and not estimate <= tol:
+        # The method's own convergence estimate says it missed the target (NaN: the
+        # caller fixed an integrator's rtol/atol, and nothing was estimated).
         reasons.append(f"error estimate {estimate:.2g} > tol {tol:g}")
     liouville = result.liouville
-    if not (math.isfinite(liouville) and liouville <= LIOUVILLE_LIMIT):
-        reasons.append(f"Liouville check {liouville:.2g} > {LIOUVILLE_LIMIT:g}")
+    limit = float(liouville_limit(result.multipliers))
+    if not (math.isfinite(liouville) and liouville <= limit):
+        reasons.append(f"Liouville check {liouville:.2g} > {limit:.2g}")
     residual = float(trim_state.residual)
     if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):
         reasons.append(f"trim residual {residual:.2g} > {TRIM_RESIDUAL_LIMIT:g}")

@@ -1,0 +1,90 @@
+"""Accuracy measures every Floquet method shares: exponent differences and piece counts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["MAX_PIECE_DECAY", "RESOLVED", "change_of", "exponent_difference", "pieces_for_decay"]
+
+Array = NDArray[np.float64]
+
+_EPS = float(np.finfo(float).eps)
+#: Exponents of multipliers below this fraction of the largest are not controlled
+#: (their absolute accuracy is limited by rounding for every method).
+RESOLVED = math.sqrt(_EPS)
+#: Largest decay (e-folds) of the dominant solution over one piece of the period. Each
+#: piece starts from Φ = I, and every method's error there is relative to the size of
+#: the solution along the piece, not to its end value: a piece over which everything
+#: decays by e^L loses a factor e^L in relative accuracy (e^3 ≈ 20).
+MAX_PIECE_DECAY = 3.0
+#: More pieces than this are not taken (a decay of 12,000 e-folds per period).
+MAX_PIECES = 4096
+
+
+def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
+    """Largest difference of the real exponents of two transition matrices.
+
+    Both spectra are sorted by real exponent, which is the optimal matching for the
+    ∞-norm of real numbers. Only resolved multipliers (|λ| ≥ √eps max|λ| in ``phi``)
+    count: their exponents are the ones whose absolute accuracy is meaningful.
+    """
+    a = np.abs(np.linalg.eigvals(phi))
+    b = np.abs(np.linalg.eigvals(other))
+    top = a.max()
+    if not top > 0 or not np.all(np.isfinite(b)):
+        return math.inf
+    a.sort()
+    b.sort()
+    keep = a >= RESOLVED * top
+    with np.errstate(divide="ignore"):
+        diff = np.abs(np.log(a[keep]) - np.log(np.maximum(b[keep], 1e-300))) / t_end
+    return float(diff.max()) if diff.size else 0.0
+
+
+def change_of(phi: Array, other: Array, t_end: float) -> float:
+    """How far two transition matrices differ, in exponent units (per time unit).
+
+    The larger of the real exponents' difference (:func:`exponent_difference`) and
+    ‖Φ − Φ'‖_F / (‖Φ‖_F t_end): the real parts alone miss errors that move multipliers
+    along the circle |λ| = const (as at a Mathieu transition curve, where a double
+    multiplier splits either way).
+    """
+    norm = float(np.linalg.norm(phi))
+    if not (norm > 0 and math.isfinite(norm)):
+        return math.inf
+    rel = float(np.linalg.norm(phi - other) / (norm * t_end))
+    return max(exponent_difference(phi, other, t_end), rel)
+
+
+def pieces_for_decay(phi: Array, pieces: int) -> int:
+    """Pieces of the period needed so that the solution decays by ≤ e^MAX_PIECE_DECAY on each.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (N, N)
+        Φ over the whole stretch, computed with ``pieces`` equal pieces.
+    pieces : int
+        How many pieces ``phi`` was computed with.
+
+    Returns
+    -------
+    int
+        ``pieces`` when they are enough, else more (at most ``MAX_PIECES``). The decay is
+        read off ‖Φ‖_F / ‖I‖_F, an upper bound of the dominant multiplier's modulus: a
+        Φ that small is certain to have lost relative accuracy. A Φ computed too
+        coarsely may still be too large, hence the callers repeat until it settles.
+    """
+    N = phi.shape[0]
+    norm = float(np.linalg.norm(phi)) / math.sqrt(N)
+    if not math.isfinite(norm) or pieces >= MAX_PIECES:
+        return pieces
+    if norm == 0.0:
+        return min(8 * pieces, MAX_PIECES)  # underflowed: the decay is beyond measure
+    decay = -math.log(norm)
+    if decay <= MAX_PIECE_DECAY * pieces:
+        return pieces
+    # Aim at half the limit per piece, so that one more round usually settles it.
+    return min(max(math.ceil(2.0 * decay / MAX_PIECE_DECAY), pieces + 1), MAX_PIECES)

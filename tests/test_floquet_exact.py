@@ -1,0 +1,135 @@
+"""Systems whose Floquet transition matrix is known exactly, for every method.
+
+Strongly decaying systems are where a method's error, relative to the solution along
+the period rather than to its end value, shows: Φ(T) is far below 1 and only pieces of
+the period over which the solution decays by a few e-folds keep it accurate
+(estimates.pieces_for_decay). References are exact: ∫ of a scalar rate, a constant
+equation multiplied through by a periodic mass, and a Lyapunov-Floquet transformation
+x = P(t) z of z' = B z with P(0) = P(T) = I, for which Φ(T) = expm(T B).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from rotorstab.floquet import METHODS, FourierSeries, PeriodicSystem, floquet
+from rotorstab.floquet.base import _liouville
+from rotorstab.floquet.estimates import pieces_for_decay
+
+TWO_PI = 2.0 * math.pi
+CHEB = ["cheb", "cheb-ss", "cheb-direct"]
+INTEGRATORS = [name for name in METHODS if name not in CHEB]
+
+
+def scalar_decay() -> PeriodicSystem:
+    """x' = (−50 + cos t) x: Φ(2π) = exp(−100π) ≈ 4e-137, exponent exactly −50."""
+    A = FourierSeries(cos=np.array([[[-50.0]], [[1.0]]]), sin=np.zeros((2, 1, 1)), period=TWO_PI)
+    return PeriodicSystem.from_first_order(A, TWO_PI)
+
+
+def massed_decay() -> tuple[PeriodicSystem, np.ndarray]:
+    """(2 + sin t)(y'' + 100 y' + 2504 y) = 0: the constant equation's solutions."""
+    m = FourierSeries(
+        cos=np.array([[[2.0]], [[0.0]]]), sin=np.array([[[0.0]], [[1.0]]]), period=TWO_PI
+    )
+    system = PeriodicSystem.from_second_order(
+        m,
+        FourierSeries(cos=100.0 * m.cos, sin=100.0 * m.sin, period=TWO_PI),
+        FourierSeries(cos=2504.0 * m.cos, sin=2504.0 * m.sin, period=TWO_PI),
+        TWO_PI,
+    )
+    return system, np.array([-50.0, -50.0])  # −50 ± 2i (imaginary parts ≡ 0 mod 1)
+
+
+def lyapunov_floquet() -> tuple[PeriodicSystem, np.ndarray]:
+    """x = expm(S sin t) z, z' = B z: A(t) = S cos t + P(t) B P(t)⁻¹, Φ(2π) = expm(2π B)."""
+    rng = np.random.default_rng(3)
+    S = 0.4 * rng.standard_normal((3, 3))
+    B = np.array([[-6.0, 2.0, 0.0], [-2.0, -6.0, 0.5], [0.0, 0.0, -9.0]])  # −6 ± 2i, −9
+
+    def A(t):
+        P = scipy.linalg.expm(S * math.sin(t))
+        return S * math.cos(t) + P @ B @ np.linalg.inv(P)
+
+    return PeriodicSystem.from_first_order(A, TWO_PI), np.array([-6.0, -6.0, -9.0])
+
+
+def _real_parts(result) -> np.ndarray:
+    return np.sort(result.exponents.real)[::-1]
+
+
+@pytest.mark.parametrize("method", CHEB[:2])
+@pytest.mark.parametrize("tol", [1e-4, 1e-8])
+def test_scalar_decay_chebyshev(method, tol):
+    r = floquet(scalar_decay(), method, tol=tol)
+    assert abs(r.max_real_exponent + 50.0) <= tol
+    assert r.ftm[0, 0] == pytest.approx(math.exp(-100.0 * math.pi), rel=1e-6)
+    assert r.error_estimate <= tol and r.liouville < 1e-8
+
+
+@pytest.mark.parametrize("method", ["rk45", "radau"])
+def test_scalar_decay_integrators(method):
+    tol = 1e-4
+    r = floquet(scalar_decay(), method, tol=tol)
+    assert abs(r.max_real_exponent + 50.0) <= tol
+    assert r.work["pieces"] > 1
+    assert abs(r.max_real_exponent + 50.0) <= r.error_estimate + 1e-12
+
+
+@pytest.mark.parametrize("method", [*CHEB, "dop853"])
+def test_decay_with_periodic_mass(method):
+    system, real = massed_decay()
+    tol = 1e-6 if method.startswith("cheb") else 1e-4
+    r = floquet(system, method, tol=tol)
+    assert np.max(np.abs(_real_parts(r) - real)) <= tol
+    exact = scipy.linalg.expm(TWO_PI * np.array([[0.0, 1.0], [-2504.0, -100.0]]))
+    assert np.linalg.norm(r.ftm - exact) <= 10 * tol * TWO_PI * np.linalg.norm(exact)
+
+
+@pytest.mark.parametrize("method", ["cheb", "cheb-ss", "dop853", "radau", "lsoda"])
+def test_lyapunov_floquet_transformed_system(method):
+    system, real = lyapunov_floquet()
+    tol = 1e-8 if method.startswith("cheb") else 1e-6
+    r = floquet(system, method, tol=tol)
+    assert np.max(np.abs(_real_parts(r) - real)) <= tol
+    exact = scipy.linalg.expm(
+        TWO_PI * np.array([[-6.0, 2.0, 0.0], [-2.0, -6.0, 0.5], [0, 0, -9.0]])
+    )
+    # Φ(2π) = expm(2πB), relative to its own size (≈ e^{-37.7}).
+    assert np.linalg.norm(r.ftm - exact) <= 1e-5 * np.linalg.norm(exact)
+
+
+def test_pieces_for_decay():
+    assert pieces_for_decay(np.eye(3), 1) == 1
+    assert pieces_for_decay(np.exp(-2.9) * np.eye(3), 1) == 1
+    # 30 e-folds over one piece: at least 10 pieces of ≤ 3, aimed at half that.
+    assert pieces_for_decay(np.exp(-30.0) * np.eye(2), 1) == 20
+    assert pieces_for_decay(np.exp(-30.0) * np.eye(2), 20) == 20
+    assert pieces_for_decay(np.zeros((2, 2)), 4) == 32  # underflowed: beyond measure
+
+
+def test_liouville_check_never_overflows():
+    assert _liouville(1.0, 0.0, 0.0) == 0.0
+    assert _liouville(1.0, 1e-12, 0.0) == pytest.approx(1e-12, rel=1e-6)
+    assert _liouville(1.0, 800.0, 0.0) == math.inf
+    assert _liouville(1.0, -800.0, 0.0) == pytest.approx(1.0)
+    assert _liouville(-1.0, 0.0, 0.0) == 2.0
+    assert _liouville(0.0, -math.inf, 0.0) == math.inf
+
+
+@pytest.mark.parametrize("method", ["cheb", "rk45", "dop853", "radau", "bdf", "lsoda"])
+def test_an_unresolved_fast_mode_is_no_crash(method):
+    # det Φ ≈ e^{-1256}: beyond float range, once an OverflowError in the check.
+    cos = np.zeros((2, 2, 2))
+    cos[0] = [[-200.0, 0.0], [0.0, 0.1]]
+    cos[1] = [[0.0, 1.0], [1.0, 0.0]]
+    system = PeriodicSystem.from_first_order(
+        FourierSeries(cos=cos, sin=np.zeros_like(cos), period=TWO_PI), TWO_PI
+    )
+    ref = floquet(system, "cheb", tol=1e-10, terms=40, subintervals=60)
+    r = floquet(system, method, tol=1e-6)
+    assert abs(r.max_real_exponent - ref.max_real_exponent) <= 1e-6
