@@ -133,3 +133,26 @@ def test_an_unresolved_fast_mode_is_no_crash(method):
     ref = floquet(system, "cheb", tol=1e-10, terms=40, subintervals=60)
     r = floquet(system, method, tol=1e-6)
     assert abs(r.max_real_exponent - ref.max_real_exponent) <= 1e-6
+
+
+@pytest.mark.parametrize(
+    ("order", "q", "kind", "method", "tol"),
+    [
+        (1, 2.0, "b", "cheb-ss", 2.8e-7),
+        (0, 5.0, "a", "cheb-ss", 1.7e-6),
+        (2, 5.0, "a", "cheb", 9.8e-5),
+        (4, 10.0, "b", "cheb", 9.9e-8),
+    ],
+)
+def test_mathieu_transition_curve_real_parts(order, q, kind, method, tol):
+    # On a transition curve Φ has a Jordan block at ±1: the real parts of the exponents
+    # are 0 (to ~1e-8 for a rounded to double), and an error δ in Φ moves them by ~√δ.
+    # These tolerances were once missed by up to 18x with a first-order estimate.
+    import scipy.special
+
+    a = (scipy.special.mathieu_a if kind == "a" else scipy.special.mathieu_b)(order, q)
+    K = FourierSeries(cos=np.array([[[a]], [[-2.0 * q]]]), sin=np.zeros((2, 1, 1)), period=math.pi)
+    system = PeriodicSystem.from_second_order(np.eye(1), np.zeros((1, 1)), K, math.pi)
+    r = floquet(system, method, tol=tol)
+    assert np.max(np.abs(r.exponents.real)) <= tol
+    assert np.max(np.abs(r.exponents.real)) <= r.error_estimate + 1e-8

@@ -19,7 +19,7 @@ from rotorstab.errors import ConvergenceError
 from rotorstab.floquet.base import Transition
 from rotorstab.floquet.cheb_solve import chain
 from rotorstab.floquet.chebyshev import bessel_terms
-from rotorstab.floquet.estimates import RESOLVED, change_of, pieces_for_decay
+from rotorstab.floquet.estimates import RESOLVED, change_of, cluster_error, pieces_for_decay
 from rotorstab.floquet.lapack import eig_condition
 
 __all__ = [
@@ -110,7 +110,8 @@ def exponent_error_and_eigenvalues(
     norm = np.linalg.norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
     dl = np.minimum(kappa[sel] * dphi, 2.0 * math.sqrt(norm * dphi))
-    return float(np.max(dl / (mod[sel] * t_end))), lam
+    err = float(np.max(dl / (mod[sel] * t_end)))
+    return max(err, cluster_error(lam, kappa, float(norm), dphi, t_end)), lam
 
 
 def _terms_for(bandwidth: float, h: float, target: float) -> int:

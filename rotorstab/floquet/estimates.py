@@ -7,7 +7,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MAX_PIECE_DECAY", "RESOLVED", "change_of", "exponent_difference", "pieces_for_decay"]
+from rotorstab.floquet.lapack import eig_condition
+
+__all__ = [
+    "MAX_PIECE_DECAY",
+    "RESOLVED",
+    "change_of",
+    "cluster_error",
+    "exponent_difference",
+    "pieces_for_decay",
+]
 
 Array = NDArray[np.float64]
 
@@ -31,8 +40,13 @@ def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
     ∞-norm of real numbers. Only resolved multipliers (|λ| ≥ √eps max|λ| in ``phi``)
     count: their exponents are the ones whose absolute accuracy is meaningful.
     """
-    a = np.abs(np.linalg.eigvals(phi))
-    b = np.abs(np.linalg.eigvals(other))
+    return _real_difference(np.linalg.eigvals(phi), np.linalg.eigvals(other), t_end)
+
+
+def _real_difference(
+    lam: NDArray[np.complex128], other: NDArray[np.complex128], t_end: float
+) -> float:
+    a, b = np.abs(lam), np.abs(other)
     top = a.max()
     if not top > 0 or not np.all(np.isfinite(b)):
         return math.inf
@@ -47,16 +61,22 @@ def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
 def change_of(phi: Array, other: Array, t_end: float) -> float:
     """How far two transition matrices differ, in exponent units (per time unit).
 
-    The larger of the real exponents' difference (:func:`exponent_difference`) and
-    ‖Φ − Φ'‖_F / (‖Φ‖_F t_end): the real parts alone miss errors that move multipliers
-    along the circle |λ| = const (as at a Mathieu transition curve, where a double
-    multiplier splits either way).
+    The largest of the real exponents' difference (:func:`exponent_difference`),
+    ‖Φ − Φ'‖_F / (‖Φ‖_F t_end) and :func:`cluster_error` with δ = ‖Φ − Φ'‖_F: the real
+    parts alone miss errors that move multipliers along the circle |λ| = const, and
+    near a double multiplier (a Mathieu transition curve) both solutions can split it
+    the same way while the error of each is of order √δ.
     """
     norm = float(np.linalg.norm(phi))
     if not (norm > 0 and math.isfinite(norm)):
         return math.inf
-    rel = float(np.linalg.norm(phi - other) / (norm * t_end))
-    return max(exponent_difference(phi, other, t_end), rel)
+    delta = float(np.linalg.norm(phi - other))
+    lam, kappa = eig_condition(phi)
+    return max(
+        _real_difference(lam, np.linalg.eigvals(other), t_end),
+        delta / (norm * t_end),
+        cluster_error(lam, kappa, norm, delta, t_end),
+    )
 
 
 def pieces_for_decay(phi: Array, pieces: int) -> int:
@@ -88,3 +108,35 @@ def pieces_for_decay(phi: Array, pieces: int) -> int:
         return pieces
     # Aim at half the limit per piece, so that one more round usually settles it.
     return min(max(math.ceil(2.0 * decay / MAX_PIECE_DECAY), pieces + 1), MAX_PIECES)
+
+
+def cluster_error(
+    lam: NDArray[np.complex128], kappa: Array, norm: float, dphi: float, t_end: float
+) -> float:
+    """Exponent error bound for a nearly defective pair of multipliers.
+
+    A multiplier within about 4√(‖Φ‖δ) (δ = ‖δΦ‖) of another, with a condition number
+    κ such that κ·gap ≥ 10⁻³‖Φ‖, is a split Jordan block (a Mathieu transition curve):
+    under a perturbation δ the pair moves by up to ~2√(‖Φ‖δ), not κδ, and two
+    solutions can split it alike while each is off by order √δ. A semisimple multiple
+    multiplier (identical blades: κ ≈ 1, κ·gap ≈ eps) moves by O(δ) and is left alone.
+    Returns max over such resolved λ_i of 2√(‖Φ‖δ)/(|λ_i| t_end), or 0.
+    """
+    if lam.size < 2 or not dphi > 0:
+        return 0.0
+    mod = np.abs(lam)
+    top = mod.max()
+    if not top > 0:
+        return math.inf
+    holder = 2.0 * math.sqrt(norm * dphi)
+    if not 2.0 * holder * float(kappa.max()) >= 1e-3 * norm:
+        return 0.0  # no pair can be both that close and that ill-conditioned
+    gaps = np.abs(lam[:, None] - lam[None, :])
+    np.fill_diagonal(gaps, np.inf)
+    gap = gaps.min(axis=1)
+    with np.errstate(invalid="ignore"):
+        jordan = kappa * gap >= 1e-3 * norm  # κ = inf (defective) counts
+    close = (gap < 2.0 * holder) & jordan & (mod >= RESOLVED * top)
+    if not close.any():
+        return 0.0
+    return float(np.max(holder / (mod[close] * t_end)))
