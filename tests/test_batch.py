@@ -129,3 +129,22 @@ def test_points_the_batch_cannot_take_fall_back_with_a_reason():
     assert entries[1]["row"]["status"] == "failed" and "mu" in entries[1]["row"]["reason"]
     rk = evaluate_items([(0, good)], "rk45", 1e-8, {}, False)[0]["row"]
     assert rk["method"] == "rk45" and "nfev" in rk["work"]
+
+
+def test_a_batch_that_breaks_costs_no_point(monkeypatch):
+    # Once, p = 1e300 made the batch's eigen-analysis raise, and the sweep lost every
+    # point with it; a failing batch now hands each point to the one-point path.
+    import rotorstab.sweep.batch as sweep_batch
+
+    grid = [RotorParameters(p=p, mu=0.3).as_dict() for p in (1.0, 1.2)]
+    items = list(enumerate(grid))
+    normal = [entry["row"] for entry in evaluate_items(items, "cheb", 1e-9, {}, False)]
+
+    def broken(*args, **kwargs):
+        raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
+
+    monkeypatch.setattr(sweep_batch, "direct_fourier_batch", broken)
+    rows = [entry["row"] for entry in evaluate_items(items, "cheb", 1e-9, {}, False)]
+    for row, ref in zip(rows, normal, strict=True):
+        assert row["status"] == ref["status"]
+        assert abs(row["max_real_exponent"] - ref["max_real_exponent"]) <= 2e-9

@@ -267,3 +267,29 @@ def test_bad_systems_are_refused():
         PeriodicSystem.from_second_order(np.eye(2), np.eye(3), np.eye(2), 1.0)
     with pytest.raises(FloquetInputError, match="PeriodicSystem"):
         floquet(np.eye(2), "cheb")
+
+
+@pytest.mark.parametrize(
+    ("options", "fragment"),
+    [
+        ({"terms": 1_000_000}, "terms must be None or an integer 2…1000"),
+        ({"subintervals": 1_000_000}, "subintervals must be None or an integer 1…10000"),
+        ({"expm_constant": "maybe"}, "expm_constant must be True or False"),
+    ],
+)
+def test_resolution_options_are_bounded(options, fragment):
+    system = PeriodicSystem.from_second_order(np.eye(1), [[0.1]], [[1.0]], 2 * math.pi)
+    with pytest.raises(FloquetInputError, match=fragment):
+        floquet(system, "cheb", **options)
+
+
+def test_a_fixed_resolution_too_large_for_memory_is_refused_before_any_work():
+    # 10 unknown functions × 1000 terms: a 10,000-row system (800 MB), refused.
+    K = FourierSeries(
+        cos=np.stack([np.eye(10), 0.1 * np.eye(10)]), sin=np.zeros((2, 10, 10)), period=2 * math.pi
+    )
+    system = PeriodicSystem.from_fourier(
+        2 * math.pi, damping=FourierSeries.constant(np.zeros((10, 10)), 2 * math.pi), stiffness=K
+    )
+    with pytest.raises(FloquetInputError, match="10000 rows"):
+        floquet(system, "cheb-direct", terms=1000)

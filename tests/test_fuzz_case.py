@@ -414,9 +414,12 @@ def test_nul_in_output_dir_is_refused():
         ("name: !!int x\n", "name"),
         ("solver: {options: {terms: !!int x}}\n", "solver.options"),
         ("solver: {method: rk45, options: {rtol: 1e400}}\n", "solver.options"),  # inf
-        ("solver: {method: rk45, options: {rtol: abc}}\n", "solver.options"),  # TypeError later
-        ("solver: {method: rk45, options: {rtol: -1.0}}\n", "solver.options"),  # clipped
-        ("solver: {method: rk45, options: {atol: [1]}}\n", "solver.options"),
+        (
+            "solver: {method: rk45, options: {rtol: abc}}\n",
+            "solver.options.rtol",
+        ),  # TypeError later
+        ("solver: {method: rk45, options: {rtol: -1.0}}\n", "solver.options.rtol"),  # clipped
+        ("solver: {method: rk45, options: {atol: [1]}}\n", "solver.options.atol"),
         ("parameters: {p: {start: 1, stop: 2, num: '٣'}}\n", "parameters.p.num"),  # not ASCII
         ("parameters: {blades: 1e300}\n", "parameters.blades"),  # a 300-digit message
         ("solver: {options: {a: " + "[" * 60 + "]" * 60 + "}}\n", "solver.options"),

@@ -71,6 +71,15 @@ BAD = [
     ("cd0", "1e-2"),
     ("mu", None),
     ("mu", False),
+    # Upper bounds: beyond them one point cost minutes (p = 1e4) or crashed (1e300).
+    ("p", 20.000001),
+    ("p", 1e300),
+    ("omega_zeta", 1e6),
+    ("gamma", 100.5),
+    ("ct_sigma", 1e300),
+    ("cd0", 1.5),
+    ("zeta_beta", 1e10),
+    ("zeta_zeta", 10.5),
 ]
 
 
@@ -90,7 +99,21 @@ def test_message_format():
 
 @pytest.mark.parametrize(
     ("key", "value"),
-    [("mu", 0.0), ("cd0", 0.0), ("blades", 12), ("blades", 1), ("hinge", "lag-flap"), ("p", 3)],
+    [
+        ("mu", 0.0),
+        ("cd0", 0.0),
+        ("blades", 12),
+        ("blades", 1),
+        ("hinge", "lag-flap"),
+        ("p", 3),
+        ("p", 20.0),
+        ("omega_zeta", 20.0),
+        ("gamma", 100.0),
+        ("ct_sigma", 10.0),
+        ("cd0", 1.0),
+        ("zeta_beta", 10.0),
+        ("zeta_zeta", 10.0),
+    ],
 )
 def test_edges_accepted(key, value):
     assert getattr(RotorParameters(**{key: value}), key) == value

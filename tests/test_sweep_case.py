@@ -134,8 +134,24 @@ def test_unknown_keys_at_every_level(text, line, key):
 
 def test_unknown_method_option_is_refused_with_line():
     error = error_of("solver:\n  method: rk45\n  options:\n    stepsize: 2\n")
-    assert str(error).startswith("case.yaml:4: solver.options:")
-    assert "stepsize" in str(error) and "passes" in str(error)
+    assert str(error).startswith("case.yaml:4: solver.options.stepsize: 'rk45' has no such")
+    assert "allowed: options of 'rk45': atol, passes, rtol" in str(error)
+
+
+@pytest.mark.parametrize(
+    ("options", "key", "allowed"),
+    [
+        ("{terms: 0}", "terms", "an integer 2…1000"),
+        ("{terms: 1000000}", "terms", "an integer 2…1000"),
+        ("{subintervals: 1000000}", "subintervals", "an integer 1…10000"),
+        ("{expm_constant: maybe}", "expm_constant", "true or false"),
+        ("{expm_constant: 1}", "expm_constant", "true or false"),
+    ],
+)
+def test_bad_method_options_name_their_key_and_range(options, key, allowed):
+    error = error_of(f"solver:\n  method: cheb\n  options: {options}\n")
+    assert str(error).startswith(f"case.yaml:3: solver.options.{key}: ")
+    assert f"; allowed: {allowed}" in str(error)
 
 
 @pytest.mark.parametrize(

@@ -66,6 +66,8 @@ class FloquetMethod(ABC):
 
     name: ClassVar[str]
     options: ClassVar[dict[str, Any]] = {}
+    #: What each option accepts, in words (for error messages naming a case-file key).
+    option_allowed: ClassVar[dict[str, str]] = {}
 
     def __init__(self, **options: Any) -> None:
         unknown = sorted(set(options) - set(self.options))

@@ -223,24 +223,46 @@ def _second_order_radius(M: Array, C: Array, K: Array) -> float:
 
 # ----------------------------------------------------------------- the methods
 _OPTIONS: dict[str, Any] = {"terms": None, "subintervals": None, "expm_constant": True}
+#: Bounds of the resolution options: beyond them one solve would take minutes and
+#: gigabytes (the system has n·terms rows per subinterval).
+MAX_TERMS_OPTION = 1000
+MAX_SUBINTERVALS_OPTION = 10_000
+#: Largest Chebyshev system (rows per subinterval) a fixed resolution may ask for.
+MAX_ROWS = 6000
 
 
 class _ChebBase(FloquetMethod):
     """Shared option checking and the constant-coefficient short cut."""
 
     options: ClassVar[dict[str, Any]] = dict(_OPTIONS)
+    option_allowed: ClassVar[dict[str, str]] = {
+        "terms": f"an integer 2…{MAX_TERMS_OPTION}, or null (chosen to meet tol)",
+        "subintervals": f"an integer 1…{MAX_SUBINTERVALS_OPTION}, or null (chosen by cost)",
+        "expm_constant": "true or false",
+    }
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
-        for key in ("terms", "subintervals"):
+        for key, low, high in (
+            ("terms", 2, MAX_TERMS_OPTION),
+            ("subintervals", 1, MAX_SUBINTERVALS_OPTION),
+        ):
             value = self.config[key]
             if value is None:
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise FloquetInputError(f"{key} must be a positive integer or None, got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, np.integer))
+                or not low <= value <= high
+            ):
+                raise FloquetInputError(
+                    f"{key} must be None or an integer {low}…{high}, got {value!r}"
+                )
             self.config[key] = int(value)
-        if self.config["terms"] is not None and self.config["terms"] < 2:
-            raise FloquetInputError(f"terms must be at least 2, got {self.config['terms']}")
+        if not isinstance(self.config["expm_constant"], (bool, np.bool_)):
+            raise FloquetInputError(
+                f"expm_constant must be True or False, got {self.config['expm_constant']!r}"
+            )
 
     def _constant(self, system: PeriodicSystem, t_end: float) -> Transition | None:
         if not (self.config["expm_constant"] and system.is_constant):
@@ -254,7 +276,14 @@ class _ChebBase(FloquetMethod):
         return Transition(phi=phi, work={"terms": 0, "subintervals": 1}, error_estimate=err)
 
     def _run(self, disc: Discretization, t_end: float, tol: float) -> Transition:
-        return control(disc, t_end, tol, self.config["terms"], self.config["subintervals"])
+        terms = self.config["terms"]
+        if terms is not None and terms * disc.units > MAX_ROWS:
+            raise FloquetInputError(
+                f"terms = {terms} makes a system of {terms * disc.units} rows for "
+                f"{disc.units} unknown functions; at most {MAX_ROWS} (terms ≤ "
+                f"{MAX_ROWS // disc.units} here)"
+            )
+        return control(disc, t_end, tol, terms, self.config["subintervals"])
 
 
 def _state_space_discretization(system: PeriodicSystem, t_end: float) -> Discretization:

@@ -67,6 +67,11 @@ class ScipyIntegrator(FloquetMethod):
     solver: ClassVar[str]
     implicit: ClassVar[bool] = False
     options: ClassVar[dict[str, Any]] = {"passes": "single", "rtol": None, "atol": None}
+    option_allowed: ClassVar[dict[str, str]] = {
+        "passes": "'single' or 'n'",
+        "rtol": f"a number in [{_MIN_RTOL:g}, 1), or null (from tol)",
+        "atol": "a number > 0, or null (from tol)",
+    }
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)

@@ -110,6 +110,13 @@ def _float(key: str, default: float, allowed: str, description: str, unit: str =
     return ParameterSpec(key, "float", default, allowed, description, unit, **kw)
 
 
+#: Upper bounds of the frequencies (per rev) and damping ratios. Far beyond any rotor
+#: (hingeless blades have p ≈ 1.1–1.2, ω_ζ ≈ 0.3–1.6; structural damping is a few per
+#: cent of critical), they keep a point's cost bounded: a stiffness of p² = 10⁸ asks for
+#: tens of thousands of Chebyshev terms per revolution, and 1e300 for non-finite ones.
+MAX_FREQUENCY = 20.0
+MAX_DAMPING = 10.0
+
 #: Every rotor parameter, in the order of the :class:`RotorParameters` fields.
 PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
     (spec.key, spec)
@@ -118,42 +125,44 @@ PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
             "blades", "int", 1, "1 <= blades <= 12", "number of blades b", "count", 1, 12
         ),
         _float(
-            "p", 1.2, "p > 0", "rotating flap frequency, p^2 = 1 + omega_beta^2", "per rev",
-            low=0.0, low_inclusive=False,
+            "p", 1.2, "0 < p <= 20", "rotating flap frequency, p^2 = 1 + omega_beta^2", "per rev",
+            low=0.0, high=MAX_FREQUENCY, low_inclusive=False,
         ),
         _float(
-            "omega_zeta", 1.2, "omega_zeta > 0", "rotating lag frequency", "per rev",
-            low=0.0, low_inclusive=False,
+            "omega_zeta", 1.2, "0 < omega_zeta <= 20", "rotating lag frequency", "per rev",
+            low=0.0, high=MAX_FREQUENCY, low_inclusive=False,
         ),
         _float(
             "mu", 0.4, "0 <= mu < 1", "advance ratio V cos(alpha) / (Omega R)",
             low=0.0, high=1.0, high_inclusive=False,
         ),
         _float(
-            "gamma", 5.0, "gamma > 0", "Lock number rho a c R^4 / I",
-            low=0.0, low_inclusive=False,
+            "gamma", 5.0, "0 < gamma <= 100", "Lock number rho a c R^4 / I",
+            low=0.0, high=100.0, low_inclusive=False,
         ),
         _float(
-            "ct_sigma", 0.2, "ct_sigma > 0", "thrust coefficient over solidity C_T / sigma",
-            low=0.0, low_inclusive=False,
+            "ct_sigma", 0.2, "0 < ct_sigma <= 10", "thrust coefficient over solidity C_T / sigma",
+            low=0.0, high=10.0, low_inclusive=False,
         ),
         _float(
             "sigma", 0.05, "0 < sigma < 1", "rotor solidity b c / (pi R)",
             low=0.0, high=1.0, low_inclusive=False, high_inclusive=False,
         ),
-        _float("cd0", 0.01, "cd0 >= 0", "profile drag coefficient C_d0", low=0.0),
+        _float("cd0", 0.01, "0 <= cd0 <= 1", "profile drag coefficient C_d0", low=0.0, high=1.0),
         ParameterSpec(
             "hinge", "choice", "flap-lag", "one of 'flap-lag', 'lag-flap'",
             "hinge sequence: flap-lag (the lag hinge flaps with the blade) or lag-flap",
             "-", choices=HINGES,
         ),
         _float(
-            "zeta_beta", 0.0, "zeta_beta >= 0", "flap structural damping, fraction of critical",
-            low=0.0,
+            "zeta_beta", 0.0, "0 <= zeta_beta <= 10",
+            "flap structural damping, fraction of critical",
+            low=0.0, high=MAX_DAMPING,
         ),
         _float(
-            "zeta_zeta", 0.0, "zeta_zeta >= 0", "lag structural damping, fraction of critical",
-            low=0.0,
+            "zeta_zeta", 0.0, "0 <= zeta_zeta <= 10",
+            "lag structural damping, fraction of critical",
+            low=0.0, high=MAX_DAMPING,
         ),
     )
 )  # fmt: skip

@@ -27,6 +27,7 @@ from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
 from rotorstab.model.trim import TrimState
 from rotorstab.sweep.point import (
+    _NUMERICAL_FAILURES,
     PARAMETER_COLUMNS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
@@ -116,7 +117,12 @@ def evaluate_items(
         else:
             groups.setdefault(params.hinge, []).append((position, item, params))
     for members in groups.values():
-        entries = _evaluate_group(members, method, tol)
+        try:
+            entries = _evaluate_group(members, method, tol)
+        except _NUMERICAL_FAILURES:
+            # One extreme point (p = 1e300: non-finite coefficients) must not cost the
+            # others: each is then computed alone, where its failure is its own row.
+            entries = [None] * len(members)
         for (position, item, _), entry in zip(members, entries, strict=True):
             out[position] = entry or _scalar(item, method, tol, options, full_mbc)
     return [out[i] for i in range(len(items))]

@@ -116,9 +116,9 @@ class CaseError(ConfigError):
     ) -> None:
         self.source = _one_line(str(source))
         self.line = line
-        self.key = _one_line(key) if key else key
-        self.problem = _one_line(problem)
-        self.allowed = _one_line(allowed) if allowed else None
+        self.key = _clip(_one_line(key)) if key else key
+        self.problem = _clip(_one_line(problem))
+        self.allowed = _clip(_one_line(allowed)) if allowed else None
         where = self.source if line is None else f"{self.source}:{line}"
         parts = [where]
         if key:
@@ -349,6 +349,21 @@ def default_output_dir(case: Case) -> Path:
 
 
 # ----------------------------------------------------------------------------- the parser
+#: Longest part of a message (a 100 kB value is not echoed whole).
+_MESSAGE_PART = 300
+
+
+def _clip(text: str) -> str:
+    if len(text) <= _MESSAGE_PART:
+        return text
+    return f"{text[: _MESSAGE_PART - 30]}… ({len(text)} characters)"
+
+
+def _short(value: object) -> str:
+    """The repr of a value, clipped for a message."""
+    return _clip(_one_line(repr(value)))
+
+
 def _one_line(text: str) -> str:
     """One line of printable text for a message.
 
@@ -698,14 +713,32 @@ class _Parser:
         return method, tol, options, full_mbc
 
     def check_options(self, method: str, options: dict, node: Node | None) -> None:
+        """Each option by itself, named ``solver.options.<key>`` at its own line."""
         from rotorstab.floquet import METHODS
 
         cls = METHODS[method]
+        nodes = {}
+        if isinstance(node, yaml.MappingNode):
+            nodes = {str(k.value): (k, v) for k, v in node.value}
+        for key, value in options.items():
+            knode, vnode = nodes.get(key, (node, node))
+            if key not in cls.options:
+                valid = ", ".join(sorted(cls.options)) or "none"
+                self.fail(
+                    knode, f"solver.options.{key}", f"{method!r} has no such option",
+                    f"options of {method!r}: {valid}",
+                )  # fmt: skip
+            try:
+                cls(**{key: value})
+            except (FloquetInputError, TypeError, ValueError):
+                self.fail(
+                    vnode, f"solver.options.{key}", f"{_short(value)} is not allowed",
+                    cls.option_allowed.get(key, f"see the {method!r} docstring"),
+                )  # fmt: skip
         try:
-            cls(**options)
+            cls(**options)  # together (no method couples its options today)
         except (FloquetInputError, TypeError, ValueError) as exc:
-            valid = ", ".join(sorted(cls.options)) or "none"
-            self.fail(node, "solver.options", str(exc), f"options of {method!r}: {valid}")
+            self.fail(node, "solver.options", str(exc), None)
 
     # ------------------------------------------------------------------ parameters
     def parameters(self, entry: tuple[Node, Node] | None) -> dict[str, tuple]:
