@@ -19,6 +19,7 @@ from __future__ import annotations
 import datetime as _dt
 import functools
 import math
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -124,12 +125,49 @@ def _root(
 
 def _check_options(workers: int, method: str | None, tol: float | None) -> None:
     """Validate the command-line overrides (the case file validates its own values)."""
-    if workers < 1:
-        raise ConfigError(f"--workers must be at least 1, got {workers}")
+    most = max_workers()
+    if not 1 <= workers <= most:
+        raise ConfigError(
+            f"--workers {workers} is not allowed; allowed: 1…{most} (4 per core here)"
+        )
     if method is not None and method not in METHODS:
         raise ConfigError(f"unknown --method {method!r}; valid methods: {', '.join(METHODS)}")
     if tol is not None and not (math.isfinite(tol) and 0.0 < tol < 1.0):
         raise ConfigError(f"--tol must be in (0, 1), got {tol!r}")
+
+
+def max_workers() -> int:
+    """Most worker processes a sweep starts: 4 per core (at least 8); more only queue."""
+    import os
+
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
+def _check_compare_lists(
+    methods: tuple[str, ...], blades: tuple[int, ...], mus: tuple[float, ...],
+    digits: tuple[int, ...] | None, passes: tuple[str, ...], max_digits: int,
+) -> None:  # fmt: skip
+    """Each compare option's values, with the option named and what it allows."""
+    from rotorstab.model import PARAMETERS
+
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ConfigError(
+            f"--methods: unknown method {', '.join(map(repr, unknown))}; "
+            f"allowed: {', '.join(METHODS)}"
+        )
+    for b in blades:
+        if not 1 <= b <= 12:
+            raise ConfigError(f"--blades: {b} is out of range; allowed: integers 1…12")
+    for mu in mus:
+        if not 0.0 <= mu < 1.0:
+            raise ConfigError(f"--mu: {mu:g} is out of range; allowed: {PARAMETERS['mu'].allowed}")
+    for d in digits or ():
+        if not 1 <= d <= max_digits:
+            raise ConfigError(f"--digits: {d} is out of range; allowed: integers 1…{max_digits}")
+    bad = [p for p in passes if p not in ("single", "n")]
+    if bad:
+        raise ConfigError(f"--passes: {', '.join(map(repr, bad))} not known; allowed: single, n")
 
 
 def _check_backend(backend: str, scheduler: str | None) -> None:
@@ -144,7 +182,7 @@ def _check_backend(backend: str, scheduler: str | None) -> None:
 def _command_line(
     case_file: Path,
     *,
-    out: Path | None,
+    out: str | Path | None,
     workers: int,
     method: str | None,
     tol: float | None,
@@ -232,15 +270,16 @@ def sweep(
         typer.Argument(metavar="CASE.yaml", help="Case file (YAML) describing the sweep."),
     ],
     out: Annotated[
-        Path | None,
+        str | None,
         typer.Option(
             "--out",
             "-o",
-            help="Output folder (default: output.dir of the case, else results/<name>).",
+            help="Output folder (default: output.dir of the case, else results/NAME"
+            " for the case's name).",
         ),
     ] = None,
     workers: Annotated[
-        int, typer.Option("--workers", "-j", help="Worker processes (at least 1).")
+        int, typer.Option("--workers", "-j", help="Worker processes, 1 to 4 per core.")
     ] = 2,
     method: Annotated[
         str | None,
@@ -295,6 +334,8 @@ def sweep(
     from rotorstab.sweep.journal import JOURNAL_NAME, prepare_output_dir
 
     _check_options(workers, method, tol)
+    if out is not None and not out.strip():
+        raise ConfigError("--out is empty; allowed: a folder path (default results/NAME)")
     _check_backend(backend, scheduler)
     case = load_case(case_file).with_overrides(method=method, tol=tol, full_mbc=full_mbc)
     out_dir = Path(out) if out is not None else Path(default_output_dir(case))
@@ -322,7 +363,7 @@ def sweep(
     except KeyboardInterrupt:
         journal = out_dir / JOURNAL_NAME
         typer.echo(
-            f"interrupted; {seen['done']} points saved in {journal};"
+            f"rotorstab: interrupted; {seen['done']} points saved in {journal};"
             " rerun the same command to resume",
             err=True,
         )
@@ -350,7 +391,9 @@ COMPARE_OUT = Path("results/compare")
 def _split(text: str, option: str) -> list[str]:
     items = [part.strip() for part in text.split(",")]
     if not items or any(not part for part in items):
-        raise ConfigError(f"{option}: {text!r} is not a comma-separated list")
+        raise ConfigError(
+            f"{option}: {text!r} is not a comma-separated list; allowed: e.g. 'a,b,c'"
+        )
     return list(dict.fromkeys(items))  # drop repeats, keep the order
 
 
@@ -360,7 +403,9 @@ def _int_list(text: str, option: str) -> tuple[int, ...]:
         try:
             out.append(int(part))
         except ValueError:
-            raise ConfigError(f"{option}: {part!r} is not an integer") from None
+            raise ConfigError(
+                f"{option}: {part!r} is not an integer; allowed: integers, comma-separated"
+            ) from None
     return tuple(out)
 
 
@@ -372,7 +417,9 @@ def _float_list(text: str, option: str) -> tuple[float, ...]:
         except ValueError:
             value = math.nan
         if not math.isfinite(value):
-            raise ConfigError(f"{option}: {part!r} is not a finite number")
+            raise ConfigError(
+                f"{option}: {part!r} is not a finite number; allowed: numbers, comma-separated"
+            )
         out.append(value)
     return tuple(out)
 
@@ -440,6 +487,7 @@ def compare(
     from rotorstab.sweep.compare import (
         DEFAULT_BLADES,
         DEFAULT_MUS,
+        MAX_DIGITS,
         CompareSpec,
         describe,
         rotor_from_case,
@@ -460,6 +508,10 @@ def compare(
     if digits is not None:
         kwargs["digits"] = _int_list(digits, "--digits")
     kwargs["passes"] = tuple(p.lower() for p in _split(passes, "--passes"))
+    _check_compare_lists(
+        kwargs.get("methods", ()), kwargs["blades"], kwargs["mus"], kwargs.get("digits"),
+        kwargs["passes"], MAX_DIGITS,
+    )  # fmt: skip
     spec = CompareSpec(**kwargs, full_period=full_period)
     out_dir = Path(out) if out is not None else COMPARE_OUT
     command = ["rotorstab", "compare", *([str(case_file)] if case_file is not None else [])]
@@ -500,11 +552,44 @@ def main(argv: list[str] | None = None) -> None:
     argv : list of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
     """
+    # SIGTERM (a batch system's kill, `timeout`) takes the Ctrl-C path: the workers are
+    # stopped with the main process instead of being orphaned, the journal is intact.
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _terminate)
     try:
-        app(args=argv, prog_name="rotorstab")
+        # standalone_mode=False: usage errors reach us, to be printed as one line
+        # (click's own rendering is a framed box of several lines).
+        code = app(args=argv, prog_name="rotorstab", standalone_mode=False)
+    except _USAGE_ERROR as error:
+        if type(error).__name__ == "NoArgsIsHelpError":
+            typer.echo(error.ctx.get_help() if error.ctx is not None else error.format_message())
+            sys.exit(EXIT_ERROR)
+        ctx = error.ctx
+        hint = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
+        message = _one_line(error.format_message()).rstrip(".")
+        typer.echo(f"rotorstab: error: {message}{hint}", err=True)
+        sys.exit(EXIT_ERROR)
+    except _CLICK_EXCEPTION as error:
+        typer.echo(f"rotorstab: error: {_one_line(error.format_message())}", err=True)
+        sys.exit(error.exit_code)
     except RotorstabError as error:  # raised outside a command body (e.g. a callback)
         typer.echo(f"rotorstab: error: {_one_line(str(error))}", err=True)
         sys.exit(EXIT_ERROR)
-    except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
+    except (KeyboardInterrupt, typer.Abort):
+        typer.echo("rotorstab: interrupted", err=True)
         sys.exit(EXIT_INTERRUPTED)
+    finally:
+        if previous in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+# click's exception classes, found from typer's public BadParameter (typer ≥ 0.2x carries
+# its own copy of click, older ones use click itself).
+_USAGE_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+_CLICK_EXCEPTION = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt

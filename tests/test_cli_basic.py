@@ -165,3 +165,30 @@ def test_out_is_a_file_gives_one_line_and_exit_1(case_file, tmp_path):
     result = runner.invoke(app, ["sweep", str(case_file), "--out", str(blocker), "-q"])
     assert result.exit_code == 1
     assert "blocker" in _error_line(result)
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["sweep", "configs/smoke.yaml", "--frobnicate"], "No such option: --frobnicate"),
+        (["sweep", "configs/smoke.yaml", "--workers", "abc"], "Invalid value for '--workers'"),
+        (["sweep", "configs/smoke.yaml", "--workers", "100000"], "--workers 100000 is not allowed"),
+        (["sweep", "configs/smoke.yaml", "--out", ""], "--out is empty"),
+        (["sweep", "configs/smoke.yaml", "extra"], "unexpected extra argument"),
+        (["sweep"], "Missing argument 'CASE.yaml'"),
+        (["frob"], "No such command 'frob'"),
+        (["compare", "--methods", "foo"], "--methods: unknown method 'foo'; allowed: cheb"),
+        (["compare", "--digits", "0"], "--digits: 0 is out of range; allowed:"),
+        (["compare", "--blades", "13"], "--blades: 13 is out of range; allowed:"),
+    ],
+)
+def test_usage_errors_are_one_line_and_exit_2(argv, fragment, capsys):
+    from rotorstab.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rotorstab: error: "), err
+    assert fragment in lines[0]

@@ -115,7 +115,7 @@ def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, mo
     assert "Traceback" not in result.output
     line = result.stderr.strip().splitlines()[-1]
     assert line == (
-        f"interrupted; 4 points saved in {out / 'journal.jsonl'}; rerun the same command to resume"
+        f"rotorstab: interrupted; 4 points saved in {out / 'journal.jsonl'}; rerun the same command to resume"
     )
 
 
@@ -188,7 +188,7 @@ def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr
     match = re.fullmatch(
-        r"interrupted; (\d+) points saved in (.+); rerun the same command to resume",
+        r"rotorstab: interrupted; (\d+) points saved in (.+); rerun the same command to resume",
         stderr.strip().splitlines()[-1],
     )
     assert match, stderr
@@ -246,3 +246,62 @@ def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert fresh.returncode == 0, fresh.stderr
     assert _rows(killed / "points.csv") == _rows(clean / "points.csv")
     assert (killed / "exponents.csv").read_bytes() == (clean / "exponents.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
+    # Once, SIGTERM killed the main process alone and its two loky workers (and the
+    # resource tracker) lived on for minutes.
+    case = tmp_path / "long.yaml"
+    case.write_text(LONG_CASE)
+    out = tmp_path / "out"
+    journal = out / "journal.jsonl"
+    command = [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep finished before it could be terminated"
+        children = _children(proc.pid)
+        assert children, "no worker processes were seen"
+        proc.send_signal(signal.SIGTERM)
+        _stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stderr.strip().splitlines()[-1].startswith("rotorstab: interrupted; ")
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(_alive(pid) for pid in children):
+        time.sleep(0.2)
+    assert not [pid for pid in children if _alive(pid)]
+
+
+def _children(pid: int) -> list[int]:
+    """Descendants of a process, from /proc (Linux)."""
+    found, frontier = [], [pid]
+    while frontier:
+        parent = frontier.pop()
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == parent:
+                found.append(int(entry.name))
+                frontier.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
