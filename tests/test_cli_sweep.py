@@ -115,7 +115,8 @@ def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, mo
     assert "Traceback" not in result.output
     line = result.stderr.strip().splitlines()[-1]
     assert line == (
-        f"rotorstab: interrupted; 4 points saved in {out / 'journal.jsonl'}; rerun the same command to resume"
+        f"rotorstab: interrupted; 4 points saved in {out / 'journal.jsonl'};"
+        " rerun the same command to resume"
     )
 
 
