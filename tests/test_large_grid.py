@@ -147,13 +147,16 @@ def test_estimate_times_sample_points_and_scales(monkeypatch):
     case = parse_case(_case_text(101, 101))
     seen = []
 
-    def slow_point(point, *args):
-        seen.append((point["p"], point["omega_zeta"]))
-        time.sleep(0.01)
+    def slow_items(items, *args):
+        # The workers' own batch path, timed on the batch after one warm-up point.
+        seen.append([(point["p"], point["omega_zeta"]) for _, point in items])
+        time.sleep(0.01 * len(items))
 
-    monkeypatch.setattr(sweep_estimate, "evaluate_point", slow_point)
-    seconds = sweep_estimate.estimate_seconds(case, workers=4)
-    assert seen[0] == (1.0, 0.5) and seen[-1] == (1.5, 1.5) and len(seen) == 3
+    monkeypatch.setattr(sweep_estimate, "evaluate_items", slow_items)
+    seconds = sweep_estimate.estimate_seconds(case, workers=4, samples=3)
+    warm_up, batch = seen
+    assert warm_up == [(1.0, 0.5)]
+    assert batch[0] == (1.0, 0.5) and batch[-1] == (1.5, 1.5) and len(batch) == 3
     expected = 0.01 * 101 * 101 / 4
     assert expected <= seconds < 3 * expected
 

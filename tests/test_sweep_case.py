@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import textwrap
 from pathlib import Path
 
@@ -275,3 +276,23 @@ def test_name_cannot_escape_the_results_folder():
     assert parse("name: 000\n").name == "000"  # the raw text, not the integer 0
     explicit = parse("name: x\noutput: {dir: somewhere/else}\n")
     assert default_output_dir(explicit) == Path("somewhere/else")
+
+
+@pytest.mark.parametrize(
+    ("text", "read_as"),
+    [("1:30", "90"), ("0x10", "16"), ("017", "15"), ("-1:30", "-90")],
+)
+def test_yaml_1_1_number_forms_are_refused(text, read_as):
+    # PyYAML reads these as base-60, hexadecimal and octal integers.
+    error = error_of(f"parameters:\n  p: {text}\n")
+    assert str(error).startswith(f"case.yaml:2: parameters.p: '{text}' would be read as {read_as}")
+    assert "allowed: numbers written in decimal" in str(error)
+
+
+def test_negative_zero_is_zero():
+    from rotorstab.sweep.case import parse_case
+
+    a = parse_case("parameters:\n  mu: -0.0\n", "case.yaml")
+    b = parse_case("parameters:\n  mu: 0.0\n", "case.yaml")
+    assert math.copysign(1.0, a.parameters["mu"][0]) == 1.0
+    assert a.digest() == b.digest()

@@ -90,7 +90,7 @@ class ParameterSpec:
                 )
             number: float | int = int(value)
         else:
-            number = float(value)
+            number = float(value) + 0.0  # + 0.0: -0.0 is 0.0 (one row, one case hash)
             if not math.isfinite(number):
                 raise ConfigError(f"{self.key} = {value!r} is not finite: allowed {self.allowed}")
         if not self._in_range(number):

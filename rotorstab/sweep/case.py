@@ -82,6 +82,7 @@ _SEQ_TAG = _YAML_TAG + "seq"
 _SCALAR_TAGS = frozenset(_YAML_TAG + t for t in ("str", "int", "float", "bool", "null"))
 _SAFE_TAGS = _SCALAR_TAGS | {_MAP_TAG, _SEQ_TAG}
 # YAML 1.1 reads 1e-9 (no dot) as a string; such strings are accepted as numbers.
+_OCTAL_TEXT = re.compile(r"^[-+]?0[\d_]+$")
 _NUMBER_TEXT = re.compile(r"^[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?$")
 
 
@@ -531,6 +532,27 @@ class _Parser:
                 f"YAML tag {tag!r} does not fit {kind}",
                 "!!map on mappings, !!seq on lists, !!str/!!int/!!float/!!bool/!!null on values",
             )
+        if (
+            key.startswith(("parameters", "solver"))  # numbers; a name may be "017"
+            and isinstance(node, ScalarNode)
+            and node.style is None
+            and node.tag in (_YAML_TAG + "int", _YAML_TAG + "float")
+            and (
+                not _NUMBER_TEXT.match(node.value)
+                or (node.tag == _YAML_TAG + "int" and _OCTAL_TEXT.match(node.value))
+            )
+            and node.value.lower().lstrip("+-") not in (".inf", ".nan")
+        ):
+            # YAML 1.1 reads 1:30 as 90 (base 60), 0x10 as 16 and 017 as 15: surely
+            # not meant.
+            try:
+                value = self.constructor.construct_object(node)
+            except (ValueError, TypeError, KeyError, OverflowError):
+                return  # an explicit tag on text it cannot convert: refused later
+            self.fail(
+                node, key, f"{node.value!r} would be read as {value!r} (YAML 1.1)",
+                "numbers written in decimal, e.g. 1.5 or 2e-3",
+            )  # fmt: skip
 
     def scalar(self, node: Node, key: str) -> Any:
         """The Python value of a scalar node, by the safe constructor only."""

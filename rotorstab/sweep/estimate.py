@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import time
 
+from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.grid import grid_point
-from rotorstab.sweep.point import evaluate_point
 
 __all__ = ["LARGE_GRID", "estimate_seconds", "format_duration"]
 
@@ -20,7 +20,7 @@ __all__ = ["LARGE_GRID", "estimate_seconds", "format_duration"]
 LARGE_GRID = 10**6
 
 
-def estimate_seconds(case: Case, workers: int, samples: int = 3) -> float:
+def estimate_seconds(case: Case, workers: int, samples: int = 64) -> float:
     """Estimated wall time of the grid points of ``case`` on ``workers`` workers.
 
     Parameters
@@ -30,7 +30,10 @@ def estimate_seconds(case: Case, workers: int, samples: int = 3) -> float:
     workers : int
         Worker processes (at least 1).
     samples : int
-        Points to time: the first, the last, and evenly spaced ones between.
+        Points to time: the first, the last, and evenly spaced ones between, as one
+        batch through the workers' own path (:func:`~rotorstab.sweep.batch.evaluate_items`,
+        vectorized where the method allows), after one warm-up point so that one-time
+        costs (imports, cached tables) are not charged to every point.
 
     Returns
     -------
@@ -41,10 +44,11 @@ def estimate_seconds(case: Case, workers: int, samples: int = 3) -> float:
     count = max(1, min(samples, total))
     indices = sorted({round(k * (total - 1) / max(count - 1, 1)) for k in range(count)})
     args = (case.method, case.tol, dict(case.options), case.full_mbc)
+    items = [(index, grid_point(case, index)) for index in indices]
+    evaluate_items(items[:1], *args)  # warm-up
     started = time.perf_counter()
-    for index in indices:
-        evaluate_point(grid_point(case, index), *args)
-    per_point = (time.perf_counter() - started) / len(indices)
+    evaluate_items(items, *args)
+    per_point = (time.perf_counter() - started) / len(items)
     return per_point * total / max(workers, 1)
 
 
