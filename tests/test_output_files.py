@@ -193,10 +193,12 @@ def test_failing_rename_leaves_the_old_file(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "replace", refuse)
-    with pytest.raises(OSError, match="No space"):
+    with pytest.raises(OSError, match="No space") as info:
         atomic_write_text(target, "new")
     assert target.read_text() == "old"
     assert _leftovers(tmp_path) == []
+    # The message a user sees names the file being written (the write itself has none).
+    assert info.value.filename == str(target) and info.value.errno == 28
 
 
 def test_a_csv_failing_mid_table_leaves_the_old_table(tmp_path):

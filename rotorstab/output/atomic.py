@@ -69,10 +69,13 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
             os.fsync(handle.fileno())
         os.chmod(tmp, _default_mode())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as error:
         # BaseException: a Ctrl-C in the middle of a write must not leave a stray temp file.
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(error, OSError) and error.filename is None:
+            # A write to the open file (disk full) names no file: name the destination.
+            raise OSError(error.errno, error.strerror or str(error), str(path)) from error
         raise
 
 
