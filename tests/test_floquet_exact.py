@@ -156,3 +156,36 @@ def test_mathieu_transition_curve_real_parts(order, q, kind, method, tol):
     r = floquet(system, method, tol=tol)
     assert np.max(np.abs(r.exponents.real)) <= tol
     assert np.max(np.abs(r.exponents.real)) <= r.error_estimate + 1e-8
+
+
+def tiny_phi_system(T: float) -> PeriodicSystem:
+    """x' = ([[-50, 2], [-2, -50]] + cos(2πt/T)/2) x: exponents −50 ± 2i, Φ(10) ≈ 1e-217."""
+    cos = np.zeros((2, 2, 2))
+    cos[0] = [[-50.0, 2.0], [-2.0, -50.0]]
+    cos[1] = 0.5 * np.eye(2)
+    return PeriodicSystem.from_first_order(
+        FourierSeries(cos=cos, sin=np.zeros_like(cos), period=T), T
+    )
+
+
+@pytest.mark.parametrize("method", ["cheb", "cheb-ss", "dop853"])
+def test_a_transition_matrix_near_underflow(method):
+    # ‖Φ‖ ≈ 1e-217: LAPACK's dgeev (scipy 1.17) gave |λ| ≈ 1e-139 for such a matrix,
+    # numpy's norm underflowed to 0 and the Hölder bound √(‖Φ‖δ) to an estimate of 0.
+    tol = 1e-6
+    r = floquet(tiny_phi_system(10.0), method, tol=tol)
+    err = np.max(np.abs(r.exponents.real + 50.0))
+    assert err <= tol
+    assert 0.0 < r.error_estimate and err <= r.error_estimate + 1e-12
+
+
+def test_eigen_analysis_is_scale_free():
+    from rotorstab.floquet.lapack import eig_condition, eigenvalues
+
+    c, s = math.cos(20.0), math.sin(20.0)
+    A = np.array([[c, -s], [s, c]])
+    for scale in (1.0, math.exp(-500.0), math.exp(600.0)):
+        lam, kappa = eig_condition(scale * A)
+        np.testing.assert_allclose(np.abs(lam), scale, rtol=1e-14)
+        np.testing.assert_allclose(kappa, 1.0, rtol=1e-12)
+        np.testing.assert_allclose(np.abs(eigenvalues(scale * A)), scale, rtol=1e-14)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.lapack import eigenvalues
 from rotorstab.floquet.system import PeriodicSystem
 
 __all__ = ["FloquetMethod", "FloquetResult", "Transition", "analyse"]
@@ -161,7 +162,7 @@ def analyse(
     m = system.repeats
     t_sub = T / m
     sub_multipliers = (
-        np.linalg.eigvals(phi_sub) if transition.eigenvalues is None else transition.eigenvalues
+        eigenvalues(phi_sub) if transition.eigenvalues is None else transition.eigenvalues
     )
     ftm = np.linalg.matrix_power(phi_sub, m) if m > 1 else phi_sub
     # Eigenvalues of the sub-period map raised to m are more accurate than those of

@@ -19,7 +19,13 @@ from rotorstab.errors import ConvergenceError
 from rotorstab.floquet.base import Transition
 from rotorstab.floquet.cheb_solve import chain
 from rotorstab.floquet.chebyshev import bessel_terms
-from rotorstab.floquet.estimates import RESOLVED, change_of, cluster_error, pieces_for_decay
+from rotorstab.floquet.estimates import (
+    RESOLVED,
+    change_of,
+    cluster_error,
+    fro_norm,
+    pieces_for_decay,
+)
 from rotorstab.floquet.lapack import eig_condition
 
 __all__ = [
@@ -107,9 +113,9 @@ def exponent_error_and_eigenvalues(
     if not top > 0:
         return math.inf, lam
     sel = mod >= _RESOLVED * top
-    norm = np.linalg.norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
+    norm = fro_norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
-    dl = np.minimum(kappa[sel] * dphi, 2.0 * math.sqrt(norm * dphi))
+    dl = np.minimum(kappa[sel] * dphi, 2.0 * (math.sqrt(norm) * math.sqrt(dphi)))
     err = float(np.max(dl / (mod[sel] * t_end)))
     return max(err, cluster_error(lam, kappa, float(norm), dphi, t_end)), lam
 
@@ -190,7 +196,7 @@ def control(
         phi = phis[0] if m == 1 else chain(phis)
         if not np.isfinite(phi).all():
             raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
-        err, lam = _tail_error(phi, coef, t_end)
+        err, lam = _tail_error(phi, phis, coef, t_end)
         return Transition(
             phi=phi,
             work={"terms": int(terms), "subintervals": int(m)},
@@ -225,7 +231,7 @@ def control(
                 last, previous, stalled = None, math.inf, False
                 continue
         if last is None and terms is None:
-            accepted = _accept_by_tail(phi, coef, t_end, target, q, m)
+            accepted = _accept_by_tail(phi, phis, coef, t_end, target, q, m)
             if accepted is not None:
                 return accepted
         fresh = not (last is not None and last[1] == m and last[0] < q)
@@ -261,7 +267,7 @@ def control(
             # coefficient tail must then not say otherwise by more than _CORROBORATION
             # (it overstates the error 10–10⁴ times when they have converged, measured:
             # a converged pair held back costs one refinement, not accuracy).
-            corroborated = _tail_error(phi, coef, t_end)[0] <= _CORROBORATION * target
+            corroborated = _tail_error(phi, phis, coef, t_end)[0] <= _CORROBORATION * target
         if corroborated and (
             err <= target or at_floor or (terms is not None and subintervals is not None)
         ):
@@ -303,7 +309,7 @@ _CREDIT_FLOOR = 0.01
 
 
 def _accept_by_tail(
-    phi: Array, coef: Array, t_end: float, target: float, q: int, m: int
+    phi: Array, phis: Array, coef: Array, t_end: float, target: float, q: int, m: int
 ) -> Transition | None:
     """Accept a first solution without a comparison solve when its tail is tiny.
 
@@ -315,7 +321,7 @@ def _accept_by_tail(
     """
     if not np.all(np.isfinite(phi)):
         return None
-    dphi, slope = _tail_estimate(coef)
+    dphi, slope = _tail_estimate(coef, phis)
     if slope > _TAIL_SLOPE:
         return None
     err, lam = _tail_exponent_error(phi, dphi, t_end)
@@ -326,26 +332,30 @@ def _accept_by_tail(
     )
 
 
-def _tail_estimate(coef: Array) -> tuple[float, float]:
-    """‖δΦ‖ of one solution estimated from its last coefficients, and their decay slope.
+def _tail_estimate(coef: Array, phis: Array) -> tuple[float, float]:
+    """Relative ‖δΦ‖/‖Φ‖ of one solution from its last coefficients, and their decay slope.
 
     Per subinterval: the Frobenius norm of the summed magnitudes of the last two
     coefficients, times the decay observed over the last half of the expansion carried
     two terms further, 2·exp(2·slope) (capped at 1, floored at ``_CREDIT_FLOOR``), and
-    never below the rounding floor; summed over the subintervals. The credit is what the
-    first neglected coefficients are likely to be; measured on rotors (b = 1…5,
-    μ = 0.1, 0.4), Mathieu and random trigonometric systems with q = 8…38, the actual
-    exponent error stayed at least 3.7 times below the estimate without the factor 2
-    (typically 10–100 times).
+    never below the rounding floor; divided by min(1, ‖Φ_j‖_F) (the coefficients of a
+    subinterval are on the scale of its start, Φ = I, and its relative error is what
+    the product of the subintervals inherits); summed over the subintervals. The credit
+    is what the first neglected coefficients are likely to be; measured on rotors
+    (b = 1…5, μ = 0.1, 0.4), Mathieu and random trigonometric systems with q = 8…38,
+    the actual exponent error stayed at least 3.7 times below the estimate without the
+    factor 2 (typically 10–100 times).
 
     Parameters
     ----------
     coef : ndarray, shape (m, units, q, columns)
+    phis : ndarray, shape (m, N, N)
+        Φ over each subinterval.
 
     Returns
     -------
-    dphi_per_norm : float
-        The estimate divided by max(1, ‖Φ‖_F) (the caller scales it).
+    dphi_rel : float
+        The estimate of ‖δΦ‖_F / ‖Φ‖_F for the product of the subintervals.
     slope : float
         log|coefficient| per term over the last half (see :func:`_decay_slope`).
     """
@@ -356,19 +366,28 @@ def _tail_estimate(coef: Array) -> tuple[float, float]:
     floor = (32.0 * _EPS * q) * a.max(axis=(1, 2, 3))
     slope = _decay_slope(a.max(axis=(0, 1, 3)))
     credit = min(1.0, max(_CREDIT_FLOOR, 2.0 * math.exp(2.0 * min(slope, 0.0))))
-    return _TAIL_SAFETY * float(np.maximum(credit * tail, floor).sum()), slope
+    scale = np.minimum(1.0, [fro_norm(p) for p in phis]) if len(phis) > 1 else None
+    per = np.maximum(credit * tail, floor)
+    if scale is None:
+        total = float(per[0]) / min(1.0, fro_norm(phis[0]))
+    else:
+        with np.errstate(divide="ignore"):
+            total = float((per / scale).sum())
+    return _TAIL_SAFETY * total, slope
 
 
 def _tail_exponent_error(
-    phi: Array, dphi_per_norm: float, t_end: float
+    phi: Array, dphi_rel: float, t_end: float
 ) -> tuple[float, NDArray[np.complex128]]:
-    norm = float(np.linalg.norm(phi))  # Frobenius: a cheap upper bound of the 2-norm
-    return exponent_error_and_eigenvalues(phi, dphi_per_norm * max(1.0, norm), t_end)
+    # Frobenius: a cheap upper bound of the 2-norm (scaled: no underflow for tiny Φ).
+    return exponent_error_and_eigenvalues(phi, dphi_rel * fro_norm(phi), t_end)
 
 
-def _tail_error(phi: Array, coef: Array, t_end: float) -> tuple[float, NDArray[np.complex128]]:
+def _tail_error(
+    phi: Array, phis: Array, coef: Array, t_end: float
+) -> tuple[float, NDArray[np.complex128]]:
     """Exponent error from the last coefficients (:func:`_tail_estimate`); eigenvalues."""
-    return _tail_exponent_error(phi, _tail_estimate(coef)[0], t_end)
+    return _tail_exponent_error(phi, _tail_estimate(coef, phis)[0], t_end)
 
 
 def _decay_slope(envelope: Array) -> float:

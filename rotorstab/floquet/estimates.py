@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.floquet.lapack import eig_condition
+from rotorstab.floquet.lapack import eig_condition, eigenvalues
 
 __all__ = [
     "MAX_PIECE_DECAY",
@@ -15,6 +15,7 @@ __all__ = [
     "change_of",
     "cluster_error",
     "exponent_difference",
+    "fro_norm",
     "pieces_for_decay",
 ]
 
@@ -33,6 +34,14 @@ MAX_PIECE_DECAY = 3.0
 MAX_PIECES = 4096
 
 
+def fro_norm(a: Array) -> float:
+    """‖a‖_F without underflow: numpy's sums squares, which vanish below ~1e-154."""
+    top = float(np.max(np.abs(a))) if a.size else 0.0
+    if not (top > 0 and math.isfinite(top)):
+        return top
+    return top * float(np.linalg.norm(a / top))
+
+
 def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
     """Largest difference of the real exponents of two transition matrices.
 
@@ -40,7 +49,7 @@ def exponent_difference(phi: Array, other: Array, t_end: float) -> float:
     ∞-norm of real numbers. Only resolved multipliers (|λ| ≥ √eps max|λ| in ``phi``)
     count: their exponents are the ones whose absolute accuracy is meaningful.
     """
-    return _real_difference(np.linalg.eigvals(phi), np.linalg.eigvals(other), t_end)
+    return _real_difference(eigenvalues(phi), eigenvalues(other), t_end)
 
 
 def _real_difference(
@@ -67,13 +76,13 @@ def change_of(phi: Array, other: Array, t_end: float) -> float:
     near a double multiplier (a Mathieu transition curve) both solutions can split it
     the same way while the error of each is of order √δ.
     """
-    norm = float(np.linalg.norm(phi))
+    norm = fro_norm(phi)
     if not (norm > 0 and math.isfinite(norm)):
         return math.inf
-    delta = float(np.linalg.norm(phi - other))
+    delta = fro_norm(phi - other)
     lam, kappa = eig_condition(phi)
     return max(
-        _real_difference(lam, np.linalg.eigvals(other), t_end),
+        _real_difference(lam, eigenvalues(other), t_end),
         delta / (norm * t_end),
         cluster_error(lam, kappa, norm, delta, t_end),
     )
@@ -98,7 +107,7 @@ def pieces_for_decay(phi: Array, pieces: int) -> int:
         coarsely may still be too large, hence the callers repeat until it settles.
     """
     N = phi.shape[0]
-    norm = float(np.linalg.norm(phi)) / math.sqrt(N)
+    norm = fro_norm(phi) / math.sqrt(N)
     if not math.isfinite(norm) or pieces >= MAX_PIECES:
         return pieces
     if norm == 0.0:
@@ -128,7 +137,7 @@ def cluster_error(
     top = mod.max()
     if not top > 0:
         return math.inf
-    holder = 2.0 * math.sqrt(norm * dphi)
+    holder = 2.0 * (math.sqrt(norm) * math.sqrt(dphi))
     if not 2.0 * holder * float(kappa.max()) >= 1e-3 * norm:
         return 0.0  # no pair can be both that close and that ill-conditioned
     gaps = np.abs(lam[:, None] - lam[None, :])

@@ -17,6 +17,7 @@ never call these (the batched single-blade path) should not pay.
 
 from __future__ import annotations
 
+import math
 from types import ModuleType
 
 import numpy as np
@@ -77,8 +78,13 @@ def eig_condition(phi: Array) -> tuple[NDArray[np.complex128], Array]:
         u_i, v_i (the first-order sensitivity |δλ_i| ≤ κ_i ‖δΦ‖₂); ``inf`` for a
         defective eigenvalue, and all ``inf`` if LAPACK fails.
     """
-    wr, wi, vl, vr, info = _lapack().dgeev(phi)
-    lam = wr + 1j * wi
+    # Scaled by a power of two (exact): for ‖Φ‖ below ~1e-139 dgeev's eigenvalues are
+    # wrong (seen with scipy 1.17's OpenBLAS; a strongly decaying system's Φ is that
+    # small). The condition numbers do not depend on the scale.
+    top = float(np.max(np.abs(phi))) if phi.size else 0.0
+    scale = 2.0 ** round(math.log2(top)) if top > 0 and math.isfinite(top) else 1.0
+    wr, wi, vl, vr, info = _lapack().dgeev(phi / scale if scale != 1.0 else phi)
+    lam = (wr + 1j * wi) * scale
     if info != 0:
         return np.full(phi.shape[0], np.nan + 0j), np.full(phi.shape[0], np.inf)
     # Vectors are stored real: a pair j, j+1 (wi[j] > 0) holds x_j = x' + i x'' as
@@ -97,3 +103,12 @@ def eig_condition(phi: Array) -> tuple[NDArray[np.complex128], Array]:
     with np.errstate(divide="ignore"):
         kappa = 1.0 / np.hypot(re, im)
     return lam, kappa
+
+
+def eigenvalues(phi: Array) -> NDArray[np.complex128]:
+    """Eigenvalues of a real matrix, computed on it scaled by a power of two (as above)."""
+    top = float(np.max(np.abs(phi))) if phi.size else 0.0
+    if not (top > 0 and math.isfinite(top)) or 1e-100 < top < 1e100:
+        return np.linalg.eigvals(phi)
+    scale = 2.0 ** round(math.log2(top))
+    return np.linalg.eigvals(phi / scale) * scale
