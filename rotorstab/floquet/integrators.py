@@ -130,8 +130,13 @@ class ScipyIntegrator(FloquetMethod):
         while estimate > tol and rtol > _MIN_RTOL:
             rtol, atol = max(rtol / 10.0, _MIN_RTOL), max(atol / 10.0, 1e-300)
             finer, pieces = run(rtol, atol, pieces)
-            estimate = change_of(finer, phi, t_end)
+            previous, estimate = estimate, change_of(finer, phi, t_end)
             phi = finer
+            if estimate > 0.5 * previous:
+                # Rounding, not the tolerance, limits the result now (seen for bdf and
+                # radau near rtol = 1e-13, at 30 s a run): tightening further is futile.
+                estimate = max(estimate, previous)
+                break
         work.update(nfev=nfev, pieces=pieces)
         return Transition(phi=phi, work=work, error_estimate=estimate)
 
