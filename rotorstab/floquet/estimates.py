@@ -36,6 +36,9 @@ MAX_PIECES = 4096
 
 def fro_norm(a: Array) -> float:
     """‖a‖_F without underflow: numpy's sums squares, which vanish below ~1e-154."""
+    norm = float(np.linalg.norm(a))
+    if 1e-140 < norm < 1e140:
+        return norm  # the squares neither underflowed nor overflowed
     top = float(np.max(np.abs(a))) if a.size else 0.0
     if not (top > 0 and math.isfinite(top)):
         return top
@@ -119,13 +122,18 @@ def pieces_for_decay(phi: Array, pieces: int) -> int:
     return min(max(math.ceil(2.0 * decay / MAX_PIECE_DECAY), pieces + 1), MAX_PIECES)
 
 
+#: κ·gap/‖Φ‖ above which a close pair is taken for a split Jordan block: measured 0.3–0.9
+#: on Mathieu transition curves, ~1e-13 for the repeated multipliers of identical blades.
+_JORDAN = 0.02
+
+
 def cluster_error(
     lam: NDArray[np.complex128], kappa: Array, norm: float, dphi: float, t_end: float
 ) -> float:
     """Exponent error bound for a nearly defective pair of multipliers.
 
     A multiplier within about 4√(‖Φ‖δ) (δ = ‖δΦ‖) of another, with a condition number
-    κ such that κ·gap ≥ 10⁻³‖Φ‖, is a split Jordan block (a Mathieu transition curve):
+    κ such that κ·gap ≥ 0.02‖Φ‖, is a split Jordan block (a Mathieu transition curve):
     under a perturbation δ the pair moves by up to ~2√(‖Φ‖δ), not κδ, and two
     solutions can split it alike while each is off by order √δ. A semisimple multiple
     multiplier (identical blades: κ ≈ 1, κ·gap ≈ eps) moves by O(δ) and is left alone.
@@ -138,13 +146,13 @@ def cluster_error(
     if not top > 0:
         return math.inf
     holder = 2.0 * (math.sqrt(norm) * math.sqrt(dphi))
-    if not 2.0 * holder * float(kappa.max()) >= 1e-3 * norm:
+    if not 2.0 * holder * float(kappa.max()) >= _JORDAN * norm:
         return 0.0  # no pair can be both that close and that ill-conditioned
     gaps = np.abs(lam[:, None] - lam[None, :])
     np.fill_diagonal(gaps, np.inf)
     gap = gaps.min(axis=1)
     with np.errstate(invalid="ignore"):
-        jordan = kappa * gap >= 1e-3 * norm  # κ = inf (defective) counts
+        jordan = kappa * gap >= _JORDAN * norm  # κ = inf (defective) counts
     close = (gap < 2.0 * holder) & jordan & (mod >= RESOLVED * top)
     if not close.any():
         return 0.0

@@ -81,8 +81,7 @@ def eig_condition(phi: Array) -> tuple[NDArray[np.complex128], Array]:
     # Scaled by a power of two (exact): for ‖Φ‖ below ~1e-139 dgeev's eigenvalues are
     # wrong (seen with scipy 1.17's OpenBLAS; a strongly decaying system's Φ is that
     # small). The condition numbers do not depend on the scale.
-    top = float(np.max(np.abs(phi))) if phi.size else 0.0
-    scale = 2.0 ** round(math.log2(top)) if top > 0 and math.isfinite(top) else 1.0
+    scale = _scale_of(phi)
     wr, wi, vl, vr, info = _lapack().dgeev(phi / scale if scale != 1.0 else phi)
     lam = (wr + 1j * wi) * scale
     if info != 0:
@@ -107,8 +106,15 @@ def eig_condition(phi: Array) -> tuple[NDArray[np.complex128], Array]:
 
 def eigenvalues(phi: Array) -> NDArray[np.complex128]:
     """Eigenvalues of a real matrix, computed on it scaled by a power of two (as above)."""
-    top = float(np.max(np.abs(phi))) if phi.size else 0.0
-    if not (top > 0 and math.isfinite(top)) or 1e-100 < top < 1e100:
+    scale = _scale_of(phi)
+    if scale == 1.0:
         return np.linalg.eigvals(phi)
-    scale = 2.0 ** round(math.log2(top))
     return np.linalg.eigvals(phi / scale) * scale
+
+
+def _scale_of(phi: Array) -> float:
+    """1, or a power of two near max |Φ| when that is beyond 1e±100 (exact to divide by)."""
+    top = float(np.abs(phi).max()) if phi.size else 0.0
+    if not (top > 0 and math.isfinite(top)) or 1e-100 < top < 1e100:
+        return 1.0
+    return 2.0 ** round(math.log2(top))
