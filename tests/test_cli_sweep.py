@@ -166,21 +166,31 @@ solver:
 """
 
 
-@pytest.mark.slow
-def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
+def _start_long_sweep(tmp_path):
+    """A sweep of LONG_CASE in a subprocess, once its first point is journaled.
+
+    Returns (process, command, output folder, journal path).
+    """
     case = tmp_path / "long.yaml"
     case.write_text(LONG_CASE)
     out = tmp_path / "out"
     journal = out / "journal.jsonl"
     command = [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.exists() and journal.read_bytes().count(b"\n") >= 2:  # header + 1 entry
+            break
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.fail("the sweep finished before it could be interrupted")
+    return proc, command, out, journal
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
+    proc, command, out, journal = _start_long_sweep(tmp_path)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:  # header + 1 entry
-                break
-            time.sleep(0.05)
-        assert proc.poll() is None, "the sweep finished before it could be interrupted"
         proc.send_signal(signal.SIGINT)
         _stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -253,19 +263,8 @@ def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
 def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
     # Once, SIGTERM killed the main process alone and its two loky workers (and the
     # resource tracker) lived on for minutes.
-    case = tmp_path / "long.yaml"
-    case.write_text(LONG_CASE)
-    out = tmp_path / "out"
-    journal = out / "journal.jsonl"
-    command = [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc, _command, _out, _journal = _start_long_sweep(tmp_path)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
-                break
-            time.sleep(0.05)
-        assert proc.poll() is None, "the sweep finished before it could be terminated"
         children = _children(proc.pid)
         assert children, "no worker processes were seen"
         proc.send_signal(signal.SIGTERM)
