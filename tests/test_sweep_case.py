@@ -296,3 +296,11 @@ def test_negative_zero_is_zero():
     b = parse_case("parameters:\n  mu: 0.0\n", "case.yaml")
     assert math.copysign(1.0, a.parameters["mu"][0]) == 1.0
     assert a.digest() == b.digest()
+
+
+def test_an_integral_float_num_is_that_integer():
+    from rotorstab.sweep.case import parse_case
+
+    a = parse_case("parameters:\n  p: {start: 1.0, stop: 1.5, num: 6.0}\n", "case.yaml")
+    b = parse_case("parameters:\n  p: {start: 1.0, stop: 1.5, num: 6}\n", "case.yaml")
+    assert a.parameters["p"] == b.parameters["p"] == (1.0, 1.1, 1.2, 1.3, 1.4, 1.5)

@@ -263,8 +263,9 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
             legend.setdefault(handle.get_label(), handle)  # the same series in every panel
         if panel:
             ax.set_title(_label_values(panel), fontsize=10)
-    # One legend for the figure, outside the axes: inside, it hides part of the map.
-    fig.legend(handles=list(legend.values()), loc="outside right upper", fontsize=8)
+    # One legend for the figure, outside the axes (inside, it hides part of the map),
+    # centred beside them: at the top it ran into a long subtitle.
+    fig.legend(handles=list(legend.values()), loc="outside right center", fontsize=8)
 
     for ax in axes[-1, :]:
         ax.set_xlabel(axis_label("omega_zeta"))

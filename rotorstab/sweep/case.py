@@ -818,6 +818,8 @@ class _Parser:
         num = raw
         if isinstance(raw, str) and re.fullmatch(r"\+?[0-9]+", raw.strip()):
             num = int(raw.strip())
+        elif isinstance(raw, float) and raw.is_integer() and 1 <= raw <= MAX_RANGE_NUM:
+            num = int(raw)  # 26.0, as blades: 3.0 is 3
         if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_RANGE_NUM:
             self.fail(
                 nnode,
