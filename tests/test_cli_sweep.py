@@ -187,17 +187,23 @@ def _start_long_sweep(tmp_path):
     return proc, command, out, journal
 
 
-@pytest.mark.slow
-def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
-    proc, command, out, journal = _start_long_sweep(tmp_path)
+def _interrupt(proc, signum) -> str:
+    """Send ``signum`` to the sweep, wait for it; it must exit 130 without a traceback."""
     try:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         _stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr
+    return stderr
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
+    proc, command, out, journal = _start_long_sweep(tmp_path)
+    stderr = _interrupt(proc, signal.SIGINT)
     match = re.fullmatch(
         r"rotorstab: interrupted; (\d+) points saved in (.+); rerun the same command to resume",
         stderr.strip().splitlines()[-1],
@@ -264,16 +270,11 @@ def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
     # Once, SIGTERM killed the main process alone and its two loky workers (and the
     # resource tracker) lived on for minutes.
     proc, _command, _out, _journal = _start_long_sweep(tmp_path)
-    try:
-        children = _children(proc.pid)
-        assert children, "no worker processes were seen"
-        proc.send_signal(signal.SIGTERM)
-        _stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
-    assert "Traceback" not in stderr
+    children = _children(proc.pid)
+    if not children:
+        proc.kill()
+        pytest.fail("no worker processes were seen")
+    stderr = _interrupt(proc, signal.SIGTERM)
     assert stderr.strip().splitlines()[-1].startswith("rotorstab: interrupted; ")
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and any(_alive(pid) for pid in children):

@@ -24,7 +24,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.floquet.cheb_control import (
-    _RESOLVED,
     _TAIL_SAFETY,
     _TAIL_SLOPE,
     SAFETY,
@@ -32,6 +31,7 @@ from rotorstab.floquet.cheb_control import (
 )
 from rotorstab.floquet.cheb_solve import direct_solve
 from rotorstab.floquet.chebyshev import fourier_coefficients
+from rotorstab.floquet.estimates import RESOLVED
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
 
@@ -169,7 +169,7 @@ def _eigen(phi: Array, dphi: Array, T: float) -> tuple[NDArray[np.complex128], A
     norm = np.linalg.norm(phi, axis=(1, 2))[:, None]
     dl = np.minimum(kappa * dphi[:, None], 2.0 * np.sqrt(norm * dphi[:, None]))
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(mod >= _RESOLVED * top, dl / (mod * T), 0.0)
+        rel = np.where(mod >= RESOLVED * top, dl / (mod * T), 0.0)
     return lam, rel.max(axis=1)
 
 

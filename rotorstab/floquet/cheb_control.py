@@ -48,8 +48,6 @@ _CORROBORATION = 1e3
 _MAX_TERMS = 160
 _MIN_TERMS = 6
 _MAX_ITER = 12
-#: Exponents of multipliers below this fraction of the largest are not controlled.
-_RESOLVED = RESOLVED
 
 
 class Discretization:
@@ -112,7 +110,7 @@ def exponent_error_and_eigenvalues(
     top = mod.max()
     if not top > 0:
         return math.inf, lam
-    sel = mod >= _RESOLVED * top
+    sel = mod >= RESOLVED * top
     norm = fro_norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
     dl = np.minimum(kappa[sel] * dphi, 2.0 * (math.sqrt(norm) * math.sqrt(dphi)))
@@ -366,13 +364,9 @@ def _tail_estimate(coef: Array, phis: Array) -> tuple[float, float]:
     floor = (32.0 * _EPS * q) * a.max(axis=(1, 2, 3))
     slope = _decay_slope(a.max(axis=(0, 1, 3)))
     credit = min(1.0, max(_CREDIT_FLOOR, 2.0 * math.exp(2.0 * min(slope, 0.0))))
-    scale = np.minimum(1.0, [fro_norm(p) for p in phis]) if len(phis) > 1 else None
-    per = np.maximum(credit * tail, floor)
-    if scale is None:
-        total = float(per[0]) / min(1.0, fro_norm(phis[0]))
-    else:
-        with np.errstate(divide="ignore"):
-            total = float((per / scale).sum())
+    scale = np.minimum(1.0, [fro_norm(p) for p in phis])
+    with np.errstate(divide="ignore"):
+        total = float((np.maximum(credit * tail, floor) / scale).sum())
     return _TAIL_SAFETY * total, slope
 
 
