@@ -46,10 +46,36 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     # Docstring paragraphs are wrapped to the terminal, not at their source line breaks.
     rich_markup_mode="markdown",
-    context_settings={"help_option_names": ["-h", "--help"]},
+    # -h/--help is declared on each command as a plain flag (HelpFlag below).
+    add_help_option=False,
 )
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+#: Shown instead of a type for options that take no value: typer ≥ 0.29 labels flags
+#: ``<bool>``, as if ``--quiet true`` were the way to give them.
+FLAG = ""
+
+
+def _show_help(ctx: typer.Context, value: bool) -> None:
+    if value and not ctx.resilient_parsing:
+        typer.echo(ctx.get_help())
+        raise typer.Exit()
+
+
+#: -h/--help of every command (typer's own would be labelled ``<bool>`` too).
+HelpFlag = Annotated[
+    bool,
+    typer.Option(
+        "--help",
+        "-h",
+        is_eager=True,
+        expose_value=False,
+        callback=_show_help,
+        metavar=FLAG,
+        help="Show this message and exit.",
+    ),
+]
 
 
 def _one_line(message: str) -> str:
@@ -113,9 +139,11 @@ def _root(
             "--version",
             callback=_version_callback,
             is_eager=True,
+            metavar=FLAG,
             help="Print the version and exit.",
         ),
     ] = None,
+    help_: HelpFlag = False,
 ) -> None:
     """Flap-lag stability maps of rotor blades in forward flight (Chebyshev-Floquet)."""
 
@@ -262,7 +290,7 @@ def _confirm_size(case: Any, workers: int, *, yes: bool, quiet: bool) -> None:
             raise ConfigError("not started (not confirmed); --yes starts it without asking")
 
 
-@app.command()
+@app.command(add_help_option=False)
 @_errors_at_the_edge
 def sweep(
     case_file: Annotated[
@@ -295,15 +323,23 @@ def sweep(
         bool | None,
         typer.Option(
             "--full-mbc/--single-blade",
+            metavar=FLAG,
             help="Compute the full nonrotating multi-blade system for b >= 2, or the single"
             " blade (same multipliers); default: the case file's solver.full_mbc.",
             show_default=False,
         ),
     ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", metavar=FLAG, help="No progress display.")
+    ] = False,
     yes: Annotated[
         bool,
-        typer.Option("--yes", "-y", help="Start a sweep of more than 10^6 points without asking."),
+        typer.Option(
+            "--yes",
+            "-y",
+            metavar=FLAG,
+            help="Start a sweep of more than 10^6 points without asking.",
+        ),
     ] = False,
     backend: Annotated[
         str,
@@ -320,6 +356,7 @@ def sweep(
             show_default=False,
         ),
     ] = None,
+    help_: HelpFlag = False,
 ) -> None:
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
@@ -424,7 +461,7 @@ def _float_list(text: str, option: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-@app.command()
+@app.command(add_help_option=False)
 @_errors_at_the_edge
 def compare(
     case_file: Annotated[
@@ -471,11 +508,15 @@ def compare(
         bool,
         typer.Option(
             "--full-period",
+            metavar=FLAG,
             help="Integrate over the whole revolution (as seed 000 did), not the"
             " fundamental period 2π/b (π for even b) of the multi-blade systems.",
         ),
     ] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress on stderr.")] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", metavar=FLAG, help="No progress on stderr.")
+    ] = False,
+    help_: HelpFlag = False,
 ) -> None:
     """Time the Floquet methods at equal accuracy (seed 000 Tables 1-2, Figs. 2-4).
 

@@ -58,6 +58,17 @@ def test_sweep_help_lists_the_options():
     assert "cheb" in result.stdout  # the valid method names are in the help
 
 
+@pytest.mark.parametrize("command", [[], ["sweep"], ["compare"]])
+def test_flags_are_not_shown_as_taking_a_value(command):
+    # typer >= 0.29 labels every option with its type; for a flag, "<bool>" reads as
+    # if "--quiet true" were the way to give it (and that is refused).
+    result = runner.invoke(app, [*command, "--help"])
+    assert result.exit_code == 0
+    assert "-h" in result.stdout and "Show this message and exit." in result.stdout
+    assert "<bool>" not in result.stdout
+    assert "<str>" in result.stdout or not command  # value options keep their type
+
+
 def test_version():
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
