@@ -6,6 +6,7 @@ This layer knows nothing of rotors. ``METHODS`` is the one registry of Floquet m
 
 from __future__ import annotations
 
+import inspect
 import math
 import sys
 import threading
@@ -15,6 +16,7 @@ from contextlib import contextmanager
 from functools import lru_cache
 from typing import Any
 
+import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from rotorstab.errors import FloquetInputError
@@ -55,6 +57,11 @@ def get_method(method: str | type[FloquetMethod] | FloquetMethod, **options: Any
             raise FloquetInputError("options cannot be given with a method instance")
         return method
     if isinstance(method, type) and issubclass(method, FloquetMethod):
+        if inspect.isabstract(method):
+            raise FloquetInputError(
+                f"{method.__name__} is abstract (it has no transition()); valid methods: "
+                f"{', '.join(METHODS)}, or a concrete FloquetMethod subclass"
+            )
         return method(**options)
     try:
         cls = METHODS[str(method)]
@@ -100,10 +107,13 @@ def floquet(
     """
     if not isinstance(system, PeriodicSystem):
         raise FloquetInputError(f"system must be a PeriodicSystem, got {type(system).__name__}")
+    # A string or a bool is refused, not converted: "1e-8" or True is a caller's slip.
+    if isinstance(tol, (str, bytes, bool, np.bool_)):
+        raise FloquetInputError(f"tol must be a number in (0, 1), got {tol!r}")
     try:
         tol = float(tol)
     except (TypeError, ValueError):
-        raise FloquetInputError(f"tol must be a number, got {tol!r}") from None
+        raise FloquetInputError(f"tol must be a number in (0, 1), got {tol!r}") from None
     if not (math.isfinite(tol) and 0 < tol < 1):
         raise FloquetInputError(f"tol must be in (0, 1), got {tol!r}")
     solver = get_method(method, **options)

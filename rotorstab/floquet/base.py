@@ -10,7 +10,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.errors import FloquetInputError
+from rotorstab.errors import ConvergenceError, FloquetInputError
+from rotorstab.floquet.estimates import fro_norm
 from rotorstab.floquet.lapack import eigenvalues
 from rotorstab.floquet.system import PeriodicSystem
 
@@ -158,12 +159,22 @@ def analyse(
     N = system.state_dim
     if phi_sub.shape != (N, N):
         raise FloquetInputError(f"method returned Φ of shape {phi_sub.shape}, expected {(N, N)}")
+    norm = fro_norm(phi_sub)
+    if not _REPRESENTABLE[0] < norm < _REPRESENTABLE[1]:
+        # Below ~1e-290 Φ is denormal or zero (above, about to overflow): its eigenvalues,
+        # and so the exponents, carry no digits; every estimate built on Φ would be void.
+        raise ConvergenceError(
+            f"Φ over the period has norm {norm:.3g}, beyond what double precision holds "
+            f"(1e-290 … 1e290): the solution {'decays' if norm < 1 else 'grows'} by more "
+            "than ~660 e-folds over one period, and its exponents cannot be computed "
+            "from Φ"
+        )
     T = system.period
     m = system.repeats
     t_sub = T / m
     sub_multipliers = (
         eigenvalues(phi_sub) if transition.eigenvalues is None else transition.eigenvalues
-    )
+    ).astype(complex)
     ftm = np.linalg.matrix_power(phi_sub, m) if m > 1 else phi_sub
     # Eigenvalues of the sub-period map raised to m are more accurate than those of
     # its m-th power; the real parts of the exponents come from them directly.
@@ -171,6 +182,9 @@ def analyse(
     with np.errstate(divide="ignore"):
         real = np.log(np.abs(sub_multipliers)) / t_sub
     imag = np.angle(multipliers) / T
+    # arg λ is in (-π, π]; a negative real λ with a rounding-level negative imaginary
+    # part would give -π: taken as +π, the documented end of the branch.
+    imag[imag <= -(1.0 - 1e-12) * math.pi / T] = math.pi / T
     # By decreasing real part; within a conjugate pair (equal real parts) the exponent
     # with the positive imaginary part first, so critical_frequency is ≥ 0 for a pair.
     order = np.lexsort((-imag, -real))
@@ -191,6 +205,10 @@ def analyse(
         liouville=liouville,
         period=T,
     )
+
+
+#: Norms of Φ whose eigenvalues double precision can still resolve (e^±668).
+_REPRESENTABLE = (1e-290, 1e290)
 
 
 def _liouville(sign: float, logdet: float, expected: float) -> float:

@@ -61,7 +61,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.errors import FloquetInputError
+from rotorstab.errors import ConvergenceError, FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, Transition
 from rotorstab.floquet.cheb_control import (
     _EPS,
@@ -270,7 +270,18 @@ class _ChebBase(FloquetMethod):
         A = system.state_matrix(0.0)
         from scipy.linalg import expm  # only here: saves every sweep worker ~0.1 s
 
-        phi = expm(t_end * A)
+        with np.errstate(over="ignore", invalid="ignore"):
+            scaled = t_end * A
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                phi = expm(scaled) if np.all(np.isfinite(scaled)) else None
+        except (ValueError, np.linalg.LinAlgError):  # its squarings overflowed
+            phi = None
+        if phi is None or not np.all(np.isfinite(phi)):
+            raise ConvergenceError(
+                "Φ = expm(T A) of this constant system overflows double precision (the "
+                "solution grows by more than ~700 e-folds over one period)"
+            )
         dphi = 4.0 * _EPS * np.linalg.norm(phi, 2) * max(1.0, t_end * np.linalg.norm(A, 2))
         err = exponent_error(phi, dphi, t_end)
         return Transition(phi=phi, work={"terms": 0, "subintervals": 1}, error_estimate=err)
@@ -356,7 +367,12 @@ class ChebDirect(_ChebBase):
                 "cheb-direct needs a second-order system (M y'' + C y' + K y = 0); "
                 "use 'cheb-ss' or 'cheb' for a first-order one"
             )
-        const = self._constant(system, t_end)
+        try:
+            const = self._constant(system, t_end)
+        except FloquetInputError:
+            # The short cut needs M⁻¹; the direct formulation does not, and reports a
+            # mass it cannot use in its own words.
+            const = None
         if const is not None:
             return const
         disc = system.prepared(

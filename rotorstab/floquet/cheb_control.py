@@ -24,6 +24,7 @@ from rotorstab.floquet.estimates import (
     change_of,
     cluster_error,
     fro_norm,
+    log_shift,
     pieces_for_decay,
 )
 from rotorstab.floquet.lapack import eig_condition
@@ -92,7 +93,9 @@ def exponent_error(phi: Array, dphi: float, t_end: float) -> float:
     -------
     float
         max over the resolved multipliers (|λ_i| ≥ √eps · max |λ|) of
-        min(κ_i δ, 2√(‖Φ‖ δ)) / (|λ_i| t_end), κ_i the eigenvalue condition number.
+        −ln(1 − r_i) / t_end with r_i = min(κ_i δ, 2√(‖Φ‖ δ)) / |λ_i| (≈ r_i / t_end;
+        ``inf`` once r_i ≥ 1, when the error could annihilate λ_i), κ_i the eigenvalue
+        condition number.
     """
     return exponent_error_and_eigenvalues(phi, dphi, t_end)[0]
 
@@ -114,7 +117,7 @@ def exponent_error_and_eigenvalues(
     norm = fro_norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
     dl = np.minimum(kappa[sel] * dphi, 2.0 * (math.sqrt(norm) * math.sqrt(dphi)))
-    err = float(np.max(dl / (mod[sel] * t_end)))
+    err = float(np.max(log_shift(dl / mod[sel]))) / t_end
     return max(err, cluster_error(lam, kappa, float(norm), dphi, t_end)), lam
 
 
@@ -269,10 +272,16 @@ def control(
         if corroborated and (
             err <= target or at_floor or (terms is not None and subintervals is not None)
         ):
+            if at_floor and err > target:
+                # Returned short of tol: two rounding-limited solutions can agree far
+                # better than either is right (a solution that passes through e^50 on
+                # the way to Φ ~ 1 keeps no digit). The tail estimate carries the
+                # rounding floor of the coefficients' size, and says how far off.
+                err = max(err, _tail_error(phi, phis, coef, t_end)[0])
             return Transition(phi=phi, work=work, error_estimate=err)
         stalled = stalling and corroborated
         previous = diff
-        ratio = err / target
+        ratio = min(err / target, 1e300)  # err is inf when Φ has no digit yet
         if not corroborated:
             q_new = q + max(4, q // 4)  # refine once; this solution is the comparison
         elif slope < -0.05:

@@ -16,6 +16,7 @@ __all__ = [
     "cluster_error",
     "exponent_difference",
     "fro_norm",
+    "log_shift",
     "pieces_for_decay",
 ]
 
@@ -137,7 +138,8 @@ def cluster_error(
     under a perturbation δ the pair moves by up to ~2√(‖Φ‖δ), not κδ, and two
     solutions can split it alike while each is off by order √δ. A semisimple multiple
     multiplier (identical blades: κ ≈ 1, κ·gap ≈ eps) moves by O(δ) and is left alone.
-    Returns max over such resolved λ_i of 2√(‖Φ‖δ)/(|λ_i| t_end), or 0.
+    Returns max over such resolved λ_i of :func:`log_shift` (2√(‖Φ‖δ)/|λ_i|) / t_end,
+    or 0.
     """
     if lam.size < 2 or not dphi > 0:
         return 0.0
@@ -156,4 +158,15 @@ def cluster_error(
     close = (gap < 2.0 * holder) & jordan & (mod >= RESOLVED * top)
     if not close.any():
         return 0.0
-    return float(np.max(holder / (mod[close] * t_end)))
+    return float(np.max(log_shift(holder / mod[close]))) / t_end
+
+
+def log_shift(ratio: Array) -> Array:
+    """Largest change of ln|λ| when |λ| may move by ``ratio`` times itself: −ln(1 − r).
+
+    ≈ r for small r (the first-order bound); ``inf`` for r ≥ 1, where the perturbation
+    can take λ to zero and the exponent anywhere below.
+    """
+    r = np.asarray(ratio, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(r < 1.0, -np.log1p(-np.minimum(r, 1.0)), np.inf)

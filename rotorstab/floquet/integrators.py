@@ -36,6 +36,14 @@ RTOL_PER_TOL = 0.01
 ATOL_PER_TOL = 0.01
 #: solve_ivp refuses rtol below 100 machine epsilons.
 _MIN_RTOL = 2.3e-14
+#: Right-hand-side evaluations one floquet() call may spend (all runs and passes):
+#: ~20–60 s of solve_ivp. The rotor cases take 10²–10⁵; a period of 10⁶ oscillations
+#: would take hours, and is refused with a ConvergenceError instead.
+MAX_NFEV = 1_000_000
+
+
+class _WorkLimitError(Exception):
+    """Raised from inside solve_ivp's right-hand side when MAX_NFEV is spent."""
 
 
 def tolerances_for(tol: float) -> tuple[float, float]:
@@ -87,7 +95,7 @@ class ScipyIntegrator(FloquetMethod):
                 continue
             if (
                 isinstance(value, bool)
-                or not isinstance(value, int | float)
+                or not isinstance(value, int | float | np.integer | np.floating)
                 or not (0.0 < value < high)
                 or (key == "rtol" and value < _MIN_RTOL)
             ):
@@ -152,10 +160,18 @@ class ScipyIntegrator(FloquetMethod):
             system.prepared(
                 ("mass-check", t_end), lambda: system.state_matrix(np.linspace(0.0, t_end, 5))
             )
+        budget = [MAX_NFEV]  # shared by every run of this call
+
+        def spend() -> None:
+            budget[0] -= 1
+            if budget[0] < 0:
+                raise _WorkLimitError
+
         if self.config["passes"] == "single":
             eye = np.eye(N)
 
             def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+                spend()
                 return (state_matrix(t) @ x.reshape(N, N)).ravel()
 
             def jac(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -165,6 +181,7 @@ class ScipyIntegrator(FloquetMethod):
         else:
 
             def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+                spend()
                 return state_matrix(t) @ x
 
             def jac(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -186,9 +203,17 @@ class ScipyIntegrator(FloquetMethod):
                 parts = []
                 for x0, f, j in columns:
                     kwargs = {"jac": j} if self.implicit else {}
-                    sol = solve_ivp(
-                        f, (t0, t1), x0, method=self.solver, rtol=rtol, atol=atol, **kwargs
-                    )
+                    try:
+                        sol = solve_ivp(
+                            f, (t0, t1), x0, method=self.solver, rtol=rtol, atol=atol, **kwargs
+                        )
+                    except _WorkLimitError:
+                        raise ConvergenceError(
+                            f"{self.name}: more than {MAX_NFEV:,} right-hand-side evaluations "
+                            f"for one transition matrix at rtol = {rtol:.3g} (too many "
+                            "oscillations per period, or too stiff for it); a Chebyshev "
+                            "method or a looser tol may do"
+                        ) from None
                     if sol.status != 0:
                         raise ConvergenceError(f"{self.name}: {sol.message}")
                     nfev += int(sol.nfev)
