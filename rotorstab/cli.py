@@ -368,7 +368,7 @@ def sweep(
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
     from rotorstab.sweep.case import default_output_dir, load_case
-    from rotorstab.sweep.journal import JOURNAL_NAME, prepare_output_dir
+    from rotorstab.sweep.journal import JOURNAL_NAME, RunLock, prepare_output_dir
 
     _check_options(workers, method, tol)
     if out is not None and not out.strip():
@@ -377,7 +377,7 @@ def sweep(
     case = load_case(case_file).with_overrides(method=method, tol=tol, full_mbc=full_mbc)
     out_dir = Path(out) if out is not None else Path(default_output_dir(case))
     _confirm_size(case, workers, yes=yes, quiet=quiet)
-    prepare_output_dir(out_dir)  # an unusable folder fails here, before any work
+    out_dir = prepare_output_dir(out_dir)  # an unusable folder fails here, before any work
     command = _command_line(
         case_file, out=out, workers=workers, method=method, tol=tol, full_mbc=full_mbc,
         quiet=quiet, yes=yes, backend=backend, scheduler=scheduler,
@@ -387,16 +387,21 @@ def sweep(
     try:
         when_done = "refining the stability boundaries" if plane_axes(case) else None
         reporter = progress_reporter(quiet=quiet, description=case.name, when_done=when_done)
-        with reporter as report:
+        # The folder stays locked until its output files are written: a second run of
+        # the same command must not start on it in between.
+        with RunLock(out_dir) as lock:
+            with reporter as report:
 
-            def progress(done: int, total: int) -> None:
-                seen["done"] = done
-                report(done, total)
+                def progress(done: int, total: int) -> None:
+                    seen["done"] = done
+                    report(done, total)
 
-            # Looked up at call time (not imported by name) so that tests can patch it.
-            pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
-            result = runner.run_sweep(case, out_dir, workers=workers, progress=progress, **pool)
-        files = write_outputs(result, command=command, started=started)
+                # Looked up at call time (not imported by name) so that tests can patch it.
+                pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
+                result = runner.run_sweep(
+                    case, out_dir, workers=workers, progress=progress, lock=lock, **pool
+                )
+            files = write_outputs(result, command=command, started=started)
     except KeyboardInterrupt:
         journal = out_dir / JOURNAL_NAME
         typer.echo(
@@ -407,8 +412,11 @@ def sweep(
         raise typer.Exit(EXIT_INTERRUPTED) from None
     except OSError as error:  # e.g. the disk filled up: what was journaled stays
         journal = out_dir / JOURNAL_NAME
-        saved = f"{seen['done']} points are" if seen["done"] else "finished points are"
-        resume = f"{saved} saved in {journal}; rerun the same command to resume"
+        if journal.is_file():
+            saved = f"{seen['done']} points are" if seen["done"] else "finished points are"
+            resume = f"{saved} saved in {journal}; rerun the same command to resume"
+        else:  # the folder went away under the run (or never held a journal)
+            resume = f"no point is saved ({journal} does not exist)"
         _fail(_os_message(error, resume), EXIT_OS_ERROR)
 
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
@@ -621,7 +629,8 @@ def main(argv: list[str] | None = None) -> None:
         typer.echo("rotorstab: interrupted", err=True)
         sys.exit(EXIT_INTERRUPTED)
     finally:
-        if previous in (signal.SIG_DFL, None):
+        # Restored unless a SIGTERM came (then it stays ignored until the exit).
+        if previous in (signal.SIG_DFL, None) and signal.getsignal(signal.SIGTERM) is _terminate:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
     sys.exit(code if isinstance(code, int) else 0)
 
@@ -633,4 +642,7 @@ _CLICK_EXCEPTION = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "
 
 
 def _terminate(signum: int, frame: Any) -> None:
+    # Once: a second SIGTERM during the clean shutdown (a supervisor repeating itself)
+    # must not kill the process with 143 halfway through it.
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt

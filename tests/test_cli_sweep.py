@@ -103,7 +103,7 @@ def test_single_blade_overrides_the_file(tmp_path):
 
 
 def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, monkeypatch):
-    def interrupted(case, out_dir, *, workers, progress):
+    def interrupted(case, out_dir, *, workers, progress, **_):
         progress(0, 6)
         progress(4, 6)
         raise KeyboardInterrupt
@@ -121,7 +121,7 @@ def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, mo
 
 
 def test_a_sweep_error_is_one_line_exit_2(tiny, tmp_path, monkeypatch):
-    def locked(case, out_dir, *, workers, progress):
+    def locked(case, out_dir, *, workers, progress, **_):
         raise LockError(f"{out_dir} is in use by another run (pid 12345)")
 
     monkeypatch.setattr(sweep_runner, "run_sweep", locked)
@@ -306,3 +306,22 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+@pytest.mark.slow
+def test_a_second_sigterm_during_the_shutdown_changes_nothing(tmp_path):
+    # A supervisor that repeats its SIGTERM (here every 10 ms until the process is gone)
+    # must not turn the clean exit 130 into 143 (SIGTERM's default) during the shutdown.
+    proc, _command, _out, _journal = _start_long_sweep(tmp_path)
+    deadline = time.monotonic() + 60
+    try:
+        while proc.poll() is None and time.monotonic() < deadline:
+            proc.send_signal(signal.SIGTERM)
+            time.sleep(0.01)
+        _stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert "rotorstab: interrupted" in stderr

@@ -267,7 +267,7 @@ def _stub_result(case, out_dir):
 def test_cli_on_random_case_files_exits_0_or_2_without_traceback(text):
     calls = []
 
-    def fake_run_sweep(case, out_dir, *, workers, progress):
+    def fake_run_sweep(case, out_dir, *, workers, progress, **_):
         calls.append(case)
         return _stub_result(case, out_dir)
 

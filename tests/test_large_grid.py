@@ -46,7 +46,7 @@ class _StopError(Exception):
 def calls(monkeypatch):
     seen = []
 
-    def fake_run_sweep(case, out_dir, *, workers, progress):
+    def fake_run_sweep(case, out_dir, *, workers, progress, **_):
         seen.append(case.num_points())
         raise _StopError
 

@@ -29,6 +29,8 @@ from rotorstab.sweep.journal import (
     LOCK_NAME,
     Journal,
     JournalError,
+    LockError,
+    RunLock,
     prepare_output_dir,
 )
 
@@ -260,8 +262,9 @@ def test_disk_full_mid_sweep_stops_cleanly_and_resumes(tmp_path, monkeypatch):
 
 
 def test_an_os_error_while_writing_results_says_how_to_resume(tiny, tmp_path, monkeypatch):
-    def fake_run(case, out_dir, *, workers, progress):
+    def fake_run(case, out_dir, *, workers, progress, **_):
         progress(6, 6)
+        (out_dir / JOURNAL_NAME).write_text("")  # what a real run leaves
         return object()
 
     def full(result, **kwargs):
@@ -274,3 +277,42 @@ def test_an_os_error_while_writing_results_says_how_to_resume(tiny, tmp_path, mo
     line = _error_line(result)
     assert "points.csv; free disk space or choose another --out; 6 points are saved" in line
     assert line.endswith("rerun the same command to resume")
+
+
+def test_the_folder_stays_locked_until_the_output_files_are_written(tiny, tmp_path, monkeypatch):
+    out = tmp_path / "o"
+    seen = {}
+
+    def write(result, **kwargs):
+        # A second run starting now would be refused: the first still holds the folder.
+        with pytest.raises(LockError):
+            RunLock(out).acquire()
+        seen["checked"] = True
+        return []
+
+    monkeypatch.setattr(rotorstab.output, "write_outputs", write)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert seen == {"checked": True}
+    again = RunLock(out)
+    again.acquire()  # and released after them
+    again.release()
+
+
+def test_a_folder_removed_during_the_run_is_not_said_to_hold_the_points(
+    tiny, tmp_path, monkeypatch
+):
+    out = tmp_path / "o"
+
+    def removed(case, out_dir, *, workers, progress, **_):
+        progress(6, 6)
+        for path in sorted(out_dir.iterdir()):
+            path.unlink()
+        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), str(out / "journal.jsonl"))
+
+    monkeypatch.setattr(sweep_runner, "run_sweep", removed)
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])
+    assert result.exit_code == 1
+    line = _error_line(result)
+    assert "no point is saved" in line
+    assert "rerun the same command to resume" not in line

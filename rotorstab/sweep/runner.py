@@ -16,6 +16,7 @@ lazy sequences that read the journal back in grid order when iterated.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from collections.abc import Callable, Sequence
@@ -161,6 +162,7 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
     backend: str = "loky",
     scheduler: str | None = None,
+    lock: RunLock | None = None,
 ) -> SweepResult:
     """Compute (or finish) a sweep in ``out_dir``.
 
@@ -182,6 +184,10 @@ def run_sweep(
     scheduler : str, optional
         With ``backend="dask"``: address of a running scheduler (``tcp://host:8786``);
         without it a LocalCluster is started (``workers`` processes, one thread each).
+    lock : RunLock, optional
+        The folder's lock, already held by the caller, who keeps the folder locked past
+        the sweep (the CLI, while it writes the output files). Default: taken here and
+        released on return.
 
     Returns
     -------
@@ -214,7 +220,10 @@ def run_sweep(
         _check_entry(entry, grid, store.path)
         store.record(entry, offset)
 
-    with RunLock(out_dir), backend_session(backend, workers, scheduler):
+    if lock is not None and not (lock.held and lock.path.parent.resolve() == out_dir.resolve()):
+        raise ValueError(f"lock must be a held RunLock of {out_dir}")
+    owned = contextlib.nullcontext() if lock is not None else RunLock(out_dir)
+    with owned, backend_session(backend, workers, scheduler):
         header = {"points": total, "case": _relevant(case)}
         journal = Journal.open_streaming(out_dir, case.digest(), header, on_entry)
         resumed = store.done
