@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from rotorstab.errors import ConvergenceError
+from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.model import LIFT_SLOPE, RotorParameters, TrimState, build_system, inflow_ratio, trim
 from rotorstab.model.trim import linear_trim, trim_residual
 
@@ -162,3 +162,25 @@ def test_trim_and_build_are_fast():
     for _ in range(20):
         build_system(params, trim(params))
     assert (time.perf_counter() - start) / 20 < 0.02
+
+
+@pytest.mark.parametrize("field", ["p", "omega_zeta"])
+@pytest.mark.parametrize("value", [1e-300, 1e-100, 1e-160])
+def test_frequencies_too_small_to_trim_are_a_convergence_error(field, value):
+    # Legal (> 0) but p² underflows: a clear ConvergenceError, not ZeroDivisionError,
+    # OverflowError or a RuntimeWarning.
+    with pytest.raises(ConvergenceError, match="trim"):
+        trim(RotorParameters(**{field: value}))
+
+
+@pytest.mark.parametrize(
+    "args, kwargs, match",
+    [
+        (({"p": 1.2},), {}, "needs a RotorParameters"),
+        ((RotorParameters(), "x"), {}, "trim_state must be a TrimState"),
+        ((RotorParameters(blades=3),), {"full_mbc": "no"}, "full_mbc must be True or False"),
+    ],
+)
+def test_build_system_refuses_wrong_types_clearly(args, kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        build_system(*args, **kwargs)

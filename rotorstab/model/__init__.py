@@ -12,6 +12,9 @@ Typical use::
 
 from __future__ import annotations
 
+import numpy as np
+
+from rotorstab.errors import ConfigError
 from rotorstab.floquet.system import PeriodicSystem
 from rotorstab.model.multiblade import mbc_coordinates, mbc_system
 from rotorstab.model.parameters import LIFT_SLOPE, PARAMETERS, ParameterSpec, RotorParameters
@@ -62,6 +65,14 @@ def build_system(
         ``full_mbc=False``): n = 2, state (Δβ, Δζ, Δβ', Δζ'). Otherwise n = 2b, state
         (Q, Q') in the order of :func:`mbc_coordinates`.
     """
+    if not isinstance(params, RotorParameters):
+        raise ConfigError(f"build_system needs a RotorParameters, got {type(params).__name__}")
+    if trim_state is not None and not isinstance(trim_state, TrimState):
+        raise ConfigError(
+            f"trim_state must be a TrimState (from trim()) or None, got {type(trim_state).__name__}"
+        )
+    if not isinstance(full_mbc, (bool, np.bool_)):
+        raise ConfigError(f"full_mbc must be True or False, got {full_mbc!r}")
     if trim_state is None:
         trim_state = trim(params)
     if params.blades == 1 or not full_mbc:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.errors import ConvergenceError
+from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.model.aerodynamics import aerodynamic_moments, pitch, thrust_integral
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 
@@ -167,6 +167,23 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
     ConvergenceError
         When the residual does not fall below ``tol``; the message names the point.
     """
+    if not isinstance(params, RotorParameters):
+        raise ConfigError(f"trim needs a RotorParameters, got {type(params).__name__}")
+    try:
+        # A non-finite residual ends the iteration below (as a ConvergenceError); the
+        # arithmetic leading to it need not warn as well.
+        with np.errstate(all="ignore"):
+            return _newton(params, tol, max_iter)
+    except (ZeroDivisionError, OverflowError, FloatingPointError) as error:
+        # Legal but extreme values (p or ω_ζ near 1e-300: p² underflows) break the
+        # arithmetic itself; that is a trim that cannot be found, said as such.
+        raise ConvergenceError(
+            f"trim failed ({error}) at {_describe(params)}; p and omega_zeta that small "
+            "are outside what double precision can trim"
+        ) from None
+
+
+def _newton(params: RotorParameters, tol: float, max_iter: int) -> TrimState:
     inflow = float(inflow_ratio(params))
     x = linear_trim(params, inflow)
     probe = 1j * _STEP * np.eye(5)
