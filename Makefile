@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)  ## create .venv, install, run a real sweep on configs/smoke.yaml
 	$(BIN)/rotorstab --version
 	$(BIN)/rotorstab sweep configs/smoke.yaml --out results/smoke
-	@echo "demo outputs in results/smoke/ (points.csv, boundary.csv, boundary.png, run.json)"
+	@echo "demo outputs in results/smoke/ (points.csv, exponents.csv, boundary.csv, boundary.png, run.json)"
 
 test: $(STAMP)  ## run the test suite (without the tests marked slow)
 	$(BIN)/python -m pytest -m "not slow" -q

@@ -159,9 +159,9 @@ def _check_options(workers: int, method: str | None, tol: float | None) -> None:
             f"--workers {workers} is not allowed; allowed: 1…{most} (4 per core here)"
         )
     if method is not None and method not in METHODS:
-        raise ConfigError(f"unknown --method {method!r}; valid methods: {', '.join(METHODS)}")
+        raise ConfigError(f"unknown --method {method!r}; allowed: {', '.join(METHODS)}")
     if tol is not None and not (math.isfinite(tol) and 0.0 < tol < 1.0):
-        raise ConfigError(f"--tol must be in (0, 1), got {tol!r}")
+        raise ConfigError(f"--tol {tol!r} is not allowed; allowed: a number in (0, 1)")
 
 
 def max_workers() -> int:
@@ -518,7 +518,7 @@ def compare(
             "--full-period",
             metavar=FLAG,
             help="Integrate over the whole revolution (as seed 000 did), not the"
-            " fundamental period 2π/b (π for even b) of the multi-blade systems.",
+            " fundamental period of the multi-blade systems (2π/b for odd b, 4π/b for even b).",
         ),
     ] = False,
     quiet: Annotated[

@@ -116,7 +116,11 @@ class FloquetResult:
         The method's estimate of the error in the real parts of the exponents.
     liouville : float
         :math:`|\det\Phi / \exp(\int_0^T \mathrm{tr}A\,dt) - 1|`, a check that costs
-        nothing and catches a wrong Φ.
+        nothing and catches a wrong Φ. It is only as good as det Φ can be in double
+        precision: when multipliers span many decades (a heavily damped mode beside an
+        undamped one) det Φ is their product and rounding alone makes this large, or
+        ``inf``, for a correct Φ — the sweeps allow for that
+        (:func:`rotorstab.sweep.point.liouville_limit`).
     period : float
         T.
     """

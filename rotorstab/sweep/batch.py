@@ -118,7 +118,10 @@ def evaluate_items(
             groups.setdefault(params.hinge, []).append((position, item, params))
     for members in groups.values():
         try:
-            entries = _evaluate_group(members, method, tol)
+            # Non-finite values are tested for and sent to the scalar path below; the
+            # arithmetic that produced them need not print RuntimeWarnings on the way.
+            with np.errstate(all="ignore"):
+                entries = _evaluate_group(members, method, tol)
         except _NUMERICAL_FAILURES:
             # One extreme point (p = 1e300: non-finite coefficients) must not cost the
             # others: each is then computed alone, where its failure is its own row.

@@ -42,7 +42,7 @@ Timing
     :func:`rotorstab.floquet.single_threaded_blas`).
 
 The multi-blade systems are the full nonrotating MBC systems (4b states), whose
-coefficients repeat b times per revolution (twice for even b): every method computes
+coefficients repeat b times per revolution for odd b, b/2 times for even b: every method computes
 the transition matrix over that fundamental period, as :func:`rotorstab.floquet.floquet`
 always does. With ``full_period=True`` the systems are told they repeat once per
 revolution, so that every method integrates over the whole revolution 2π, as the seed
