@@ -16,6 +16,7 @@ library's exceptions into exit codes at this edge:
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import functools
 import math
@@ -420,10 +421,20 @@ def sweep(
         _fail(_os_message(error, resume), EXIT_OS_ERROR)
 
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
-    typer.echo(_summary(result, files, seconds))
-    if not quiet:
-        for note in getattr(result, "notes", []):
-            typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
+    try:
+        typer.echo(_summary(result, files, seconds))
+        if not quiet:
+            for note in getattr(result, "notes", []):
+                typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
+    except BrokenPipeError:
+        # The reader left (`| head`); the files are written, so the run succeeded.
+        # Python's own flush at exit would fail again: point both streams at /dev/null.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):
+                os.dup2(devnull, stream.fileno())
 
 
 # ----------------------------------------------------------------------------- compare

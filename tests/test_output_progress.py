@@ -39,3 +39,16 @@ def test_a_terminal_gets_a_bar():
         report(4, 4)
     text = stream.getvalue()
     assert "demo" in text and "4/4" in text and "pts/s" in text
+
+
+class _ClosedPipe(io.StringIO):
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_a_reader_that_went_away_silences_the_progress_not_the_sweep():
+    # `rotorstab sweep ... 2>&1 | head`: the pipe closes after a few lines; the sweep
+    # must go on (it used to stop with exit 1 and no message).
+    with progress_reporter(stream=_ClosedPipe()) as report:
+        for done in range(0, 101, 10):
+            report(done, 100)

@@ -59,7 +59,7 @@ class _LineReporter:
     """Plain lines every ~10 % (and at the end) for non-terminal stderr."""
 
     def __init__(self, stream: TextIO, when_done: str | None = None, steps: int = 10) -> None:
-        self.stream = stream
+        self.stream: TextIO | None = stream
         self.when_done = when_done
         self.steps = steps
         self.tracker = _Tracker()
@@ -68,7 +68,7 @@ class _LineReporter:
     def __call__(self, done: int, total: int) -> None:
         self.tracker.update(done, total)
         step = self.steps if total <= 0 else (done * self.steps) // total
-        if step == self.last_step:
+        if step == self.last_step or self.stream is None:
             return
         self.last_step = step
         rate = self.tracker.rate()
@@ -77,9 +77,19 @@ class _LineReporter:
             text += f", {rate:.1f} pts/s"
             if done < total:
                 text += f", ETA {_format_seconds((total - done) / rate)}"
-        print(text, file=self.stream, flush=True)
+        self._emit(text)
         if self.when_done and total > 0 and done >= total:
-            print(f"rotorstab: {self.when_done} ...", file=self.stream, flush=True)
+            self._emit(f"rotorstab: {self.when_done} ...")
+
+    def _emit(self, text: str) -> None:
+        if self.stream is None:
+            return
+        try:
+            print(text, file=self.stream, flush=True)
+        except (BrokenPipeError, ValueError):
+            # The reader went away (`2>&1 | head`) or the stream was closed: the sweep
+            # goes on, silently, rather than dying for a progress line.
+            self.stream = None
 
 
 @contextlib.contextmanager
