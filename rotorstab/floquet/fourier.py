@@ -36,24 +36,33 @@ class FourierSeries:
     period: float
 
     def __post_init__(self) -> None:
-        cos = np.array(self.cos, dtype=float)
-        sin = np.array(self.sin, dtype=float)
+        period = check_period(self.period, "Fourier series period")
+        cos = real_array(self.cos, "Fourier cos coefficients", "(H+1, n, m)")
+        sin = real_array(self.sin, "Fourier sin coefficients", "(H+1, n, m)")
         if cos.ndim != 3 or cos.shape != sin.shape:
             raise FloquetInputError(
                 f"Fourier coefficients must both have shape (H+1, n, m); got {cos.shape} "
                 f"and {sin.shape}"
             )
+        if min(cos.shape) < 1:
+            # An empty series has no mean to evaluate: every later use would fail or
+            # silently produce empty matrices.
+            raise FloquetInputError(
+                "Fourier coefficients need at least the constant term and a 1 × 1 matrix "
+                f"(shape (H+1, n, m) with H+1, n, m ≥ 1); got {cos.shape}"
+            )
         if not (np.all(np.isfinite(cos)) and np.all(np.isfinite(sin))):
             raise FloquetInputError("Fourier coefficients must be finite")
-        if not (math.isfinite(self.period) and self.period > 0):
-            raise FloquetInputError(f"period must be finite and > 0, got {self.period!r}")
         if np.any(sin[0] != 0.0):
             raise FloquetInputError("sin[0] multiplies sin(0) and must be zero")
+        # Copies: the caller's arrays stay writable, ours cannot change behind our back.
+        cos = np.array(cos)
+        sin = np.array(sin)
         cos.setflags(write=False)
         sin.setflags(write=False)
         object.__setattr__(self, "cos", cos)
         object.__setattr__(self, "sin", sin)
-        object.__setattr__(self, "period", float(self.period))
+        object.__setattr__(self, "period", period)
 
     # ------------------------------------------------------------------ shape
     @property
@@ -126,7 +135,7 @@ class FourierSeries:
     @classmethod
     def constant(cls, value: ArrayLike, period: float) -> FourierSeries:
         """A constant matrix as a series with only the mean."""
-        v = np.asarray(value, dtype=float)[None]
+        v = real_array(value, "constant Fourier coefficient", "(n, m)")[None]
         return cls(cos=v, sin=np.zeros_like(v), period=period)
 
     @classmethod
@@ -146,7 +155,11 @@ class FourierSeries:
             Harmonics 0 … N//2 - 1 (the Nyquist term is dropped: a caller that needs
             it has sampled too coarsely).
         """
-        v = np.asarray(values, dtype=float)
+        v = real_array(values, "Fourier samples", "(N, n, m)")
+        if v.ndim != 3 or v.shape[0] < 1:
+            raise FloquetInputError(
+                f"Fourier samples must have shape (N, n, m) with N ≥ 1; got {v.shape}"
+            )
         num = v.shape[0]
         spec = np.fft.rfft(v, axis=0) / num
         h = num // 2 - 1 if num % 2 == 0 else num // 2
@@ -172,3 +185,101 @@ class FourierSeries:
             return self
         pad = ((0, extra), (0, 0), (0, 0))
         return FourierSeries(np.pad(self.cos, pad), np.pad(self.sin, pad), self.period)
+
+
+def check_period(period: object, what: str = "period") -> float:
+    """A period as a float, or FloquetInputError naming ``what``.
+
+    Python and numpy ints and floats are accepted. Strings are refused rather than
+    parsed (``"6.28"`` is almost always a configuration mistake), and so are bools,
+    which Python would otherwise read as 1 or 0, and complex numbers.
+
+    Parameters
+    ----------
+    period : object
+        The candidate period T.
+    what : str
+        How the message names it.
+
+    Returns
+    -------
+    float
+        T, finite and > 0.
+
+    Raises
+    ------
+    FloquetInputError
+        If period is not a real number, or not finite and > 0.
+    """
+    refused = isinstance(period, (bool, np.bool_, str, bytes, complex, np.complexfloating))
+    if isinstance(period, np.ndarray):
+        # float() of a sized or complex array warns (an error under -W error).
+        refused = refused or period.ndim != 0 or period.dtype.kind not in "iuf"
+    if not refused:
+        try:
+            value = float(period)  # type: ignore[arg-type]
+        except (TypeError, ValueError, OverflowError):
+            refused = True
+    if refused:
+        raise FloquetInputError(f"{what} must be a real number (an int or a float), got {period!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise FloquetInputError(f"{what} must be finite and > 0, got {period!r}")
+    return value
+
+
+def real_array(value: object, what: str, shape: str) -> NDArray[np.float64]:
+    """``value`` as a float array, or FloquetInputError naming ``what``.
+
+    Numbers of any real dtype (bool, int, float) are accepted. A complex array is
+    accepted only when every imaginary part is exactly zero, since it then holds a
+    real matrix exactly; any non-zero imaginary part is refused, never dropped.
+    Strings, ragged nested lists and numbers beyond double precision are refused.
+    The result may share memory with ``value``; copy it before freezing it.
+
+    Parameters
+    ----------
+    value : object
+        The candidate array.
+    what : str
+        How the message names it (e.g. "stiffness").
+    shape : str
+        The expected shape, for the message (e.g. "(n, n)").
+
+    Returns
+    -------
+    ndarray of float
+        The values; the shape is not checked here.
+
+    Raises
+    ------
+    FloquetInputError
+        If ``value`` is not an array of real numbers.
+    """
+    expected = f"{what} must be a real {shape} array of numbers"
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise FloquetInputError(
+            f"{expected} (a nested list must not be ragged); got {value!r:.80}: {err}"
+        ) from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        if np.any(arr.imag != 0.0):
+            raise FloquetInputError(
+                f"{what} must be real; got complex entries (largest imaginary part "
+                f"{np.max(np.abs(arr.imag)):.3g}), which would be silently dropped"
+            )
+        arr = arr.real
+    elif kind == "O":
+        # Python ints beyond int64, Fractions and the like arrive as objects; strings
+        # among them are refused rather than parsed, as in a string array, and None
+        # rather than read as NaN.
+        if any(x is None or isinstance(x, (str, bytes)) for x in arr.flat):
+            raise FloquetInputError(f"{expected}; got strings or None in {value!r:.80}")
+        try:
+            arr = arr.astype(float)
+        except (TypeError, ValueError, OverflowError) as err:
+            raise FloquetInputError(f"{expected}; got {value!r:.80}: {err}") from None
+    elif kind not in "biuf":
+        raise FloquetInputError(f"{expected}; got {value!r:.80} (dtype {arr.dtype})")
+    return np.asarray(arr, dtype=float)

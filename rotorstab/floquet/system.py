@@ -10,8 +10,8 @@ from typing import Literal, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rotorstab.errors import FloquetInputError
-from rotorstab.floquet.fourier import FourierSeries
+from rotorstab.errors import FloquetInputError, RotorstabError
+from rotorstab.floquet.fourier import FourierSeries, check_period, real_array
 
 __all__ = ["MatrixFunction", "PeriodicSystem", "require_invertible"]
 
@@ -24,7 +24,13 @@ _Role = Literal["mass", "damping", "stiffness", "A"]
 
 
 class _Coefficient:
-    """One matrix coefficient, evaluated at one t or many t."""
+    """One matrix coefficient, evaluated at one t or many t.
+
+    A callable's values are checked at every evaluation (real, finite, the shape of
+    the first one): a method may sample it anywhere in the period, and a bad value
+    found there must surface as this role's FloquetInputError, not as a raw numpy
+    exception, a NaN or a silently dropped imaginary part deep inside the method.
+    """
 
     def __init__(self, value: MatrixFunction, role: str, period: float, vectorized: bool) -> None:
         self.role = role
@@ -32,6 +38,7 @@ class _Coefficient:
         self.const: NDArray[np.float64] | None = None
         self.func: Callable[[float], ArrayLike] | None = None
         self.vectorized = vectorized
+        self.n = 0  # set below; the shape checks of the first evaluation read it
         if isinstance(value, FourierSeries):
             if not math.isclose(value.period, period, rel_tol=1e-12):
                 raise FloquetInputError(
@@ -42,23 +49,27 @@ class _Coefficient:
                 self.const = value.mean()
             else:
                 self.series = value
+            shape: tuple[int, ...] = value.shape
         elif callable(value):
             self.func = value
+            shape = self._evaluate(0.0, None).shape
         else:
-            arr = np.array(value, dtype=float)
-            self.const = arr
-        probe = self(0.0)
-        if probe.ndim != 2 or probe.shape[0] != probe.shape[1]:
+            # A copy: the caller's array stays writable, ours is frozen below.
+            self.const = np.array(real_array(value, role, "(n, n)"))
+            shape = self.const.shape
+        if len(shape) != 2 or shape[0] != shape[1] or shape[0] < 1:
             raise FloquetInputError(
-                f"{role} must be a square (n, n) matrix; got shape {probe.shape}"
+                f"{role} must be a square (n, n) matrix with n ≥ 1; got shape {shape}"
             )
-        self.n = probe.shape[0]
-        # A callable is checked for finiteness where the methods will sample it.
-        sample = self(np.linspace(0.0, period, 7))
-        if not np.all(np.isfinite(sample)):
-            raise FloquetInputError(f"{role} has non-finite entries")
+        self.n = shape[0]
         if self.const is not None:
+            if not np.all(np.isfinite(self.const)):
+                raise FloquetInputError(f"{role} has non-finite entries")
             self.const.setflags(write=False)
+        elif self.func is not None:
+            # Through the path the methods use: a vectorized callable must return
+            # (s, n, n) for s times, and its values are checked where sampled.
+            self(np.linspace(0.0, period, 7))
 
     @property
     def is_constant(self) -> bool:
@@ -73,11 +84,101 @@ class _Coefficient:
         if self.series is not None:
             return self.series(t_arr)
         assert self.func is not None
+        square = (self.n, self.n)
         if t_arr.ndim == 0:
-            return np.asarray(self.func(float(t_arr)), dtype=float)
+            return self._evaluate(float(t_arr), square)
+        if t_arr.size == 0:
+            return np.zeros((*t_arr.shape, *square))
         if self.vectorized:
-            return np.asarray(self.func(t_arr), dtype=float)
-        return np.stack([np.asarray(self.func(float(s)), dtype=float) for s in t_arr.ravel()])
+            ts = t_arr.ravel()
+            return self._evaluate(ts, (ts.size, *square)).reshape(*t_arr.shape, *square)
+        values = [self._evaluate(float(s), square) for s in t_arr.ravel()]
+        return np.stack(values).reshape(*t_arr.shape, *square)
+
+    def _evaluate(
+        self, t: float | NDArray[np.float64], shape: tuple[int, ...] | None
+    ) -> NDArray[np.float64]:
+        """The callable at t, checked: real, finite and of ``shape`` (when given)."""
+        assert self.func is not None
+        if isinstance(t, float):
+            at = f"t = {t:.6g}"
+            expected = "(n, n)" if shape is None else f"{shape}"
+        else:
+            at = f"{t.size} times t = {t.min():.6g} … {t.max():.6g}"
+            expected = f"{shape} (vectorized=True: one (n, n) matrix per time)"
+        try:
+            raw = self.func(t)
+        except RotorstabError:
+            raise  # already one of ours, with its own message
+        except Exception as err:
+            raise FloquetInputError(
+                f"{self.role}: the coefficient function raised {type(err).__name__} at "
+                f"{at} (it must return a real array of shape {expected}): {err}"
+            ) from err
+        value = real_array(raw, f"{self.role} at {at}", expected)
+        if shape is not None and value.shape != shape:
+            raise FloquetInputError(
+                f"{self.role} must return a real array of shape {expected} at {at}; "
+                f"got shape {value.shape}"
+            )
+        if not np.all(np.isfinite(value)):
+            if not isinstance(t, float):
+                bad = ~np.isfinite(value).reshape(value.shape[0], -1).all(axis=1)
+                at = f"t = {t[np.argmax(bad)]:.6g}"
+            raise FloquetInputError(f"{self.role} returned non-finite values at {at}")
+        return value
+
+    def check_repeats(self, repeats: int, period: float) -> None:
+        """Raise FloquetInputError unless this coefficient has period T / repeats.
+
+        Exact for a Fourier series (only harmonics that are multiples of ``repeats``
+        may be present); a callable is sampled, so a mismatch between the samples can
+        go unseen.
+        """
+        if repeats == 1 or self.const is not None:
+            return
+        sub = period / repeats
+        if self.series is not None:
+            present = [int(k) for k in self.series.active_harmonics(REPEATS_RTOL) if k > 0]
+            wrong = [k for k in present if k % repeats]
+            if wrong:
+                raise FloquetInputError(
+                    f"{self.role}: the coefficients do not repeat {repeats} times per "
+                    f"period: harmonic {wrong[0]} is present, and only multiples of "
+                    f"{repeats} may be; repeats must divide {math.gcd(*present)}, or be "
+                    "left out to be detected"
+                )
+            return
+        # Irregular offsets, so that a symmetry of the coefficient about t = 0 or about
+        # the middle of a sub-period cannot hide a mismatch; each point is compared with
+        # the next sub-period and with one further away, so a wrong repeats far above
+        # the true one (a tiny sub-period) is still caught.
+        j = np.arange(REPEATS_SAMPLES)
+        t = sub * ((0.1234 + 0.6180339887 * j) % 1.0)
+        far = 1 + (j * (repeats - 1)) // REPEATS_SAMPLES
+        base = self(t)
+        for shift in (np.ones_like(far), far):
+            other = self(t + shift * sub)
+            scale = max(np.max(np.abs(base)), np.max(np.abs(other)))
+            gap = np.abs(other - base).reshape(t.size, -1).max(axis=1)
+            worst = int(np.argmax(gap))
+            if gap[worst] > REPEATS_RTOL_SAMPLED * scale:
+                raise FloquetInputError(
+                    f"{self.role}: the coefficients do not repeat {repeats} times per "
+                    f"period: {self.role}(t) and {self.role}(t + {int(shift[worst])}·T/"
+                    f"{repeats}) differ by {gap[worst]:.3g} at t = {t[worst]:.6g}; give "
+                    "repeats only when the coefficients have period T / repeats, or "
+                    "leave it out (1)"
+                )
+
+
+#: Harmonics below this fraction of a series' largest coefficient count as absent
+#: when a given ``repeats`` is checked.
+REPEATS_RTOL = 1e-12
+#: Relative difference (to the largest sampled entry) a callable may show between
+#: t and t + T / repeats; and the number of t sampled.
+REPEATS_RTOL_SAMPLED = 1e-9
+REPEATS_SAMPLES = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,26 +231,44 @@ class PeriodicSystem:
         ----------
         mass, damping, stiffness : array_like (n, n), callable or FourierSeries
             Each a constant matrix, a function t ↦ (n, n) array, or a
-            :class:`FourierSeries` of the same period.
+            :class:`FourierSeries` of the same period; n ≥ 1. Entries must be real
+            and finite: a complex array is accepted only when every imaginary part
+            is exactly zero. A function's values are checked wherever a method
+            evaluates it.
         period : float
-            T > 0.
+            T > 0, a Python or numpy int or float (not a string or a bool).
         vectorized : bool
             The callables accept an array of times, shape (s,), and return (s, n, n).
         repeats : int, optional
             Number of identical sub-periods; by default detected from Fourier series
-            (1 for callables).
+            (1 for callables). A given value is checked: exactly for Fourier series
+            (only harmonics that are multiples of it may be present), by sampling
+            for callables (t against t + T / repeats, at 8 points).
+
+        Raises
+        ------
+        FloquetInputError
+            For any malformed input, naming the role (mass, damping, stiffness,
+            period, repeats, vectorized) and what it allows.
         """
-        period = _check_period(period)
+        period = check_period(period)
+        _check_flag(vectorized, "vectorized")
         coeffs = {
             "mass": _Coefficient(mass, "mass", period, vectorized),
             "damping": _Coefficient(damping, "damping", period, vectorized),
             "stiffness": _Coefficient(stiffness, "stiffness", period, vectorized),
         }
+        return cls._second_order(coeffs, period, repeats)
+
+    @classmethod
+    def _second_order(
+        cls, coeffs: dict[str, _Coefficient], period: float, repeats: int | None
+    ) -> PeriodicSystem:
         sizes = {role: c.n for role, c in coeffs.items()}
         if len(set(sizes.values())) != 1:
             raise FloquetInputError(f"mass, damping and stiffness must have one size; got {sizes}")
         n = coeffs["mass"].n
-        return cls(period, 2, n, _repeats(coeffs, repeats), coeffs)
+        return cls(period, 2, n, _repeats(coeffs, repeats, period), coeffs)
 
     @classmethod
     def from_first_order(
@@ -165,43 +284,83 @@ class PeriodicSystem:
         Parameters
         ----------
         A : array_like (n, n), callable or FourierSeries
-            The state matrix.
+            The state matrix, n ≥ 1; real and finite, as for
+            :meth:`from_second_order`.
         period : float
-            T > 0.
+            T > 0, a Python or numpy int or float (not a string or a bool).
         vectorized : bool
             The callable accepts an array of times and returns (s, n, n).
         repeats : int, optional
-            Number of identical sub-periods (detected for Fourier series).
+            Number of identical sub-periods (detected for Fourier series); a given
+            value is checked as in :meth:`from_second_order`.
+
+        Raises
+        ------
+        FloquetInputError
+            For any malformed input, naming the role (A, period, repeats,
+            vectorized) and what it allows.
         """
-        period = _check_period(period)
+        period = check_period(period)
+        _check_flag(vectorized, "vectorized")
         coeffs = {"A": _Coefficient(A, "A", period, vectorized)}
-        return cls(period, 1, coeffs["A"].n, _repeats(coeffs, repeats), coeffs)
+        return cls(period, 1, coeffs["A"].n, _repeats(coeffs, repeats, period), coeffs)
 
     @classmethod
     def from_fourier(
         cls,
         period: float,
         *,
-        A: FourierSeries | None = None,
+        A: FourierSeries | ArrayLike | None = None,
         mass: FourierSeries | ArrayLike | None = None,
-        damping: FourierSeries | None = None,
-        stiffness: FourierSeries | None = None,
+        damping: FourierSeries | ArrayLike | None = None,
+        stiffness: FourierSeries | ArrayLike | None = None,
     ) -> PeriodicSystem:
         """A system whose coefficients are finite Fourier series.
 
         Give ``A`` for a first-order system, or ``damping`` and ``stiffness`` (and
         optionally ``mass``, default the identity) for a second-order one. The
-        Chebyshev methods expand such coefficients exactly.
+        Chebyshev methods expand such coefficients exactly. ``repeats`` is detected
+        from the harmonics present.
+
+        Parameters
+        ----------
+        period : float
+            T > 0, the period of every series.
+        A, mass, damping, stiffness : FourierSeries or array_like (n, n)
+            Each a series of period T or a constant matrix (the series with only a
+            mean, as everywhere else a coefficient is given). A callable is refused:
+            it is no finite series (use :meth:`from_first_order` or
+            :meth:`from_second_order`).
+
+        Raises
+        ------
+        FloquetInputError
+            For a callable, a missing or surplus coefficient, or any input that
+            :meth:`from_second_order` refuses.
         """
+        given = {"A": A, "mass": mass, "damping": damping, "stiffness": stiffness}
+        for role, value in given.items():
+            if callable(value) and not isinstance(value, FourierSeries):
+                raise FloquetInputError(
+                    f"from_fourier: {role} must be a FourierSeries or a constant (n, n) "
+                    "matrix, not a function of t; use from_first_order or "
+                    "from_second_order for one"
+                )
         if A is not None:
             if damping is not None or stiffness is not None or mass is not None:
                 raise FloquetInputError("give either A or mass/damping/stiffness, not both")
             return cls.from_first_order(A, period)
         if damping is None or stiffness is None:
             raise FloquetInputError("a second-order Fourier system needs damping and stiffness")
+        period = check_period(period)
+        coeffs = {
+            "damping": _Coefficient(damping, "damping", period, False),
+            "stiffness": _Coefficient(stiffness, "stiffness", period, False),
+        }
         if mass is None:
-            mass = np.eye(stiffness.shape[0])
-        return cls.from_second_order(mass, damping, stiffness, period)
+            mass = np.eye(coeffs["stiffness"].n)
+        coeffs = {"mass": _Coefficient(mass, "mass", period, False), **coeffs}
+        return cls._second_order(coeffs, period, None)
 
     def __getstate__(self) -> dict[str, object]:
         # Preparations are a cache (some hold closures): never pickled or copied.
@@ -353,7 +512,16 @@ class PeriodicSystem:
         for num in (16, 32, 64, 128, 256, 512):
             x, w = np.polynomial.legendre.leggauss(num)
             t = 0.5 * T * (x + 1.0)
+            # A callable's non-finite value raises where it is sampled; this catches
+            # what remains, an overflow of M⁻¹K or M⁻¹C from finite coefficients.
             traces = np.trace(self.state_matrix(t), axis1=1, axis2=2)
+            if not np.all(np.isfinite(traces)):
+                bad = t[np.argmin(np.isfinite(traces))]
+                raise FloquetInputError(
+                    f"the state matrix A(t) = [[0, I], [-M⁻¹K, -M⁻¹C]] has non-finite "
+                    f"values at t = {bad:.6g}: the coefficients are too large for double "
+                    "precision"
+                )
             value = float(0.5 * T * w @ traces)
             if previous is not None and abs(value - previous) <= 1e-14 * max(1.0, abs(value)):
                 return value
@@ -381,21 +549,35 @@ def require_invertible(mass: ArrayLike) -> None:
         )
 
 
-def _check_period(period: float) -> float:
-    try:
-        value = float(period)
-    except (TypeError, ValueError):
-        raise FloquetInputError(f"period must be a number, got {period!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise FloquetInputError(f"period must be finite and > 0, got {period!r}")
+def _check_flag(value: object, name: str) -> None:
+    # A truthy string such as "no" would otherwise switch the option on.
+    if not isinstance(value, (bool, np.bool_)):
+        raise FloquetInputError(f"{name} must be True or False, got {value!r}")
+
+
+def _check_repeats(requested: object) -> int:
+    # bool is an int in Python, but repeats=True is a slip, not "1"; an integral float
+    # (3.0, as a YAML file may give it) is accepted like an int.
+    value = None
+    if isinstance(requested, (bool, np.bool_)):
+        value = None
+    elif isinstance(requested, (int, np.integer)):
+        value = int(requested)
+    elif isinstance(requested, (float, np.floating)) and float(requested).is_integer():
+        value = int(requested)
+    if value is None or value < 1:
+        raise FloquetInputError(f"repeats must be a positive integer (1, 2, …), got {requested!r}")
     return value
 
 
-def _repeats(coeffs: dict[str, _Coefficient], requested: int | None) -> int:
+def _repeats(coeffs: dict[str, _Coefficient], requested: object, period: float) -> int:
     if requested is not None:
-        if int(requested) != requested or requested < 1:
-            raise FloquetInputError(f"repeats must be a positive integer, got {requested!r}")
-        return int(requested)
+        value = _check_repeats(requested)
+        # A wrong value would integrate over a fraction of the period that does not
+        # determine the rest, and give a wrong answer without any sign of it.
+        for c in coeffs.values():
+            c.check_repeats(value, period)
+        return value
     if any(c.func is not None for c in coeffs.values()):
         return 1
     result = 0
