@@ -104,3 +104,18 @@ def test_tol_must_be_a_number_not_a_string_or_a_bool(tol):
     system = PeriodicSystem.from_second_order(np.eye(1), [[0.2]], [[1.0]], T)
     with pytest.raises(FloquetInputError, match="tol must be a number"):
         floquet(system, tol=tol)
+
+
+@pytest.mark.parametrize("method", ["rk45", "radau"])
+def test_a_mass_that_vanishes_at_a_sample_is_singular_whatever_its_own_condition(method):
+    # M(t) = cos²t is a perfectly conditioned 1 × 1 matrix of 4e-33 at t = π/2 (rk45
+    # used to accept it and then integrate for ever towards the singularity).
+    system = PeriodicSystem.from_second_order(lambda t: [[np.cos(t) ** 2]], [[0.1]], [[1.0]], T)
+    with pytest.raises(FloquetInputError, match="singular"):
+        floquet(system, method)
+
+
+def test_cheb_direct_reports_a_singular_constant_mass_without_a_warning():
+    system = PeriodicSystem.from_second_order([[1.0, 0.0], [0.0, 0.0]], np.eye(2), np.eye(2), T)
+    with pytest.raises(FloquetInputError, match="singular"):
+        floquet(system, "cheb-direct", expm_constant=False)

@@ -170,7 +170,8 @@ def solve_end_mass(M1: Array, rhs: Array) -> Array:
     except np.linalg.LinAlgError:
         inv = np.full_like(M1, np.inf)
     # 1-norm condition number: as good a singularity test as the SVD, far cheaper.
-    cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(inv).sum(axis=1).max(axis=-1)
+    with np.errstate(invalid="ignore", over="ignore"):  # inf · 0 for a singular M1
+        cond = np.abs(M1).sum(axis=1).max(axis=-1) * np.abs(inv).sum(axis=1).max(axis=-1)
     if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
         raise FloquetInputError(
             "the mass matrix is singular at the end of an interval (condition number "

@@ -541,7 +541,15 @@ def require_invertible(mass: ArrayLike) -> None:
     mass : array_like, shape (n, n) or (s, n, n)
         M, or M at s times.
     """
-    cond = np.linalg.cond(np.asarray(mass, dtype=float))
+    stack = np.asarray(mass, dtype=float)
+    stack = stack.reshape(-1, *stack.shape[-2:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.linalg.cond(stack)
+        # Conditioned against M's largest size over the samples, not its own: M(t) =
+        # cos²t is perfectly conditioned at t = π/2 as a 1 × 1 matrix of 4e-33, and
+        # singular for the equations all the same.
+        size = np.abs(stack).sum(axis=-2).max(axis=-1)
+        cond = cond * (size.max() / size)
     if not np.all(np.isfinite(cond)) or np.any(cond > SINGULAR_CONDITION):
         raise FloquetInputError(
             f"the mass matrix is singular (condition number {np.max(cond):.3g}); this "
