@@ -67,10 +67,13 @@ def test_a_point_that_kills_its_worker_is_failed_and_the_sweep_completes(tmp_pat
         r for i, r in enumerate(reference) if i != KILLED
     ]
     assert [e["index"] for e in result.exponents if e["index"] == KILLED] == []
-    # Journaled like any other point: a rerun resumes all 12 and computes nothing.
+    # Journaled (so an interrupted run keeps it), but a death may be the OOM killer's
+    # one-off: a rerun resumes the other 11 and computes the dead point again.
     lines = (tmp_path / "run" / JOURNAL_NAME).read_text().splitlines()
     assert sorted(json.loads(line)["index"] for line in lines[1:]) == list(range(12))
-    assert run_sweep(case, tmp_path / "run", workers=1).resumed == 12
+    again = run_sweep(case, tmp_path / "run", workers=1)
+    assert again.resumed == 11 and again.counts["failed"] == 0
+    assert list(again.points) == reference
 
 
 @pytest.mark.slow

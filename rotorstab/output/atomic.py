@@ -5,6 +5,12 @@ file in the destination's own folder (so that :func:`os.replace` is a rename wit
 file system, which POSIX and Windows both make atomic), flushed and fsynced, and only then
 renamed over the destination. If anything fails before the rename, the temporary file is
 removed and the old file is left as it was.
+
+The temporary file is named ``.<name>.<random>.tmp`` and, while it is being written, its
+writer holds an ``flock`` on it. A process killed mid-write (``kill -9``) cannot remove
+its file; the next sweep that takes the folder's lock does
+(:func:`rotorstab.sweep.journal.remove_stale_temp_files`), skipping any file whose flock
+is still held.
 """
 
 from __future__ import annotations
@@ -15,6 +21,11 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no flock, stale files are told by their age alone
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text"]
 
@@ -62,6 +73,10 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
         kwargs.setdefault("encoding", "utf-8")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     tmp = Path(tmp_name)
+    if fcntl is not None:
+        # Marks the file as live for remove_stale_temp_files until it is closed.
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     try:
         with open(fd, mode, **kwargs) as handle:
             yield handle

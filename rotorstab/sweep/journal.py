@@ -19,8 +19,10 @@ the journal) goes to the caller. Everything appended before stays, so rerunning 
 freeing space resumes. :func:`prepare_output_dir` finds an unusable folder (a path
 through a file, no permission, a full disk) before any work starts.
 
-The lock file holds the owner's pid. A second run on the same folder while the owner
-lives is refused; the lock of a process that no longer exists is taken over.
+The lock file holds the owner's pid, and the owner holds an exclusive ``flock`` on it
+for as long as it runs. A second run on the same folder while the owner lives is
+refused; the lock of a process that no longer exists (its ``flock`` gone with it) is
+taken over, and the temporary output files such a process left are removed.
 """
 
 from __future__ import annotations
@@ -29,12 +31,19 @@ import contextlib
 import errno
 import json
 import os
+import re
+import stat
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
 from rotorstab.errors import RotorstabError
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: the lock falls back to the pid in the file
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = [
     "JOURNAL_FORMAT",
@@ -47,14 +56,16 @@ __all__ = [
     "RunLock",
     "SweepError",
     "prepare_output_dir",
+    "remove_stale_temp_files",
 ]
 
 JOURNAL_NAME = "journal.jsonl"
 LOCK_NAME = ".lock"
 JOURNAL_FORMAT = "rotorstab-journal"
 JOURNAL_VERSION = 1
-#: A lock file without a readable pid younger than this is taken to be being written.
-_LOCK_GRACE_S = 10.0
+_O_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+_O_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_O_NONBLOCK = getattr(os, "O_NONBLOCK", 0)
 #: Size of the probe file :func:`prepare_output_dir` writes (about 8 journal lines).
 _PROBE_BYTES = 4096
 
@@ -153,6 +164,36 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _try_flock(fd: int) -> bool | None:
+    """An exclusive, non-blocking ``flock`` on ``fd``: taken, refused, or None.
+
+    None: the platform or file system has no ``flock`` (then only the pid is checked).
+    """
+    if fcntl is None:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    except OSError as exc:
+        if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+            return False
+        if exc.errno in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+            return None
+        raise
+    return True
+
+
+def _read_pid(fd: int) -> int | None:
+    """The pid written in a lock file (None when empty or not a number)."""
+    os.lseek(fd, 0, os.SEEK_SET)
+    text = os.read(fd, 64).decode("ascii", errors="replace").strip()
+    try:
+        return int(text.split()[0])
+    except (ValueError, IndexError):
+        return None
+
+
 class RunLock:
     """Exclusive use of an output folder by one live run.
 
@@ -163,15 +204,22 @@ class RunLock:
 
     Notes
     -----
-    The lock is refused while its pid is alive — including the pid of this very
-    process, since another sweep in the same process may hold it. A lock whose pid no
-    longer exists is stale and taken over. On a shared file system with several hosts
-    the pid test is not meaningful; delete a stale ``.lock`` by hand there.
+    The owner holds an exclusive ``flock`` on ``.lock`` for as long as it holds the
+    lock; the kernel drops it when the process ends, however it ends (``kill -9``
+    included), so among processes that try at once exactly one wins and a dead run's
+    lock is simply taken over — no pid is guessed at. The pid written in the file
+    names the owner in the refusal. A ``.lock`` that nobody holds but that names a
+    live process (a run of a version without ``flock``) is refused too, as is a second
+    lock in this very process (another sweep in it may hold the folder). Taking the
+    lock removes the stale temporary files that a killed run left in the folder
+    (:func:`remove_stale_temp_files`). On a shared file system with several hosts,
+    ``flock`` may not be shared between them; delete a stale ``.lock`` by hand there.
     """
 
     def __init__(self, out_dir: Path) -> None:
         self.path = Path(out_dir) / LOCK_NAME
         self.held = False
+        self._fd: int | None = None
 
     def __enter__(self) -> RunLock:
         self.acquire()
@@ -182,46 +230,66 @@ class RunLock:
 
     def acquire(self) -> None:
         """Take the lock, or raise :class:`LockError` naming the live owner."""
-        me = str(os.getpid()).encode()
-        for _ in range(3):
+        if self.held:
+            self._refuse(f"process {os.getpid()} (this lock is held already)")
+        for _ in range(100):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | _O_CLOEXEC, 0o644)
             try:
-                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            except FileExistsError:
-                pass
-            else:
-                with os.fdopen(fd, "wb") as fh:
-                    fh.write(me + b"\n")
-                    fh.flush()
-                    os.fsync(fh.fileno())
-                self.held = True
-                return
-            owner = self._owner()
-            if owner is None:
-                continue  # vanished between the two calls: try again
-            if owner == "unreadable":
-                self._refuse("an unreadable lock file that is still being written")
-            if _pid_alive(owner):
-                self._refuse(f"process {owner}")
-            # Stale: replace atomically, then check that we, not a rival, won.
-            tmp = self.path.with_name(f"{LOCK_NAME}.{os.getpid()}.tmp")
-            tmp.write_bytes(me + b"\n")
-            os.replace(tmp, self.path)
-            if self._owner() == os.getpid():
-                self.held = True
-                return
-        self._refuse("another process (the lock changed hands while being taken)")
+                if self._take(fd):
+                    self._fd, self.held = fd, True
+                    break
+            except BaseException:
+                os.close(fd)
+                raise
+            os.close(fd)  # the file was replaced or removed meanwhile: try again
+        else:
+            self._refuse("another process (the lock changed hands while being taken)")
+        with contextlib.suppress(OSError):
+            remove_stale_temp_files(self.path.parent)
 
-    def _owner(self) -> int | str | None:
+    def _take(self, fd: int) -> bool:
+        """Lock the open ``.lock``; False when it is no longer the file at the path."""
+        locked = _try_flock(fd)
+        if locked is False:
+            self._refuse(self._holder())
+        # A releasing owner unlinks the file while it still holds the flock: we may
+        # have locked that unlinked file, then another run may have made a new one.
         try:
-            text = self.path.read_text(encoding="ascii", errors="replace").strip()
-            age = time.time() - self.path.stat().st_mtime
+            here = os.stat(self.path)
         except FileNotFoundError:
-            return None
-        try:
-            return int(text.split()[0])
-        except (ValueError, IndexError):
-            # Empty or garbage: fresh → someone is writing it; old → treat as dead.
-            return "unreadable" if age < _LOCK_GRACE_S else -1
+            return False
+        mine = os.fstat(fd)
+        if (here.st_dev, here.st_ino) != (mine.st_dev, mine.st_ino):
+            return False
+        owner = _read_pid(fd)
+        if owner is not None and _pid_alive(owner):
+            # Nobody holds the flock, but the file names a live process: a run that
+            # locks by pid only. (With our flock, no other run can be between here
+            # and the write below.)
+            self._refuse(f"process {owner}")
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        me = f"{os.getpid()}\n".encode()
+        if os.write(fd, me) != len(me):  # a few bytes: short only on a full disk
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+        os.fsync(fd)
+        return True
+
+    def _holder(self) -> str:
+        """Who holds the flock: the pid in the file once the holder has written it."""
+        deadline = time.monotonic() + 1.0
+        while True:
+            with contextlib.suppress(OSError):
+                fd = os.open(self.path, os.O_RDONLY | _O_CLOEXEC)
+                try:
+                    owner = _read_pid(fd)
+                finally:
+                    os.close(fd)
+                if owner is not None and _pid_alive(owner):
+                    return f"process {owner}"
+            if time.monotonic() > deadline:
+                return "another process"
+            time.sleep(0.02)  # the new holder has not written its pid yet
 
     def _refuse(self, owner: str) -> None:
         raise LockError(
@@ -231,16 +299,94 @@ class RunLock:
         )
 
     def release(self) -> None:
-        """Remove the lock if this process still owns it."""
+        """Remove the lock file (still locked, if it is still ours), then unlock."""
         if not self.held:
             return
         self.held = False
+        fd, self._fd = self._fd, None
+        if fd is None:
+            return
+        try:
+            with contextlib.suppress(OSError):
+                here, mine = os.stat(self.path), os.fstat(fd)
+                if (here.st_dev, here.st_ino) == (mine.st_dev, mine.st_ino):
+                    self.path.unlink()
+        finally:
+            os.close(fd)  # drops the flock
+
+
+#: Names :func:`rotorstab.output.atomic.atomic_open` gives its temporary files:
+#: ``.<name>.<8 random characters of tempfile>.tmp``.
+_TEMP_FILE = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp", re.ASCII)
+#: A temporary file modified this recently is left alone (it may be being created).
+TEMP_FILE_GRACE_S = 10.0
+
+
+def remove_stale_temp_files(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary output files a killed run left in ``out_dir``.
+
+    Call it holding the folder's :class:`RunLock` (which does). Only regular files
+    directly in ``out_dir`` named like :func:`~rotorstab.output.atomic.atomic_open`'s
+    temporary files (``.<name>.<random>.tmp``) are removed, and only when no process
+    holds their ``flock`` (a live writer does; the kernel drops it when the writer dies)
+    and they were not modified in the last :data:`TEMP_FILE_GRACE_S` seconds. Files
+    that cannot be examined or removed are skipped.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    removed = []
+    now = time.time()
+    folder = Path(out_dir)
+    with os.scandir(folder) as entries:
+        candidates = [e.name for e in entries if _TEMP_FILE.fullmatch(e.name)]
+    for name in candidates:
+        path = folder / name
         with contextlib.suppress(OSError):
-            if self._owner() == os.getpid():
-                self.path.unlink()
+            if not stat.S_ISREG(os.lstat(path).st_mode):
+                continue  # never open a fifo, device or link that happens to match
+            fd = os.open(path, os.O_RDONLY | _O_CLOEXEC | _O_NOFOLLOW | _O_NONBLOCK)
+            try:
+                info = os.fstat(fd)
+                if not stat.S_ISREG(info.st_mode) or now - info.st_mtime < TEMP_FILE_GRACE_S:
+                    continue
+                if _try_flock(fd) is False:
+                    continue  # a live writer
+                here = os.lstat(path)
+                if (here.st_dev, here.st_ino) == (info.st_dev, info.st_ino):
+                    path.unlink()
+                    removed.append(path)
+            finally:
+                os.close(fd)
+    return removed
 
 
 # ----------------------------------------------------------------------------- journal
+@contextlib.contextmanager
+def _flocked(handle: BinaryIO) -> Any:
+    """Hold an exclusive ``flock`` on an open file (waiting for it) while the block runs.
+
+    The flock goes when the file is closed (also inside the block).
+    """
+    if fcntl is None:
+        yield
+        return
+    try:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+    except OSError as exc:
+        if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+            raise
+        yield  # no flock on this file system
+        return
+    try:
+        yield
+    finally:
+        if not handle.closed:  # (never unlock a descriptor number reused meanwhile)
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
 class Journal:
     """Append-only record of finished points of one case in one output folder.
 
@@ -310,29 +456,36 @@ class Journal:
         of its line, so that a sweep of 10⁶ points never holds its journal in memory.
         """
         path = Path(out_dir) / JOURNAL_NAME
-        size = path.stat().st_size if path.exists() else 0
-        good, torn = _scan(path, digest, on_entry) if size else (0, False)
-        if good < size:
-            # Cut the torn tail so that appends start on a fresh line.
-            with path.open("r+b") as fh:
-                fh.truncate(good)
-                fh.flush()
-                os.fsync(fh.fileno())
         # Unbuffered: every byte is either on its way to the disk or reported as failed.
-        journal = cls(path, path.open("ab", buffering=0), torn)
-        if good == 0:
-            first = {
-                "format": JOURNAL_FORMAT,
-                "version": JOURNAL_VERSION,
-                "digest": digest,
-                **header,
-            }
-            try:
-                journal._write([first])
-                journal.sync()
-            except BaseException:
-                journal.close()
-                raise
+        handle = path.open("ab", buffering=0)
+        try:
+            # Opening is serialized by a flock on the journal itself (beside the run's
+            # RunLock): of two processes opening a fresh journal at once, one writes the
+            # header and the other reads it.
+            with _flocked(handle):
+                size = os.fstat(handle.fileno()).st_size
+                good, torn = _scan(path, digest, on_entry) if size else (0, False)
+                if good < size:
+                    # Cut the torn tail so that appends start on a fresh line.
+                    os.ftruncate(handle.fileno(), good)
+                    os.fsync(handle.fileno())
+                journal = cls(path, handle, torn)
+                if good == 0:
+                    first = {
+                        "format": JOURNAL_FORMAT,
+                        "version": JOURNAL_VERSION,
+                        "digest": digest,
+                        **header,
+                    }
+                    try:
+                        journal._write([first])
+                        journal.sync()
+                    except BaseException:
+                        journal.close()
+                        raise
+        except BaseException:
+            handle.close()
+            raise
         return journal
 
     def append(self, entries: list[dict[str, Any]]) -> list[int]:
@@ -421,6 +574,10 @@ def _scan(path: Path, digest: str, on_entry: Callable[[dict, int], None]) -> tup
                 offset += len(line)
                 continue
             if number == 1:
+                _check_header(record, digest, path)
+            elif "index" not in record and record.get("format") == JOURNAL_FORMAT:
+                # A second header (two runs once opened a fresh journal at the same
+                # time): harmless if it is this case's, refused otherwise.
                 _check_header(record, digest, path)
             else:
                 on_entry(record, offset)

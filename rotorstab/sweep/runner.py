@@ -293,7 +293,12 @@ class _Items(Sequence[tuple[int, dict[str, Any]]]):
 
 
 def _dead_entry(item: tuple[int, dict[str, Any]], reason: str, *, method: str) -> dict[str, Any]:
-    """The journal entry of a point whose worker process died under it (failed)."""
+    """The journal entry of a point whose worker process died under it (failed).
+
+    Its reason starts with ``worker died``: such a row stands in for the point in this
+    run, and a rerun computes the point again (see
+    :attr:`~rotorstab.sweep.store.ResultStore.retry`).
+    """
     index, point = item
     return {
         "index": index,

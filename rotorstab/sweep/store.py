@@ -25,7 +25,7 @@ import numpy as np
 
 from rotorstab.sweep.lazygrid import Grid
 
-__all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore"]
+__all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "worker_died"]
 
 #: Status of a point → its code in :attr:`ResultStore.status` (-1: not computed yet).
 STATUS_CODES = {"ok": 0, "unstable": 1, "failed": 2, "suspect": 3}
@@ -54,6 +54,20 @@ class ResultStore:
         :data:`STATUS_CODES` code (-1 where not computed yet).
     n_exponents : ndarray of uint16
         Number of exponents of each point.
+    retry : ndarray of bool
+        Points whose recorded row is a ``failed`` "worker died: ..." row read back from
+        the journal (recorded before :meth:`missing` was first called): the process
+        computing them was killed (e.g. by the out-of-memory killer), which says nothing
+        about the point, so :meth:`missing` hands them out again. They do not count in
+        ``done`` until a later entry replaces them.
+
+    Notes
+    -----
+    The first entry of a point wins, except over a worker-died row: a later entry
+    (the recomputation on resume) replaces it — on resume as in the journal, which then
+    holds both lines while the store and ``points.csv`` keep one row per point. A
+    worker-died row produced by the current run (recorded after :meth:`missing`) is
+    final for that run.
     """
 
     def __init__(self, path: Path, grid: Grid, swept: list[str]) -> None:
@@ -65,12 +79,20 @@ class ResultStore:
         self.max_real = np.full(total, np.nan)
         self.status = np.full(total, -1, dtype=np.int8)
         self.n_exponents = np.zeros(total, dtype=np.uint16)
+        self.retry = np.zeros(total, dtype=bool)
         self.done = 0
+        #: Whether :meth:`missing` was called: from then on rows are this run's results.
+        self._started = False
 
     def record(self, entry: dict[str, Any], offset: int) -> bool:
-        """Note a journal entry at ``offset``; False if its point was recorded already."""
+        """Note a journal entry at ``offset``; False if its point was recorded already.
+
+        The first entry of a point wins, except over a worker-died row read back from
+        the journal (see :attr:`retry`), which a later entry replaces.
+        """
         index = entry["index"]
-        if self.offsets[index] >= 0:
+        replacing = bool(self.offsets[index] >= 0)
+        if replacing and not self.retry[index]:
             return False  # the first entry of a point wins (as on resume)
         row = entry["row"]
         self.offsets[index] = offset
@@ -78,12 +100,21 @@ class ResultStore:
         self.max_real[index] = math.nan if value is None else float(value)
         self.status[index] = STATUS_CODES.get(row.get("status"), STATUS_CODES["failed"])
         self.n_exponents[index] = len(entry["exponents"])
-        self.done += 1
+        retry = not self._started and worker_died(row)
+        self.retry[index] = retry
+        if not retry:
+            self.done += 1
         return True
 
     def missing(self) -> np.ndarray:
-        """Grid indices not computed yet, ascending."""
-        return np.flatnonzero(self.offsets < 0)
+        """Grid indices not computed yet, ascending.
+
+        These include the points whose journaled row only says that their worker
+        process died (:attr:`retry`): they are computed again. Rows recorded after
+        this call are the current run's results and final.
+        """
+        self._started = True
+        return np.flatnonzero((self.offsets < 0) | self.retry)
 
     def counts(self) -> dict[str, int]:
         """Points per status."""
@@ -122,6 +153,20 @@ class ResultStore:
         out["max_real_exponent"] = self.max_real.copy()
         out["status"] = _STATUS_NAMES[np.maximum(self.status, 0)]
         return out
+
+
+def worker_died(row: dict[str, Any]) -> bool:
+    """Whether a row is the stand-in for a point whose worker process was killed.
+
+    Such rows (status ``failed``, reason ``worker died: ...``, written by
+    :func:`rotorstab.sweep.runner._dead_entry`) say nothing about the point itself.
+    """
+    reason = row.get("reason")
+    return (
+        row.get("status") == "failed"
+        and isinstance(reason, str)
+        and reason.startswith("worker died")
+    )
 
 
 class _LazyRows(Sequence[dict[str, Any]]):

@@ -14,6 +14,11 @@ they share one policy:
 * A worker process that dies (killed, out of memory) does not stop the stage: its
   batches are rerun once, then item by item in isolated processes, and only an item
   that kills its process again is given up (see :func:`stream`).
+* A loky worker process ends itself when the sweep's process is gone (killed with
+  ``kill -9``, so it could not stop its workers): a daemon thread, started by the first
+  task the worker runs, polls its parent pid (see :func:`_watch_parent`). Otherwise
+  the orphaned workers (and through them loky's resource trackers) would live on,
+  holding the terminal's stdout/stderr open.
 * BLAS runs single-threaded in every worker (and in-process while a stage runs): the
   matrices are small, so threads only add overhead and oversubscribe the cores — and
   a single thread makes every point's result independent of the worker count.
@@ -23,7 +28,10 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import re
+import threading
+import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
@@ -179,6 +187,72 @@ def _has_dask_client() -> bool:
     return True
 
 
+# ----------------------------------------------------------------------------- orphans
+#: How often a worker process checks that the sweep's process still exists (seconds).
+PARENT_POLL_S = 0.5
+#: Exit status of a worker that ended itself because the sweep's process was gone.
+ORPHAN_EXIT_CODE = 70
+
+_watch_lock = threading.Lock()
+_watching_pid: int | None = None
+
+
+def _watch_parent(main_pid: int | None) -> None:
+    """Worker side: make this process end itself once its parent process is gone.
+
+    ``main_pid`` is the pid of the process that submitted the task (None: do not
+    watch, e.g. on dask workers, whose lifetime the nanny manages). Run in that process
+    itself (``workers == 1``) this does nothing. Otherwise, once per process, a daemon
+    thread notes ``os.getppid()`` — the sweep's process: loky forks its workers from it
+    — and polls it every :data:`PARENT_POLL_S`; when it changes (the parent died and
+    the worker was re-parented to init or a subreaper) the worker leaves with
+    :func:`os._exit`, as the pool would have stopped it. A worker blocked writing a
+    result to the dead parent's pipe is ended too: the thread does not need the pipe.
+    """
+    global _watching_pid
+    pid = os.getpid()
+    if main_pid is None or pid == main_pid or _watching_pid == pid:
+        return
+    with _watch_lock:
+        if _watching_pid == pid:
+            return
+        parent = os.getppid()
+        if parent != main_pid:
+            if not _exists(main_pid):
+                os._exit(ORPHAN_EXIT_CODE)  # the sweep died before this task started
+            return  # not a direct child of the sweep (an unusual start method): leave it
+        thread = threading.Thread(
+            target=_orphan_watch, args=(parent,), name="rotorstab-parent-watch", daemon=True
+        )
+        thread.start()
+        _watching_pid = pid  # per process: a forked child starts its own thread
+
+
+def _exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, but not ours to signal
+        return True
+    return True
+
+
+def _orphan_watch(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(ORPHAN_EXIT_CODE)
+
+
+def _isolated(
+    runner: Callable[..., list[R]], func: Callable[..., Any], chunk: list[Any], args: tuple,
+    main_pid: int | None,
+) -> list[R]:  # fmt: skip
+    """Worker side of :func:`_isolate`: one item's batch, watching the parent."""
+    _watch_parent(main_pid)
+    return runner(func, chunk, args)
+
+
 # ----------------------------------------------------------------------------- dead workers
 def _death_errors() -> tuple[type[BaseException], ...]:
     """Exceptions that mean a worker process died under a task (not that it raised)."""
@@ -231,7 +305,8 @@ def _isolate(
             if executor is None:
                 executor = ProcessPoolExecutor(max_workers=1)
             try:
-                out.extend(executor.submit(runner, func, [item], args).result())
+                task = executor.submit(_isolated, runner, func, [item], args, os.getpid())
+                out.extend(task.result())
             except _death_errors() as exc:
                 executor.shutdown(wait=True)
                 executor = None
@@ -246,9 +321,14 @@ def _isolate(
 
 
 def _tagged(
-    runner: Callable[..., list[R]], func: Callable[..., Any], chunk: list[Any], args: tuple, k: int
-) -> tuple[int, list[R]]:
-    """Worker side: a chunk's results with its number (to know which chunks came back)."""
+    runner: Callable[..., list[R]], func: Callable[..., Any], chunk: list[Any], args: tuple,
+    k: int, main_pid: int | None = None,
+) -> tuple[int, list[R]]:  # fmt: skip
+    """Worker side: a chunk's results with its number (to know which chunks came back).
+
+    ``main_pid``: the sweep's pid, for :func:`_watch_parent` (None on dask workers).
+    """
+    _watch_parent(main_pid)
     return k, runner(func, chunk, args)
 
 
@@ -268,11 +348,13 @@ def _pool_pass(
     """
     dispatched: list[int] = []
     done: set[int] = set()
+    # Local workers end themselves if this process dies (dask's nannies manage theirs).
+    main_pid = os.getpid() if backend == "loky" else None
 
     def tasks() -> Iterator[Any]:
         for k in ids:
             dispatched.append(k)  # (joblib may pull tasks from its callback thread)
-            yield delayed(_tagged)(runner, func, chunk_of(k), args, k)
+            yield delayed(_tagged)(runner, func, chunk_of(k), args, k, main_pid)
 
     if backend == "dask":
         config = parallel_config(backend="dask")
