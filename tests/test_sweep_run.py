@@ -12,7 +12,13 @@ import pytest
 
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
-from rotorstab.sweep.journal import JOURNAL_NAME, LOCK_NAME, JournalError, LockError
+from rotorstab.sweep.journal import (
+    JOURNAL_NAME,
+    LOCK_NAME,
+    JournalError,
+    LockError,
+    build_identity,
+)
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
 
 # 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p; dop853 is quick here.
@@ -120,6 +126,22 @@ def test_a_journal_of_another_case_is_refused(case, tmp_path):
         run_sweep(case, tmp_path, workers=1)
     assert (tmp_path / JOURNAL_NAME).read_bytes() == before
     assert not (tmp_path / LOCK_NAME).exists()
+
+
+def test_a_journal_of_another_build_is_refused_not_mixed(case, tmp_path, monkeypatch):
+    # A journal begun by another rotorstab (an upgrade, an edited checkout) may differ in
+    # the last digits: resuming it would mix two builds' numbers in one points.csv.
+    run_sweep(case, tmp_path, workers=1)
+    path = tmp_path / JOURNAL_NAME
+    lines = path.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    assert header["build"] == build_identity()
+    path.write_text(json.dumps(header | {"build": "0" * 16}) + "\n" + "".join(lines[1:]))
+    before = path.read_bytes()
+    with pytest.raises(JournalError, match=r"another build.*--out.*delete"):
+        run_sweep(case, tmp_path, workers=1)
+    assert path.read_bytes() == before
+    assert run_sweep(case, tmp_path / "fresh", workers=1).resumed == 0
 
 
 def test_a_damaged_journal_is_refused(case, tmp_path):

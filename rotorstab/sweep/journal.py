@@ -2,7 +2,8 @@
 
 Journal format (JSON Lines, UTF-8)::
 
-    {"format": "rotorstab-journal", "version": 1, "digest": "<case digest>", "points": N, ...}
+    {"format": "rotorstab-journal", "version": 1, "digest": "<case digest>",
+     "build": "<build_identity()>", "points": N, ...}
     {"index": 17, "row": {...}, "exponents": [[real, imag, modulus], ...]}
     ...
 
@@ -11,7 +12,9 @@ the case (:meth:`~rotorstab.sweep.case.Case.digest`). Every later line is one fi
 grid point, appended and flushed as results arrive (and ``fsync``-ed per batch). A run
 killed mid-write leaves at most one torn last line: it is detected (no final newline,
 or not JSON) and cut off, so rerunning computes exactly the points that are missing.
-A journal with another digest belongs to another case and is refused, never mixed.
+A journal with another digest belongs to another case and is refused, never mixed; so
+is one begun by another build (:func:`build_identity`: rotorstab's sources, numpy and
+scipy), whose numbers may differ in the last digits.
 
 A failed write (disk full, I/O error) is undone: the journal is cut back to its last
 complete line, the journal refuses further appends, and the :class:`OSError` (naming
@@ -29,6 +32,9 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
+import hashlib
+import importlib.metadata
 import json
 import os
 import re
@@ -475,6 +481,7 @@ class Journal:
                         "format": JOURNAL_FORMAT,
                         "version": JOURNAL_VERSION,
                         "digest": digest,
+                        "build": build_identity(),
                         **header,
                     }
                     try:
@@ -597,3 +604,37 @@ def _check_header(header: dict[str, Any], digest: str, path: Path) -> None:
             f"{path} belongs to a different case (digest {str(header.get('digest'))[:12]}, "
             f"this case {digest[:12]}); choose another --out or delete the folder to start over"
         )
+    if header.get("build") != build_identity():
+        raise JournalError(
+            f"{path} was written by another build of rotorstab or numpy/scipy (build "
+            f"{header.get('build')}, this one {build_identity()}): resuming would mix the "
+            "numbers of two builds; choose another --out, or delete the journal to "
+            "recompute every point"
+        )
+
+
+@functools.lru_cache(maxsize=1)
+def build_identity() -> str:
+    """What computes a journal's entries: a hash of rotorstab's sources and numpy/scipy.
+
+    A journal is resumed only by the build that began it: another (an upgrade, an
+    edited checkout) may differ in the last digits, or more, and the resumed rows would
+    then not equal an uninterrupted run's. About 2 ms, once per process.
+
+    Returns
+    -------
+    str
+        16 hex digits.
+    """
+    digest = hashlib.sha256()
+    package = Path(__file__).resolve().parents[1]
+    for source in sorted(package.rglob("*.py")):
+        digest.update(source.relative_to(package).as_posix().encode() + b"\0")
+        digest.update(source.read_bytes())
+    for library in ("numpy", "scipy"):
+        try:
+            version = importlib.metadata.version(library)
+        except importlib.metadata.PackageNotFoundError:
+            version = "?"
+        digest.update(f"\0{library}={version}".encode())
+    return digest.hexdigest()[:16]
