@@ -11,7 +11,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.errors import ConvergenceError, FloquetInputError
-from rotorstab.floquet.estimates import fro_norm
 from rotorstab.floquet.lapack import eigenvalues
 from rotorstab.floquet.system import PeriodicSystem
 
@@ -163,12 +162,12 @@ def analyse(
     N = system.state_dim
     if phi_sub.shape != (N, N):
         raise FloquetInputError(f"method returned Φ of shape {phi_sub.shape}, expected {(N, N)}")
-    norm = fro_norm(phi_sub)
+    norm = float(np.abs(phi_sub).max())
     if not _REPRESENTABLE[0] < norm < _REPRESENTABLE[1]:
         # Below ~1e-290 Φ is denormal or zero (above, about to overflow): its eigenvalues,
         # and so the exponents, carry no digits; every estimate built on Φ would be void.
         raise ConvergenceError(
-            f"Φ over the period has norm {norm:.3g}, beyond what double precision holds "
+            f"Φ over the period has entries up to {norm:.3g}, beyond what double precision holds "
             f"(1e-290 … 1e290): the solution {'decays' if norm < 1 else 'grows'} by more "
             "than ~660 e-folds over one period, and its exponents cannot be computed "
             "from Φ"
@@ -176,9 +175,10 @@ def analyse(
     T = system.period
     m = system.repeats
     t_sub = T / m
-    sub_multipliers = (
-        eigenvalues(phi_sub) if transition.eigenvalues is None else transition.eigenvalues
-    ).astype(complex)
+    sub_multipliers = np.asarray(
+        eigenvalues(phi_sub) if transition.eigenvalues is None else transition.eigenvalues,
+        dtype=complex,
+    )
     ftm = np.linalg.matrix_power(phi_sub, m) if m > 1 else phi_sub
     # Eigenvalues of the sub-period map raised to m are more accurate than those of
     # its m-th power; the real parts of the exponents come from them directly.
@@ -211,7 +211,8 @@ def analyse(
     )
 
 
-#: Norms of Φ whose eigenvalues double precision can still resolve (e^±668).
+#: Sizes (largest |entry|) of Φ whose eigenvalues double precision can still resolve
+#: (e^±668).
 _REPRESENTABLE = (1e-290, 1e290)
 
 

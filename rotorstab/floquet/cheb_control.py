@@ -117,7 +117,7 @@ def exponent_error_and_eigenvalues(
     norm = fro_norm(phi)  # Frobenius: an upper bound of the 2-norm, and cheap
     # A defective eigenvalue (κ = inf) keeps the Hölder bound 2√(‖Φ‖δ).
     dl = np.minimum(kappa[sel] * dphi, 2.0 * (math.sqrt(norm) * math.sqrt(dphi)))
-    err = float(np.max(log_shift(dl / mod[sel]))) / t_end
+    err = log_shift(float(np.max(dl / mod[sel]))) / t_end
     return max(err, cluster_error(lam, kappa, float(norm), dphi, t_end)), lam
 
 

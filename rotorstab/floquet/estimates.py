@@ -158,15 +158,16 @@ def cluster_error(
     close = (gap < 2.0 * holder) & jordan & (mod >= RESOLVED * top)
     if not close.any():
         return 0.0
-    return float(np.max(log_shift(holder / mod[close]))) / t_end
+    return log_shift(float(np.max(holder / mod[close]))) / t_end
 
 
-def log_shift(ratio: Array) -> Array:
+def log_shift(ratio: float) -> float:
     """Largest change of ln|λ| when |λ| may move by ``ratio`` times itself: −ln(1 − r).
 
-    ≈ r for small r (the first-order bound); ``inf`` for r ≥ 1, where the perturbation
-    can take λ to zero and the exponent anywhere below.
+    ≈ r for small r (the first-order bound); ``inf`` for r ≥ 1 (or NaN), where the
+    perturbation can take λ to zero and the exponent anywhere below. Increasing in r,
+    so the largest over several multipliers is that of the largest ratio.
     """
-    r = np.asarray(ratio, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(r < 1.0, -np.log1p(-np.minimum(r, 1.0)), np.inf)
+    if not ratio < 1.0:
+        return math.inf
+    return -math.log1p(-ratio)
