@@ -405,11 +405,11 @@ def sweep(
             files = write_outputs(result, command=command, started=started)
     except KeyboardInterrupt:
         journal = out_dir / JOURNAL_NAME
-        typer.echo(
-            f"rotorstab: interrupted; {seen['done']} points saved in {journal};"
-            " rerun the same command to resume",
-            err=True,
-        )
+        if journal.is_file():
+            saved = f"{seen['done']} points saved in {journal}; rerun the same command to resume"
+        else:  # the folder went away under the run
+            saved = f"no point is saved ({journal} does not exist)"
+        typer.echo(f"rotorstab: interrupted; {saved}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     except OSError as error:  # e.g. the disk filled up: what was journaled stays
         journal = out_dir / JOURNAL_NAME

@@ -105,6 +105,7 @@ def test_single_blade_overrides_the_file(tmp_path):
 def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, monkeypatch):
     def interrupted(case, out_dir, *, workers, progress, **_):
         progress(0, 6)
+        (out_dir / "journal.jsonl").write_text("")  # what a real run leaves
         progress(4, 6)
         raise KeyboardInterrupt
 

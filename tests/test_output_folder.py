@@ -316,3 +316,50 @@ def test_a_folder_removed_during_the_run_is_not_said_to_hold_the_points(
     line = _error_line(result)
     assert "no point is saved" in line
     assert "rerun the same command to resume" not in line
+
+
+def test_ctrl_c_after_the_folder_was_removed_does_not_claim_saved_points(
+    tiny, tmp_path, monkeypatch
+):
+    def removed(case, out_dir, *, workers, progress, **_):
+        progress(6, 6)
+        for path in sorted(out_dir.iterdir()):
+            path.unlink()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_runner, "run_sweep", removed)
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])
+    assert result.exit_code == 130
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"rotorstab: interrupted; no point is saved ({out / JOURNAL_NAME} does not exist)"
+    )
+
+
+@pytest.mark.parametrize("how", ["deleted", "replaced"])
+def test_a_journal_removed_under_the_run_stops_it_at_the_next_batch(tmp_path, how):
+    journal, _ = Journal.open(tmp_path, "d" * 64, {"points": 4})
+    journal.append([{"index": 0, "row": {}, "exponents": []}])
+    journal.sync()
+    (tmp_path / JOURNAL_NAME).unlink()
+    if how == "replaced":  # the folder removed and a new run started in it
+        (tmp_path / JOURNAL_NAME).write_text("{}\n")
+    journal.append([{"index": 1, "row": {}, "exponents": []}])
+    with pytest.raises(FileNotFoundError, match="deleted or replaced"):
+        journal.sync()
+    journal.close()
+
+
+def test_points_are_never_read_back_from_another_runs_journal(tiny, tmp_path):
+    # The folder removed mid-run and the same command started again there: the first
+    # run's byte offsets must not be used on the second run's journal.
+    from rotorstab.sweep.case import load_case
+    from rotorstab.sweep.runner import run_sweep
+
+    result = run_sweep(load_case(tiny), tmp_path / "o", workers=1)
+    path = tmp_path / "o" / JOURNAL_NAME
+    text = path.read_bytes()
+    path.unlink()
+    path.write_bytes(text)  # the same bytes, but another file
+    with pytest.raises(FileNotFoundError, match="deleted or replaced"):
+        list(result.points)

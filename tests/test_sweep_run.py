@@ -17,6 +17,7 @@ from rotorstab.sweep.journal import (
     LOCK_NAME,
     JournalError,
     LockError,
+    RunLock,
     build_identity,
 )
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
@@ -156,11 +157,19 @@ def test_a_damaged_journal_is_refused(case, tmp_path):
 
 def test_a_live_lock_refuses_a_second_run(case, tmp_path):
     lock = tmp_path / LOCK_NAME
-    lock.write_text(f"{os.getpid()}\n")  # held by "another run" in this very process
-    with pytest.raises(LockError, match=f"in use by process {os.getpid()}"):
-        run_sweep(case, tmp_path, workers=1)
-    assert lock.read_text() == f"{os.getpid()}\n"  # the owner's lock is left alone
+    with RunLock(tmp_path):  # held by "another run" in this very process
+        with pytest.raises(LockError, match=f"in use by process {os.getpid()}"):
+            run_sweep(case, tmp_path, workers=1)
+        assert lock.read_text() == f"{os.getpid()}\n"  # the owner's lock is left alone
     assert not (tmp_path / JOURNAL_NAME).exists()
+
+
+def test_a_lock_file_naming_a_live_but_unrelated_process_is_taken_over(case, tmp_path):
+    # A run killed with kill -9 leaves its pid in .lock, and pids are reused (within
+    # minutes on a busy machine): nobody holds the flock, so the folder is free.
+    (tmp_path / LOCK_NAME).write_text("1\n")  # init: alive, and no sweep
+    result = run_sweep(case, tmp_path, workers=1)
+    assert result.counts["failed"] == 0 and len(list(result.points)) == 40
 
 
 def test_a_stale_lock_is_taken_over(case, tmp_path):

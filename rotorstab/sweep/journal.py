@@ -214,9 +214,10 @@ class RunLock:
     lock; the kernel drops it when the process ends, however it ends (``kill -9``
     included), so among processes that try at once exactly one wins and a dead run's
     lock is simply taken over — no pid is guessed at. The pid written in the file
-    names the owner in the refusal. A ``.lock`` that nobody holds but that names a
-    live process (a run of a version without ``flock``) is refused too, as is a second
-    lock in this very process (another sweep in it may hold the folder). Taking the
+    names the owner in the refusal; a ``.lock`` that nobody holds is free, whatever
+    process now carries the pid in it (pids are reused). A second lock in this very
+    process is refused (another sweep in it may hold the folder). Where ``flock`` is
+    missing (the platform or file system), a live pid in the file refuses. Taking the
     lock removes the stale temporary files that a killed run left in the folder
     (:func:`remove_stale_temp_files`). On a shared file system with several hosts,
     ``flock`` may not be shared between them; delete a stale ``.lock`` by hand there.
@@ -267,12 +268,15 @@ class RunLock:
         mine = os.fstat(fd)
         if (here.st_dev, here.st_ino) != (mine.st_dev, mine.st_ino):
             return False
-        owner = _read_pid(fd)
-        if owner is not None and _pid_alive(owner):
-            # Nobody holds the flock, but the file names a live process: a run that
-            # locks by pid only. (With our flock, no other run can be between here
-            # and the write below.)
-            self._refuse(f"process {owner}")
+        if locked is None:
+            # No flock here (the platform or file system lacks it): the pid in the file
+            # is all there is to go by, and a live one is taken for the owner.
+            owner = _read_pid(fd)
+            if owner is not None and _pid_alive(owner):
+                self._refuse(f"process {owner}")
+        # With the flock taken, the pid in the file is history: the kernel dropped the
+        # flock of the run that wrote it, so that run is gone, whatever process may
+        # carry its pid now (pids are reused, within minutes on a busy machine).
         os.ftruncate(fd, 0)
         os.lseek(fd, 0, os.SEEK_SET)
         me = f"{os.getpid()}\n".encode()
@@ -411,7 +415,10 @@ class Journal:
         self._handle: BinaryIO | None = handle
         self.dropped_torn_line = dropped_torn_line
         #: Length of the complete lines on disk; a failed write is cut back to it.
-        self._size = os.fstat(handle.fileno()).st_size
+        status = os.fstat(handle.fileno())
+        self._size = status.st_size
+        #: (device, inode) of the file: the journal, whatever happens to its path.
+        self.identity = (status.st_dev, status.st_ino)
         self._failed = False
 
     @classmethod
@@ -532,13 +539,25 @@ class Journal:
         return offsets
 
     def sync(self) -> None:
-        """Fsync, so that what was appended survives a crash (writes are unbuffered)."""
+        """Fsync, so that what was appended survives a crash (writes are unbuffered).
+
+        Raises
+        ------
+        FileNotFoundError
+            When the journal was deleted or replaced (its folder removed) since it was
+            opened: what is appended would be saved nowhere.
+        """
         if self._handle is not None:
             try:
                 _os_fsync(self._handle.fileno())
             except OSError as exc:
                 self._failed = True
                 raise _with_filename(exc, self.path) from None
+            try:
+                check_in_place(self.path, self.identity, os.fstat(self._handle.fileno()).st_nlink)
+            except FileNotFoundError:
+                self._failed = True  # nothing more goes to a file no one will read
+                raise
 
     def close(self) -> None:
         """Sync and close (idempotent).
@@ -610,6 +629,23 @@ def _check_header(header: dict[str, Any], digest: str, path: Path) -> None:
             f"{header.get('build')}, this one {build_identity()}): resuming would mix the "
             "numbers of two builds; choose another --out, or delete the journal to "
             "recompute every point"
+        )
+
+
+def check_in_place(path: Path, identity: tuple[int, int], links: int = 1) -> None:
+    """Raise FileNotFoundError unless the file at ``path`` is still the one of ``identity``.
+
+    ``links`` is the open file's link count (0 once it was deleted).
+    """
+    try:
+        here = os.stat(path)
+    except FileNotFoundError:
+        here = None
+    if links == 0 or here is None or (here.st_dev, here.st_ino) != identity:
+        raise FileNotFoundError(
+            errno.ENOENT,
+            "the journal was deleted or replaced during the run (its folder removed?)",
+            str(path),
         )
 
 

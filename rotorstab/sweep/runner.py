@@ -226,6 +226,7 @@ def run_sweep(
     with owned, backend_session(backend, workers, scheduler):
         header = {"points": total, "case": _relevant(case)}
         journal = Journal.open_streaming(out_dir, case.digest(), header, on_entry)
+        store.identity = journal.identity
         resumed = store.done
         try:
             if progress is not None:

@@ -15,8 +15,10 @@ reads the existing entries one line at a time and hands each to a callback.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, overload
@@ -83,6 +85,10 @@ class ResultStore:
         self.done = 0
         #: Whether :meth:`missing` was called: from then on rows are this run's results.
         self._started = False
+        #: (device, inode) of the journal the offsets point into, once known: the
+        #: entries are read back by path, and a journal replaced meanwhile (its folder
+        #: removed and a new run started there) must not be read at these offsets.
+        self.identity: tuple[int, int] | None = None
 
     def record(self, entry: dict[str, Any], offset: int) -> bool:
         """Note a journal entry at ``offset``; False if its point was recorded already.
@@ -123,8 +129,22 @@ class ResultStore:
 
     def entry(self, index: int) -> dict[str, Any]:
         """The journal entry of point ``index`` (read from disk)."""
-        with self.path.open("rb") as fh:
+        with self._open(0) as fh:
             return self._read(fh, index)
+
+    def _open(self, buffering: int) -> Any:
+        fh = self.path.open("rb", buffering=buffering) if buffering else self.path.open("rb")
+        if self.identity is not None:
+            status = os.fstat(fh.fileno())
+            if (status.st_dev, status.st_ino) != self.identity:
+                fh.close()
+                raise FileNotFoundError(
+                    errno.ENOENT,
+                    "the journal was deleted or replaced during the run (its folder "
+                    "removed?); its points cannot be read back",
+                    str(self.path),
+                )
+        return fh
 
     def _read(self, fh: Any, index: int) -> dict[str, Any]:
         offset = int(self.offsets[index])
@@ -135,7 +155,7 @@ class ResultStore:
 
     def entries(self, start: int = 0) -> Iterator[dict[str, Any]]:
         """Every entry in grid order from ``start``, one at a time."""
-        with self.path.open("rb", buffering=1 << 16) as fh:
+        with self._open(1 << 16) as fh:
             for index in range(start, len(self.offsets)):
                 yield self._read(fh, index)
 
