@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import LONG_CASE, alive, descendants
 from typer.testing import CliRunner
 
 from rotorstab.cli import app
@@ -153,20 +154,6 @@ def test_smoke_config_runs_and_resumes(tmp_path):
     assert json.loads((out / "run.json").read_text())["resumed"] == 96
 
 
-LONG_CASE = """\
-name: long
-parameters:
-  p: {start: 1.0, stop: 1.5, num: 12}
-  omega_zeta: {start: 0.6, stop: 2.0, num: 25}
-  mu: 0.3
-solver:
-  # An integrator keeps the 300 points busy for seconds (the default vectorized cheb
-  # path can finish them before the signal lands on a loaded machine).
-  method: rk45
-  tol: 1.0e-7
-"""
-
-
 def _start_long_sweep(tmp_path):
     """A sweep of LONG_CASE in a subprocess, once its first point is journaled.
 
@@ -188,10 +175,17 @@ def _start_long_sweep(tmp_path):
     return proc, command, out, journal
 
 
-def _interrupt(proc, signum) -> str:
-    """Send ``signum`` to the sweep, wait for it; it must exit 130 without a traceback."""
+def _interrupt(proc, signum, *, repeat: bool = False) -> str:
+    """Send ``signum`` to the sweep, wait for it; it must exit 130 without a traceback.
+
+    ``repeat``: send it again every 10 ms until the process is gone.
+    """
     try:
         proc.send_signal(signum)
+        deadline = time.monotonic() + 60
+        while repeat and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+            proc.send_signal(signum)
         _stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -271,42 +265,16 @@ def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
     # Once, SIGTERM killed the main process alone and its two loky workers (and the
     # resource tracker) lived on for minutes.
     proc, _command, _out, _journal = _start_long_sweep(tmp_path)
-    children = _children(proc.pid)
+    children = descendants(proc.pid)
     if not children:
         proc.kill()
         pytest.fail("no worker processes were seen")
     stderr = _interrupt(proc, signal.SIGTERM)
     assert stderr.strip().splitlines()[-1].startswith("rotorstab: interrupted; ")
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and any(_alive(pid) for pid in children):
+    while time.monotonic() < deadline and any(alive(pid) for pid in children):
         time.sleep(0.2)
-    assert not [pid for pid in children if _alive(pid)]
-
-
-def _children(pid: int) -> list[int]:
-    """Descendants of a process, from /proc (Linux)."""
-    found, frontier = [], [pid]
-    while frontier:
-        parent = frontier.pop()
-        for entry in Path("/proc").iterdir():
-            if not entry.name.isdigit():
-                continue
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == parent:
-                found.append(int(entry.name))
-                frontier.append(int(entry.name))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+    assert not [pid for pid in children if alive(pid)]
 
 
 @pytest.mark.slow
@@ -314,15 +282,4 @@ def test_a_second_sigterm_during_the_shutdown_changes_nothing(tmp_path):
     # A supervisor that repeats its SIGTERM (here every 10 ms until the process is gone)
     # must not turn the clean exit 130 into 143 (SIGTERM's default) during the shutdown.
     proc, _command, _out, _journal = _start_long_sweep(tmp_path)
-    deadline = time.monotonic() + 60
-    try:
-        while proc.poll() is None and time.monotonic() < deadline:
-            proc.send_signal(signal.SIGTERM)
-            time.sleep(0.01)
-        _stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
-    assert "Traceback" not in stderr
-    assert "rotorstab: interrupted" in stderr
+    assert "rotorstab: interrupted" in _interrupt(proc, signal.SIGTERM, repeat=True)

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import LONG_CASE, alive, descendants, wait_gone
 
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
@@ -46,18 +47,6 @@ from rotorstab.sweep.store import ResultStore, worker_died
 
 REPO = Path(__file__).resolve().parents[1]
 
-# Same as tests/test_cli_sweep.py: 300 rk45 points keep two workers busy for seconds.
-LONG_CASE = """\
-name: long
-parameters:
-  p: {start: 1.0, stop: 1.5, num: 12}
-  omega_zeta: {start: 0.6, stop: 2.0, num: 25}
-  mu: 0.3
-solver:
-  method: rk45
-  tol: 1.0e-7
-"""
-
 # 3 x 4 = 12 points, no p-omega plane; in-process in a fraction of a second.
 SMALL_CASE = """
 name: small
@@ -68,34 +57,6 @@ solver:
   method: cheb
   tol: 1.0e-8
 """
-
-
-def _descendants(pid: int) -> list[int]:
-    """Every descendant of a process (Linux /proc)."""
-    found, frontier = [], [pid]
-    while frontier:
-        parent = frontier.pop()
-        for task in Path(f"/proc/{parent}/task").glob("*"):
-            with contextlib.suppress(OSError, ValueError):
-                for child in (task / "children").read_text().split():
-                    found.append(int(child))
-                    frontier.append(int(child))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-def _wait_gone(pids: list[int], seconds: float) -> list[int]:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline and any(_alive(p) for p in pids):
-        time.sleep(0.1)
-    return [p for p in pids if _alive(p)]
 
 
 # ----------------------------------------------------------------------------- 1: orphans
@@ -119,12 +80,12 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
                 break
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep finished before it could be killed"
-        children = _descendants(proc.pid)
+        children = descendants(proc.pid)
         workers = [p for p in children if b"popen_loky" in Path(f"/proc/{p}/cmdline").read_bytes()]
         assert len(workers) == 2, children  # the workers' OS parent is the sweep itself
         os.kill(proc.pid, signal.SIGKILL)  # the main process only, not its group
         proc.wait(timeout=30)
-        assert _wait_gone(children, 10) == []
+        assert wait_gone(children, 10) == []
         # Nothing holds the pipes any more: reading them ends (`| cat` returns).
         proc.communicate(timeout=10)
     finally:
@@ -161,10 +122,10 @@ def test_a_worker_ends_itself_when_its_parent_dies(tmp_path):
     )  # fmt: skip
     try:
         child = int(parent.stdout.readline())
-        assert _alive(child)
+        assert alive(child)
         parent.kill()
         parent.wait(timeout=30)
-        assert _wait_gone([child], 5) == []
+        assert wait_gone([child], 5) == []
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(parent.pid, signal.SIGKILL)
