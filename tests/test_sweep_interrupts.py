@@ -236,14 +236,19 @@ def test_simultaneous_journal_opens_write_one_header(tmp_path):
         assert len(lines) == 1 and json.loads(lines[0])["digest"] == "d" * 64
 
 
-def test_a_journal_with_a_repeated_header_is_read(tmp_path):
-    # A folder damaged by the race above resumes instead of being refused...
+def _swept_twice(tmp_path):
+    """SMALL_CASE swept into ``ref`` and into ``run``: (case, reference, out, journal, lines)."""
     case = parse_case(SMALL_CASE, "small.yaml")
     reference = run_sweep(case, tmp_path / "ref", workers=1)
     out = tmp_path / "run"
     run_sweep(case, out, workers=1)
     path = out / JOURNAL_NAME
-    lines = path.read_text().splitlines(keepends=True)
+    return case, reference, out, path, path.read_text().splitlines(keepends=True)
+
+
+def test_a_journal_with_a_repeated_header_is_read(tmp_path):
+    # A folder damaged by the race above resumes instead of being refused...
+    case, reference, out, path, lines = _swept_twice(tmp_path)
     path.write_text(lines[0] + lines[0] + "".join(lines[1:5]) + lines[0] + "".join(lines[5:]))
     again = run_sweep(case, out, workers=1)
     assert again.resumed == 12 and again.points == reference.points
@@ -337,12 +342,7 @@ def test_worker_died_rows_read_back_are_missing_and_replaced_by_later_ones(tmp_p
 
 
 def test_resume_recomputes_points_whose_worker_died(tmp_path):
-    case = parse_case(SMALL_CASE, "small.yaml")
-    reference = run_sweep(case, tmp_path / "ref", workers=1)
-    out = tmp_path / "run"
-    run_sweep(case, out, workers=1)
-    path = out / JOURNAL_NAME
-    lines = path.read_text().splitlines(keepends=True)
+    case, reference, out, path, lines = _swept_twice(tmp_path)
     killed = {}
     for n in (2, 7):  # as the out-of-memory killer would have left them
         entry = json.loads(lines[n])

@@ -554,7 +554,8 @@ class Journal:
                 self._failed = True
                 raise _with_filename(exc, self.path) from None
             try:
-                check_in_place(self.path, self.identity, os.fstat(self._handle.fileno()).st_nlink)
+                links = os.fstat(self._handle.fileno()).st_nlink
+                check_in_place(self.path, self.identity, links=links)
             except FileNotFoundError:
                 self._failed = True  # nothing more goes to a file no one will read
                 raise
@@ -632,15 +633,20 @@ def _check_header(header: dict[str, Any], digest: str, path: Path) -> None:
         )
 
 
-def check_in_place(path: Path, identity: tuple[int, int], links: int = 1) -> None:
+def check_in_place(
+    path: Path, identity: tuple[int, int], here: os.stat_result | None = None, links: int = 1
+) -> None:
     """Raise FileNotFoundError unless the file at ``path`` is still the one of ``identity``.
 
-    ``links`` is the open file's link count (0 once it was deleted).
+    ``here`` is the status of what stands at ``path`` now (default: stat'ed here; a
+    reader passes the fstat of the file it opened there); ``links`` is the link count of
+    the file of ``identity`` when open (0 once it was deleted).
     """
-    try:
-        here = os.stat(path)
-    except FileNotFoundError:
-        here = None
+    if here is None:
+        try:
+            here = os.stat(path)
+        except FileNotFoundError:
+            here = None
     if links == 0 or here is None or (here.st_dev, here.st_ino) != identity:
         raise FileNotFoundError(
             errno.ENOENT,

@@ -15,7 +15,6 @@ reads the existing entries one line at a time and hands each to a callback.
 
 from __future__ import annotations
 
-import errno
 import json
 import math
 import os
@@ -25,6 +24,7 @@ from typing import Any, overload
 
 import numpy as np
 
+from rotorstab.sweep.journal import check_in_place
 from rotorstab.sweep.lazygrid import Grid
 
 __all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "worker_died"]
@@ -129,21 +129,17 @@ class ResultStore:
 
     def entry(self, index: int) -> dict[str, Any]:
         """The journal entry of point ``index`` (read from disk)."""
-        with self._open(0) as fh:
+        with self._open(-1) as fh:
             return self._read(fh, index)
 
     def _open(self, buffering: int) -> Any:
-        fh = self.path.open("rb", buffering=buffering) if buffering else self.path.open("rb")
+        fh = self.path.open("rb", buffering=buffering)
         if self.identity is not None:
-            status = os.fstat(fh.fileno())
-            if (status.st_dev, status.st_ino) != self.identity:
+            try:
+                check_in_place(self.path, self.identity, os.fstat(fh.fileno()))
+            except FileNotFoundError:
                 fh.close()
-                raise FileNotFoundError(
-                    errno.ENOENT,
-                    "the journal was deleted or replaced during the run (its folder "
-                    "removed?); its points cannot be read back",
-                    str(self.path),
-                )
+                raise
         return fh
 
     def _read(self, fh: Any, index: int) -> dict[str, Any]:
