@@ -75,13 +75,16 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
     children: list[int] = []
     try:
         deadline = time.monotonic() + 120
+        workers: list[int] = []
         while time.monotonic() < deadline and proc.poll() is None:
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:  # a point is in
-                break
+            # A point is in, and the pool (started while the sweep computes) is up.
+            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+                children = descendants(proc.pid)
+                workers = [p for p in children if _is_loky_worker(p)]
+                if len(workers) == 2:
+                    break
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep finished before it could be killed"
-        children = descendants(proc.pid)
-        workers = [p for p in children if b"popen_loky" in Path(f"/proc/{p}/cmdline").read_bytes()]
         assert len(workers) == 2, children  # the workers' OS parent is the sweep itself
         os.kill(proc.pid, signal.SIGKILL)  # the main process only, not its group
         proc.wait(timeout=30)
@@ -94,6 +97,13 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         if proc.poll() is None:
             proc.kill()
         proc.communicate(timeout=30)
+
+
+def _is_loky_worker(pid: int) -> bool:
+    try:
+        return b"popen_loky" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 WATCHED_CHILD = """

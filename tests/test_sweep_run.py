@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -65,9 +66,21 @@ def test_result_shape(case, reference):
     assert lines[0]["digest"] == case.digest() and len(lines) == 41
 
 
-def test_two_workers_give_exactly_the_same_rows(case, reference, tmp_path, monkeypatch):
-    # Small batches, so that results do arrive out of order from the two workers.
+@pytest.mark.parametrize(
+    "head_start, pool_start_s",
+    [(False, 0.0), (True, 0.0)],
+    ids=["all-in-workers", "head-start-then-workers"],
+)
+def test_two_workers_give_exactly_the_same_rows(
+    case, reference, tmp_path, monkeypatch, head_start, pool_start_s
+):
+    # Small batches, so that results do arrive out of order from the two workers; the
+    # pool started at once, so that its workers (not only this process) compute.
     monkeypatch.setattr(workers_module, "MAX_BATCH", 3)
+    monkeypatch.setattr(workers_module, "MAX_VECTOR_BATCH", 3)
+    monkeypatch.setattr(workers_module, "MIN_VECTOR_BATCH", 3)
+    monkeypatch.setattr(workers_module, "HEAD_START", head_start)
+    monkeypatch.setattr(workers_module, "POOL_START_S", pool_start_s)
     seen = []
     result = run_sweep(case, tmp_path, workers=2, progress=lambda d, t: seen.append((d, t)))
     assert result.points == reference.points
@@ -191,3 +204,38 @@ def test_bad_worker_count_is_refused(case, tmp_path):
 
     with pytest.raises(ConfigError, match="workers"):
         run_sweep(case, tmp_path, workers=0)
+
+
+def _pid(item: int) -> tuple[int, int]:
+    return item, os.getpid()
+
+
+def test_a_small_stage_never_starts_a_pool(monkeypatch):
+    monkeypatch.setattr(workers_module, "_warming", {})
+    out = [r for batch in workers_module.stream(_pid, list(range(50)), workers=2) for r in batch]
+    assert sorted(i for i, _ in out) == list(range(50))
+    assert {pid for _, pid in out} == {os.getpid()}
+    assert workers_module._warming == {}  # no pool was started for it
+
+
+def test_this_process_computes_while_the_pool_starts_and_hands_it_the_rest(monkeypatch):
+    # Work that outweighs the pool's start-up at once: the pool starts, this process
+    # computes the first chunks meanwhile, the workers take the rest once they are up.
+    monkeypatch.setattr(workers_module, "_warming", {})
+    monkeypatch.setattr(workers_module, "POOL_START_S", 0.0)
+    monkeypatch.setattr(workers_module, "POOL_DISPATCH_S", 0.0)
+    monkeypatch.setenv("ROTORSTAB_TEST_MAIN_PID", str(os.getpid()))
+    items = list(range(400))
+    pids = {}
+    for batch in workers_module.stream(_slow_here, items, workers=2, size=10):
+        pids.update(batch)
+    assert sorted(pids) == items
+    assert pids[0] == os.getpid()  # the first chunk is always computed here
+    assert {pid for pid in pids.values() if pid != os.getpid()}  # and workers took some
+
+
+def _slow_here(item: int) -> tuple[int, int]:
+    """Slow in the test's process only (0.5 s a chunk), so the workers get work."""
+    if str(os.getpid()) == os.environ.get("ROTORSTAB_TEST_MAIN_PID"):
+        time.sleep(0.05)
+    return item, os.getpid()

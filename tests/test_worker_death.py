@@ -48,6 +48,7 @@ def test_a_point_that_kills_its_worker_is_failed_and_the_sweep_completes(tmp_pat
     # Batches of 2: the dead worker's batch is 4-5, the others must come back untouched.
     monkeypatch.setattr(workers_module, "MIN_VECTOR_BATCH", 2)
     monkeypatch.setattr(workers_module, "MAX_VECTOR_BATCH", 2)
+    monkeypatch.setattr(workers_module, "HEAD_START", False)  # every point in a worker
     monkeypatch.setenv(KILL_INDEX_VARIABLE, str(KILLED))
     _fresh_loky_workers()
     try:
@@ -85,6 +86,7 @@ def test_without_a_stand_in_a_point_that_keeps_killing_raises(monkeypatch):
     grid = Grid(case)
     items = [(i, grid[i]) for i in range(len(grid))]
     args = (case.method, case.tol, {}, case.full_mbc)
+    monkeypatch.setattr(workers_module, "HEAD_START", False)  # every point in a worker
     monkeypatch.setenv(KILL_INDEX_VARIABLE, str(KILLED))
     _fresh_loky_workers()
     try:

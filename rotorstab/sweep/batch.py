@@ -37,6 +37,7 @@ from rotorstab.sweep.point import (
     evaluate_point_full,
     liouville_limit,
 )
+from rotorstab.sweep.workers import KILL_INDEX_VARIABLE  # the test hook, see there
 
 __all__ = [
     "BATCH_METHODS",
@@ -52,13 +53,6 @@ BATCH_METHODS = ("cheb", "cheb-direct")
 SUBINTERVALS = 4
 
 Item = tuple[int, dict[str, Any]]
-
-#: Test hook: when this environment variable holds a grid index, the process that
-#: evaluates that point kills itself (SIGKILL), as an out-of-memory kill would. It
-#: is read only when set, by :func:`evaluate_items`, and exists for the tests of the
-#: worker-death handling (tests/test_worker_death.py); never set it for real runs
-#: (and never with ``--workers 1``, where the process it kills is the sweep itself).
-KILL_INDEX_VARIABLE = "ROTORSTAB_TEST_KILL_INDEX"
 
 
 def _test_kill_hook(items: list[Item]) -> None:

@@ -4,6 +4,10 @@ Every sweep stage (grid points, boundary refinement) goes through :func:`stream`
 they share one policy:
 
 * ``workers == 1`` runs in this process, no pool (fast start, plain tracebacks).
+* ``workers >= 2`` (loky) also starts in this process, and starts the pool only when
+  the work left outweighs its start-up (:data:`POOL_START_S`); this process computes
+  until the workers are up and hands them only the rest. A stage is thus never slower
+  than ``workers == 1`` by more than the pool costs, and a small one never starts it.
 * ``workers >= 2`` uses ``joblib.Parallel(return_as="generator_unordered")`` with the
   loky backend; each task is a *batch* of items, so the per-task overhead (pickling,
   scheduling) is amortized over many points. Batches are cut from the items lazily,
@@ -332,6 +336,17 @@ def _tagged(
     return k, runner(func, chunk, args)
 
 
+def _loky_config(main_pid: int) -> Any:
+    """joblib's loky configuration of every stage (the same, so the pool is reused).
+
+    Each worker starts watching ``main_pid`` as soon as it starts, before any task:
+    a sweep killed while its pool still starts leaves no worker behind.
+    """
+    return parallel_config(
+        backend="loky", inner_max_num_threads=1, initializer=_watch_parent, initargs=(main_pid,)
+    )
+
+
 def _pool_pass(
     runner: Callable[..., list[R]],
     func: Callable[..., Any],
@@ -360,7 +375,7 @@ def _pool_pass(
         config = parallel_config(backend="dask")
         n_jobs = -1
     else:
-        config = parallel_config(backend="loky", inner_max_num_threads=1)
+        config = _loky_config(main_pid)
         n_jobs = workers
     try:
         with config:
@@ -391,6 +406,61 @@ class _PoolBrokenError(Exception):
     def __init__(self, in_flight: list[int], rest: list[int], reason: str) -> None:
         super().__init__(reason)
         self.in_flight, self.rest, self.reason = in_flight, rest, reason
+
+
+#: Test hook: when this environment variable holds a grid index, the process that
+#: evaluates that point kills itself (SIGKILL), as an out-of-memory kill would
+#: (:func:`rotorstab.sweep.batch.evaluate_items` reads it, only when set). It exists for
+#: the tests of the worker-death handling; never set it for real runs. While it is set
+#: a loky stage computes nothing in this process (no head start, see :func:`stream`),
+#: so the process it kills is a worker; with ``--workers 1`` it is the sweep itself.
+KILL_INDEX_VARIABLE = "ROTORSTAB_TEST_KILL_INDEX"
+
+#: Whether :func:`stream` computes in this process while a loky pool starts (tests of
+#: dying workers turn it off, so that every item runs in a worker).
+HEAD_START = True
+#: In-process work (seconds, estimated from the chunks done) beyond which a stage starts
+#: its pool: about what two workers' start-up costs on a 2-core machine.
+POOL_START_S = 1.0
+#: In-process work left below which a stage does not hand its rest to a running pool.
+POOL_DISPATCH_S = 0.1
+
+_warming: dict[int, threading.Event] = {}
+
+
+def _warm(func: Callable[..., Any], main_pid: int) -> int:
+    """Worker side of :func:`_warming_pool`: ``func`` arrived, so its module is imported."""
+    _watch_parent(main_pid)
+    return os.getpid()
+
+
+def _warming_pool(func: Callable[..., Any], workers: int) -> threading.Event:
+    """An event set once the loky pool of ``workers`` processes can take work.
+
+    The first call for a worker count starts the pool from a daemon thread, with one
+    task per worker that imports ``func``'s module; joblib's later ``Parallel`` calls of
+    the same configuration reuse the running processes. A pool that fails to start
+    sets the event too: the pool pass that follows meets (and handles) the failure.
+    """
+    with _watch_lock:
+        event = _warming.get(workers)
+        if event is not None:
+            return event
+        event = _warming[workers] = threading.Event()
+    main_pid = os.getpid()
+
+    def start() -> None:
+        try:
+            with _loky_config(main_pid):
+                Parallel(n_jobs=workers)(delayed(_warm)(func, main_pid) for _ in range(workers))
+        except Exception:  # the pool pass that follows meets it again, and reports it
+            with _watch_lock:
+                _warming.pop(workers, None)
+        finally:
+            event.set()
+
+    threading.Thread(target=start, name="rotorstab-pool-start", daemon=True).start()
+    return event
 
 
 def stream(
@@ -465,13 +535,35 @@ def stream(
         for k in range(n_chunks):
             yield runner(func, chunk_of(k), args)
         return
+    first = 0
+    if backend == "loky" and HEAD_START and KILL_INDEX_VARIABLE not in os.environ:
+        # Starting a worker costs it the imports of numpy, scipy and rotorstab (about a
+        # second of CPU): compute here meanwhile, start the pool only once the work left
+        # (timed on the chunks done) outweighs that, and hand it only what is left once
+        # its workers are up. A small stage never starts a pool at all.
+        pool = _warming.get(workers)  # started by an earlier stage, or None
+        spent = 0.0
+        while first < n_chunks:
+            left = spent / first * (n_chunks - first) if first else 0.0
+            if pool is None and left > POOL_START_S:
+                pool = _warming_pool(func, workers)
+            # A warm pool takes over only work it can share out (two chunks or more)
+            # that is worth more than dispatching it costs.
+            warm = pool is not None and pool.is_set()
+            if warm and n_chunks - first >= 2 and left > POOL_DISPATCH_S:
+                break
+            started = time.perf_counter()
+            out = runner(func, chunk_of(first), args)
+            spent += time.perf_counter() - started
+            first += 1
+            yield out
     session = contextlib.nullcontext()
     if backend == "dask" and not _has_dask_client():
         session = backend_session("dask", workers)
     with session:
         strikes: dict[int, int] = {}
         reasons: dict[int, str] = {}
-        todo: Sequence[int] = range(n_chunks)
+        todo: Sequence[int] = range(first, n_chunks)
         while todo:
             passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
             try:
