@@ -6,11 +6,15 @@ Floquet numerics), and the rotor model in :mod:`rotorstab.model`.
 
 from __future__ import annotations
 
+import importlib
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING, Any
 
-from rotorstab import floquet  # the subpackage, callable as floquet(system, ...)
 from rotorstab.errors import ConfigError, ConvergenceError, FloquetInputError, RotorstabError
-from rotorstab.floquet import METHODS, FloquetResult, FourierSeries, PeriodicSystem
+
+if TYPE_CHECKING:
+    from rotorstab import floquet  # the subpackage, callable as floquet(system, ...)
+    from rotorstab.floquet import METHODS, FloquetResult, FourierSeries, PeriodicSystem
 
 try:
     __version__ = version("rotorstab")
@@ -29,3 +33,20 @@ __all__ = [
     "__version__",
     "floquet",
 ]
+
+
+#: Names this package gives from :mod:`rotorstab.floquet`, imported on first use, so
+#: that ``import rotorstab`` (and the command line's ``--help``) does not load numpy.
+_FROM_FLOQUET = ("METHODS", "FloquetResult", "FourierSeries", "PeriodicSystem")
+
+
+def __getattr__(name: str) -> Any:
+    if name == "floquet":
+        return importlib.import_module("rotorstab.floquet")
+    if name in _FROM_FLOQUET:
+        return getattr(importlib.import_module("rotorstab.floquet"), name)
+    raise AttributeError(f"module 'rotorstab' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

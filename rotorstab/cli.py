@@ -30,7 +30,6 @@ import typer
 
 from rotorstab import __version__
 from rotorstab.errors import ConfigError, RotorstabError
-from rotorstab.floquet import METHODS
 
 __all__ = ["app", "main"]
 
@@ -58,8 +57,23 @@ F = TypeVar("F", bound=Callable[..., Any])
 FLAG = ""
 
 
+#: Stands in an option's help for the registry's method names, filled in only when
+#: help is shown: ``rotorstab --help`` and ``--version`` never import the numerics.
+METHOD_NAMES = "{method-names}"
+
+
+def _method_names() -> str:
+    from rotorstab.floquet import METHODS
+
+    return ", ".join(METHODS)
+
+
 def _show_help(ctx: typer.Context, value: bool) -> None:
     if value and not ctx.resilient_parsing:
+        for param in ctx.command.params:
+            text = getattr(param, "help", None)
+            if text and METHOD_NAMES in text:
+                param.help = text.replace(METHOD_NAMES, _method_names())
         typer.echo(ctx.get_help())
         raise typer.Exit()
 
@@ -159,8 +173,10 @@ def _check_options(workers: int, method: str | None, tol: float | None) -> None:
         raise ConfigError(
             f"--workers {workers} is not allowed; allowed: 1…{most} (4 per core here)"
         )
+    from rotorstab.floquet import METHODS
+
     if method is not None and method not in METHODS:
-        raise ConfigError(f"unknown --method {method!r}; allowed: {', '.join(METHODS)}")
+        raise ConfigError(f"unknown --method {method!r}; allowed: {_method_names()}")
     if tol is not None and not (math.isfinite(tol) and 0.0 < tol < 1.0):
         raise ConfigError(f"--tol {tol!r} is not allowed; allowed: a number in (0, 1)")
 
@@ -177,13 +193,13 @@ def _check_compare_lists(
     digits: tuple[int, ...] | None, passes: tuple[str, ...], max_digits: int,
 ) -> None:  # fmt: skip
     """Each compare option's values, with the option named and what it allows."""
+    from rotorstab.floquet import METHODS
     from rotorstab.model import PARAMETERS
 
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ConfigError(
-            f"--methods: unknown method {', '.join(map(repr, unknown))}; "
-            f"allowed: {', '.join(METHODS)}"
+            f"--methods: unknown method {', '.join(map(repr, unknown))}; allowed: {_method_names()}"
         )
     for b in blades:
         if not 1 <= b <= 12:
@@ -312,9 +328,7 @@ def sweep(
     ] = 2,
     method: Annotated[
         str | None,
-        typer.Option(
-            help=f"Floquet method, overriding the case file: one of {', '.join(METHODS)}."
-        ),
+        typer.Option(help=f"Floquet method, overriding the case file: one of {METHOD_NAMES}."),
     ] = None,
     tol: Annotated[
         float | None,
@@ -496,7 +510,7 @@ def compare(
         str | None,
         typer.Option(
             help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,lsoda,bdf);"
-            f" any of {', '.join(METHODS)}.",
+            f" any of {METHOD_NAMES}.",
             show_default=False,
         ),
     ] = None,

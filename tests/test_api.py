@@ -20,3 +20,18 @@ def test_floquet_is_callable_and_a_package():
     assert function(system).max_real_exponent == rotorstab.floquet(system).max_real_exponent
     assert cheb is importlib.import_module("rotorstab.floquet.cheb")
     assert rotorstab.floquet.METHODS["cheb"] is cheb.ChebAuto
+
+
+def test_the_command_line_and_the_package_load_no_numerics_until_used():
+    # `rotorstab --help` and `--version` must be quick: the numerics (numpy, scipy,
+    # matplotlib) are imported by the commands that compute, not by the package.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, rotorstab, rotorstab.cli\n"
+        "heavy = [m for m in ('numpy', 'scipy', 'matplotlib') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+        "assert callable(rotorstab.floquet) and 'numpy' in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -337,7 +337,7 @@ def _tagged(
 
 
 def _loky_config(main_pid: int) -> Any:
-    """joblib's loky configuration of every stage (the same, so the pool is reused).
+    """The joblib (loky) configuration of every stage: the same, so the pool is reused.
 
     Each worker starts watching ``main_pid`` as soon as it starts, before any task:
     a sweep killed while its pool still starts leaves no worker behind.
