@@ -38,6 +38,7 @@ fmt: $(STAMP)  ## format the code and apply safe fixes
 bench: $(STAMP)  ## Floquet method and sweep benchmarks, write benchmarks/results.md and sweep_results.md
 	$(BIN)/python benchmarks/bench_floquet.py
 	$(BIN)/python benchmarks/bench_sweep.py
+	$(BIN)/python benchmarks/bench_cli.py
 
 examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
 	@mkdir -p examples
