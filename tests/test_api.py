@@ -35,3 +35,22 @@ def test_the_command_line_and_the_package_load_no_numerics_until_used():
         "assert callable(rotorstab.floquet) and 'numpy' in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_single_threaded_blas_limits_scipy_s_own_blas_too():
+    # scipy ships an OpenBLAS of its own beside numpy's; the limit made before scipy.linalg
+    # was imported left scipy's (every LAPACK call here) multi-threaded.
+    import subprocess
+    import sys
+
+    code = (
+        "from rotorstab.floquet import single_threaded_blas\n"
+        "with single_threaded_blas():\n"
+        "    pass\n"
+        "import scipy.linalg\n"
+        "from threadpoolctl import threadpool_info\n"
+        "with single_threaded_blas():\n"
+        "    blas = [i for i in threadpool_info() if i['user_api'] == 'blas']\n"
+        "assert len(blas) >= 1 and all(i['num_threads'] == 1 for i in blas), blas\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -125,6 +125,11 @@ def floquet(
 
 @lru_cache(maxsize=1)
 def _controller() -> ThreadpoolController:
+    # The controller sees only the BLAS libraries loaded when it is made, and scipy
+    # brings its own OpenBLAS, separate from numpy's: load it first, or scipy's LAPACK
+    # (every solve and eigen-analysis here) kept its threads inside the limit.
+    import scipy.linalg  # noqa: F401
+
     return ThreadpoolController()
 
 
