@@ -435,6 +435,7 @@ def sweep(
         for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(OSError, ValueError):
                 os.dup2(devnull, stream.fileno())
+    _exit_on_failed_expectations(result)  # the case's expect: section (at the end)
 
 
 # ----------------------------------------------------------------------------- compare
@@ -657,3 +658,20 @@ def _terminate(signum: int, frame: Any) -> None:
     # must not kill the process with 143 halfway through it.
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+# ----------------------------------------------------------------------------- CI
+# Expectations of `sweep` (rotorstab.sweep.expect) and `rotorstab diff` (rotorstab.sweep.diff).
+
+EXIT_FAILED = 1  # an expectation failed, or `diff` found differences
+
+
+def _exit_on_failed_expectations(result: Any) -> None:
+    """One stderr line per failed expectation of the case, then exit 1 (outputs are written)."""
+    from rotorstab.sweep.expect import check_result
+
+    failed = [check for check in check_result(result) if not check.passed]
+    for check in failed:
+        typer.echo(f"rotorstab: expectation failed: {_one_line(check.message())}", err=True)
+    if failed:
+        raise typer.Exit(EXIT_FAILED)

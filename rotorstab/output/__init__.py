@@ -15,6 +15,7 @@ from pathlib import Path
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
 from rotorstab.output.plots import plot_boundary, plot_exponents
 from rotorstab.output.provenance import provenance, write_run_json
+from rotorstab.output.reports import write_reports
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
 __all__ = ["write_outputs"]
@@ -63,6 +64,7 @@ def write_outputs(
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
         written.append(plot_exponents(result, out / "exponents.png"))
+    written += write_reports(result, out, written)  # junit.xml, summary.md: with expect:
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
     )

@@ -71,7 +71,7 @@ MAX_NAME_LENGTH = 100
 #: Most values one option may expand to through YAML aliases ("billion laughs").
 _MAX_VALUES = 10_000
 
-_TOP_KEYS = ("name", "parameters", "solver", "output")
+_TOP_KEYS = ("name", "parameters", "solver", "output", "expect")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
 _OUTPUT_KEYS = ("dir",)
 _RANGE_KEYS = ("start", "stop", "num")
@@ -154,6 +154,8 @@ class Case:
     full_mbc : bool
         Compute the full nonrotating multi-blade system for b ≥ 2 instead of the single
         blade (identical uncoupled blades have the single blade's multipliers).
+    expect : Expectations or None
+        The ``expect:`` section, checked after the sweep (:mod:`rotorstab.sweep.expect`).
     """
 
     name: str
@@ -164,6 +166,7 @@ class Case:
     options: dict[str, Any] = field(default_factory=dict)
     output_dir: str | None = None
     full_mbc: bool = False
+    expect: Any = None  # rotorstab.sweep.expect.Expectations: checked after the sweep
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -679,7 +682,11 @@ class _Parser:
                     )
                 output_dir = str(vnode.value)
 
+        from rotorstab.sweep.expect import parse_expect  # the `expect:` section
+
+        expect = parse_expect(self, top["expect"], parameters) if "expect" in top else None
         return Case(
+            expect=expect,
             name=sanitize_name(name),
             source=self.source,
             parameters=parameters,
