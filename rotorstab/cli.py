@@ -675,3 +675,41 @@ def _exit_on_failed_expectations(result: Any) -> None:
         typer.echo(f"rotorstab: expectation failed: {_one_line(check.message())}", err=True)
     if failed:
         raise typer.Exit(EXIT_FAILED)
+
+
+@app.command(add_help_option=False)
+@_errors_at_the_edge
+def diff(
+    old: Annotated[Path, typer.Argument(metavar="OLD", help="Result folder, e.g. a baseline.")],
+    new: Annotated[Path, typer.Argument(metavar="NEW", help="Result folder to compare.")],
+    tol: Annotated[
+        float,
+        typer.Option(
+            "--tol",
+            help="T: largest |Δ max_real_exponent| (1/rev) and boundary-point move in the"
+            " p-omega_zeta plane (per rev) counted as equal.",
+        ),
+    ] = 1e-6,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Where diff.csv goes (default: NEW/diff.csv)."),
+    ] = None,
+    help_: HelpFlag = False,
+) -> None:
+    """Compare two sweep result folders point by point; exit 0 equal, 1 different, 2 not comparable.
+
+    Points are matched by their parameter values. Prints a summary table and writes
+    diff.csv (one row per difference). Different grids are said so (exit 2) and their
+    common points are still compared.
+    """
+    from rotorstab.output.reports import format_diff, write_diff_csv
+    from rotorstab.sweep.diff import diff_folders
+
+    if not (math.isfinite(tol) and tol >= 0):
+        raise ConfigError(f"--tol {tol!r} is not allowed; allowed: a number >= 0, e.g. 1e-6")
+    result = diff_folders(old, new, tol)
+    path = write_diff_csv(result, out if out is not None else new / "diff.csv")
+    typer.echo(format_diff(result), nl=False)
+    typer.echo(f"rotorstab diff: wrote {path}", err=True)
+    if result.exit_code:
+        raise typer.Exit(result.exit_code)

@@ -22,9 +22,13 @@ from pathlib import Path
 from typing import Any
 
 from rotorstab.output.atomic import atomic_write_text
+from rotorstab.output.csvfiles import write_csv
 from rotorstab.sweep.expect import Check, check_result
 
-__all__ = ["JUNIT_NAME", "SUMMARY_NAME", "junit_xml", "summary_markdown", "write_reports"]
+__all__ = [
+    "DIFF_COLUMNS", "JUNIT_NAME", "SUMMARY_NAME", "format_diff", "junit_xml", "summary_markdown",
+    "write_diff_csv", "write_reports",
+]  # fmt: skip
 
 JUNIT_NAME = "junit.xml"
 SUMMARY_NAME = "summary.md"
@@ -158,3 +162,72 @@ def _file_line(where: str) -> tuple[str, str | None]:
     if file and line.isdigit():
         return file, line
     return head, None
+
+
+# ----------------------------------------------------------------------------- diff
+#: diff.csv columns besides the parameter keys (which come second, after ``kind``).
+DIFF_COLUMNS = [
+    "old_status", "new_status", "old_max_real_exponent", "new_max_real_exponent",
+    "delta", "distance",
+]  # fmt: skip
+
+
+def write_diff_csv(diff: Any, path: Path) -> Path:
+    """diff.csv: one row per difference of a :class:`~rotorstab.sweep.diff.DiffResult`.
+
+    Columns ``kind``, the parameter keys (empty where a boundary point has none),
+    :data:`DIFF_COLUMNS`. A header only when the folders are equal within T.
+    """
+    columns = ["kind", *diff.keys, *DIFF_COLUMNS]
+    rows = []
+    for d in diff.differences:
+        row = dict.fromkeys(columns)
+        row.update({k: v for k, v in d.values.items() if k in row})
+        row.update(
+            kind=d.kind, old_status=d.old_status, new_status=d.new_status,
+            old_max_real_exponent=d.old_nu, new_max_real_exponent=d.new_nu,
+            delta=d.delta, distance=d.distance,
+        )  # fmt: skip
+        rows.append(row)
+    return write_csv(path, rows, columns)
+
+
+def format_diff(diff: Any) -> str:
+    """The summary table of ``rotorstab diff`` and its verdict line.
+
+    Parameters
+    ----------
+    diff : rotorstab.sweep.diff.DiffResult
+
+    Returns
+    -------
+    str
+        Lines ending in a newline.
+    """
+    t = diff.tol
+    rows = [
+        ("points compared (common)", str(diff.common)),
+        ("only in OLD", str(diff.only_old)),
+        ("only in NEW", str(diff.only_new)),
+        ("status changes", str(diff.status_changes)),
+        (f"|Δ max_real_exponent| > {t:g}", str(diff.exponent_changes)),
+        ("largest |Δ max_real_exponent|", f"{diff.largest_delta:.3g}"),
+        ("boundary points (OLD, NEW)", "{}, {}".format(*diff.boundary_points)),
+        (f"boundary points moved > {t:g}", str(diff.boundary_moved)),
+        ("largest boundary move", f"{diff.largest_move:.3g}"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    lines = [f"rotorstab diff: OLD {diff.old}  NEW {diff.new}  tol {t:g}"]
+    lines += [f"  {name:<{width}}  {value:>10}" for name, value in rows]
+    lines += [f"  note: {note}" for note in diff.notes]
+    lines += [f"  grids differ: {note}" for note in diff.grid_notes]
+    if not diff.comparable:
+        verdict = "not comparable (the grids differ; the common points are compared above)"
+        if diff.common == 0:
+            verdict = "not comparable (no point in common)"
+    elif diff.equal:
+        verdict = f"equal within {t:g}"
+    else:
+        verdict = f"different: {len(diff.differences)} differences beyond {t:g}"
+    lines.append(f"rotorstab diff: {verdict}")
+    return "\n".join(lines) + "\n"
