@@ -517,7 +517,8 @@ def check_expectations(
             name = f"{point.label()}: stable {str(point.stable).lower()}"
             parts.append(grid.stable(name, where, verdict, mask, point.allow))
         if point.bounds is not None:
-            parts.append(grid.bounded(point.bounds, where, mask, point.allow, f"{point.label()}: "))
+            prefix = "" if parts else f"{point.label()}: "  # joined: the label once
+            parts.append(grid.bounded(point.bounds, where, mask, point.allow, prefix))
         checks.append(_joined(parts))
     return checks
 
