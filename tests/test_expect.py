@@ -7,6 +7,9 @@ import textwrap
 
 import numpy as np
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rotorstab.sweep.case import CaseError, parse_case
 from rotorstab.sweep.expect import check_expectations
@@ -240,3 +243,34 @@ def test_suspect_and_failed_points_fail_unless_suspect_is_allowed():
     # stable: any is not satisfied by a suspect point alone.
     (check,) = outcome("expect:\n  stable: any\n", ["suspect"] * 20, [-0.1] * 20)
     assert not check.passed
+
+
+# ----------------------------------------------------------------------------- fuzzing
+_KEYS = st.sampled_from(
+    ["stable", "max_real_exponent", "allow", "points", "min", "max", "p", "omega_zeta", "mu",
+     "hinge", "blades", "colour"]
+)  # fmt: skip
+_SCALARS = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True),
+    st.sampled_from([1.0, 1.2, 0.3, 0.4, "all", "none", "any", "suspect", "failed", "flap-lag"]),
+)  # fmt: skip
+_VALUES = st.recursive(
+    _SCALARS,
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(_KEYS, inner, max_size=4),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(_KEYS, _VALUES, max_size=4))
+def test_random_sections_give_expectations_or_a_one_line_error(section):
+    text = GRID + yaml.safe_dump({"expect": section})
+    try:
+        case = parse_case(text, "c.yaml")
+    except CaseError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("c.yaml")
+        return
+    # What parses must check without error on any results.
+    status = ["ok", "unstable", "suspect", "failed"] * 5
+    checks = check_expectations(case.expect, columns(status, [-0.1, 0.1, -0.1, np.nan] * 5))
+    assert all(check.passed or check.reason for check in checks)

@@ -48,7 +48,8 @@ def write_outputs(
         The files written, in this order: points.csv, exponents.csv, boundary.csv (only
         when p and ω_ζ are both swept), boundary.png (p–ω_ζ plane) or exponents.png
         (exponents against the first swept parameter; no figure when nothing is swept),
-        junit.xml and summary.md (only when the case has an ``expect:`` section), run.json (last, so that its presence says the folder is complete).
+        junit.xml and summary.md (only when the case has an ``expect:`` section),
+        run.json (last, so that its presence says the folder is complete).
     """
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -536,7 +536,7 @@ class _Parser:
                 "!!map on mappings, !!seq on lists, !!str/!!int/!!float/!!bool/!!null on values",
             )
         if (
-            key.startswith(("parameters", "solver"))  # numbers; a name may be "017"
+            key.startswith(("parameters", "solver", "expect"))  # numbers; a name may be "017"
             and isinstance(node, ScalarNode)
             and node.style is None
             and node.tag in (_YAML_TAG + "int", _YAML_TAG + "float")

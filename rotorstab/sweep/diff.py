@@ -401,6 +401,8 @@ def _curves(rows: list[dict[str, str]], keys: list[str], snaps: dict) -> dict[tu
             v = _value(PARAMETERS[k].kind, row.get(k), Path("boundary.csv"), line, k)
             fixed.append((k, snaps.get(k, lambda x: x)(v)))
         xy = (_float(row.get("p")), _float(row.get("omega_zeta")))
+        if not all(map(math.isfinite, xy)):
+            continue  # not a point of the plane (a malformed row): nothing to compare
         groups.setdefault(tuple(fixed), {}).setdefault(str(row.get("curve")), []).append(xy)
     return {
         fixed: [np.asarray(c, dtype=float) for c in curves.values()]
