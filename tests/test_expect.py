@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import textwrap
 
 import numpy as np
@@ -274,3 +275,12 @@ def test_random_sections_give_expectations_or_a_one_line_error(section):
     status = ["ok", "unstable", "suspect", "failed"] * 5
     checks = check_expectations(case.expect, columns(status, [-0.1, 0.1, -0.1, np.nan] * 5))
     assert all(check.passed or check.reason for check in checks)
+
+
+def test_run_json_records_the_resolved_section():
+    case = parse(
+        f"expect:\n  stable: any\n  points:\n    - {{omega_zeta: {0.1 + 0.2!r}, stable: true}}\n"
+    )
+    section = json.loads(json.dumps(case.resolved(), allow_nan=False))["expect"]
+    assert section["stable"] == "any" and section["points"][0]["omega_zeta"] == 0.3
+    assert "expect" not in parse_case(GRID, "c.yaml").resolved()

@@ -189,6 +189,7 @@ class Case:
                 "full_mbc": self.full_mbc,
             },
             "output": {"dir": self.output_dir},
+            **({"expect": self.expect.as_dict()} if self.expect is not None else {}),
         }
 
     def digest(self) -> str:

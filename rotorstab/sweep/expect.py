@@ -173,6 +173,20 @@ class Expectations:
         """``<file>:<line>: <key>``."""
         return f"{self.source}:{line}: {key}" if line is not None else f"{self.source}: {key}"
 
+    def as_dict(self) -> dict[str, Any]:
+        """The section resolved (values as on the grid), JSON-able, for run.json."""
+
+        def bounds(b: Bounds | None):
+            return None if b is None else {"min": b.min, "max": b.max}
+
+        points = [
+            {**dict(pt.values), "stable": pt.stable, "max_real_exponent": bounds(pt.bounds),
+             "allow": sorted(pt.allow)}
+            for pt in self.points
+        ]  # fmt: skip
+        return {"stable": self.stable, "max_real_exponent": bounds(self.bounds),
+                "allow": sorted(self.allow), "points": points}  # fmt: skip
+
     def keys(self) -> list[str]:
         """Parameter keys the named points use (each once, first use first)."""
         return list(dict.fromkeys(k for point in self.points for k, _ in point.values))
