@@ -269,3 +269,26 @@ def test_folders_that_cannot_be_compared_exit_2_with_one_line(baseline, tmp_path
     assert result.exit_code == 2
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("rotorstab: error: ") and "allowed:" in line
+
+
+def test_a_parameter_column_only_in_one_folder_is_compared_at_its_default(baseline, tmp_path):
+    # OLD as written by a version without zeta_zeta (which then was 0, its default).
+    old = copy(baseline, tmp_path, "old")
+
+    def drop(header, rows):
+        return [h for h in header if h != "zeta_zeta"], [
+            {k: v for k, v in r.items() if k != "zeta_zeta"} for r in rows
+        ]
+
+    edit_csv(old / "points.csv", drop)
+    new = copy(baseline, tmp_path)
+    result = diff(str(old), str(new))
+    assert result.exit_code == 0, result.output
+    assert "zeta_zeta: a column of NEW only; its rows at the default 0.0" in result.stdout
+
+    def damped(header, rows):
+        return header, [dict(r, zeta_zeta="0.01") for r in rows]
+
+    edit_csv(new / "points.csv", damped)
+    result = diff(str(old), str(new))
+    assert result.exit_code == 2 and "grids differ: zeta_zeta" in result.stdout

@@ -12,10 +12,11 @@ What is compared (``tol`` is one number T for both kinds of value):
 Floats are matched within a millionth of the grid spacing of their axis (of the value
 itself on a one-value axis), so ``0.30000000000000004`` is the other folder's ``0.3``.
 Columns other than the parameters, ``status`` and ``max_real_exponent`` are ignored
-(folders written by other versions may carry more). Rows with ``refined`` true (points
-added by adaptive refinement, whose positions follow the boundary found) are not
-compared as points; the boundary comparison covers what they decide. Their number is
-reported.
+(folders written by other versions may carry more); a parameter column only one folder
+has is compared at its default (the other folder's version knew no other value).
+Rows with ``refined`` true (points added by adaptive refinement, whose positions follow
+the boundary found) are not compared as points; the boundary comparison covers what
+they decide. Their number is reported.
 
 Outcome: *equal* (within T), *different*, or *not comparable*: the folders hold
 different grids (the axes' values differ; the common points are still compared and
@@ -262,20 +263,17 @@ def diff_folders(old: str | Path, new: str | Path, tol: float = DEFAULT_TOL) -> 
     Raises
     ------
     DiffError
-        A folder is missing, not a result folder, or malformed; the parameter columns
-        of the two differ.
+        A folder is missing, not a result folder, or malformed.
     """
     if not (isinstance(tol, int | float) and math.isfinite(tol) and tol >= 0):
         raise DiffError(f"--tol {tol!r} is not allowed; allowed: a number >= 0, e.g. 1e-6")
     a, b = _read_folder(Path(old)), _read_folder(Path(new))
-    if a.keys != b.keys:
-        raise DiffError(
-            f"the parameter columns differ ({', '.join(a.keys)} in {a.path};"
-            f" {', '.join(b.keys)} in {b.path}); allowed: folders of the same kind of sweep"
-        )
     from rotorstab.model import PARAMETERS
 
-    out = DiffResult(Path(old), Path(new), float(tol), list(a.keys))
+    common = [k for k in a.keys if k in b.keys]
+    out = DiffResult(Path(old), Path(new), float(tol), common)
+    for name, folder in (("OLD", a), ("NEW", b)):
+        _restrict(folder, common, name, out)
     kinds = [PARAMETERS[k].kind for k in a.keys]
     snaps = [
         _axis_snapper([r[0][j] for r in a.rows] or [0.0], [r[0][j] for r in b.rows] or [0.0], kind)
@@ -318,6 +316,24 @@ def diff_folders(old: str | Path, new: str | Path, tol: float = DEFAULT_TOL) -> 
             out.differences.append(Difference("only_new", values, None, status, None, _num(nu)))
     _compare_boundaries(out, a, b, dict(zip(a.keys, snaps, strict=True)))
     return out
+
+
+def _restrict(folder: _Folder, keys: list[str], name: str, out: DiffResult) -> None:
+    """Drop parameter columns the other folder lacks (written by another version).
+
+    Such a parameter did not exist for the other folder, which computed it at its
+    default: only the rows at the default are comparable.
+    """
+    from rotorstab.model import PARAMETERS
+
+    for key in [k for k in folder.keys if k not in keys]:
+        j = folder.keys.index(key)
+        default = PARAMETERS[key].default
+        kept = [r for r in folder.rows if r[0][j] == default]
+        note = f"{key}: a column of {name} only; its rows at the default {default} are compared"
+        (out.notes if len(kept) == len(folder.rows) else out.grid_notes).append(note)
+        folder.rows = [(v[:j] + v[j + 1 :], st, nu) for v, st, nu in kept]
+        folder.keys = folder.keys[:j] + folder.keys[j + 1 :]
 
 
 def _num(x: float) -> float | None:
