@@ -11,6 +11,9 @@ library's exceptions into exit codes at this edge:
 - a sweep of more than 10⁶ points without ``--yes`` when stdin is not a terminal (or
   not confirmed at the prompt when it is) is refused before any work, exit 2;
 - Ctrl-C prints how many points are saved in the journal and how to resume, exit 130;
+- a failed expectation of the case (``expect:``) prints one line each, exit 1 (after
+  every output is written); ``rotorstab diff`` exits 0 equal, 1 different, 2 not
+  comparable;
 - usage errors (unknown option, missing argument) are click's, exit 2.
 """
 
@@ -362,6 +365,8 @@ def sweep(
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
     An interrupted sweep resumes from its journal when the same command is run again.
+    A case with an expect: section also gets junit.xml and summary.md, and exits 1
+    when an expectation fails (one line each on stderr; docs/ci.md).
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
     from rotorstab.output import write_outputs

@@ -288,9 +288,8 @@ class _ExpectParser:
             vnode = fields["max_real_exponent"][1]
             bounds = self.bounds(vnode, "expect.max_real_exponent")
             lines.append(("max_real_exponent", _line(vnode)))
-            self.consistent(stable == "all" or None, bounds, vnode, "expect.max_real_exponent")
-            if stable == "none":
-                self.consistent(False, bounds, vnode, "expect.max_real_exponent")
+            implied = {"all": True, "none": False}.get(stable or "")
+            self.consistent(implied, bounds, vnode, "expect.max_real_exponent")
             if stable == "any" and bounds.min is not None and bounds.min >= 0:
                 self.fail(
                     vnode, "expect.max_real_exponent.min",
