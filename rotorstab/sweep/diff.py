@@ -228,7 +228,7 @@ def _float(text: str | None) -> float:
 def _axis_snapper(old: Sequence[Any], new: Sequence[Any], kind: str):
     """Map a NEW value to the OLD axis value it matches (itself when none does)."""
     olds = sorted(set(old))
-    if kind != "float":
+    if kind != "float" or not olds or not new:
         return lambda v: v
     scales = []
     for axis in (olds, sorted(set(new))):
@@ -276,7 +276,7 @@ def diff_folders(old: str | Path, new: str | Path, tol: float = DEFAULT_TOL) -> 
         _restrict(folder, common, name, out)
     kinds = [PARAMETERS[k].kind for k in a.keys]
     snaps = [
-        _axis_snapper([r[0][j] for r in a.rows] or [0.0], [r[0][j] for r in b.rows] or [0.0], kind)
+        _axis_snapper([r[0][j] for r in a.rows], [r[0][j] for r in b.rows], kind)
         for j, kind in enumerate(kinds)
     ]
     old_rows = _by_point(a)
@@ -285,6 +285,14 @@ def diff_folders(old: str | Path, new: str | Path, tol: float = DEFAULT_TOL) -> 
     for name, folder in (("OLD", a), ("NEW", b)):
         if folder.refined:
             out.notes.append(f"{folder.refined} refined rows of {name} not compared as points")
+    _compare_points(out, old_rows, new_rows)
+    _compare_boundaries(out, a, b, dict(zip(a.keys, snaps, strict=True)))
+    return out
+
+
+def _compare_points(out: DiffResult, old_rows: dict, new_rows: dict) -> None:
+    """Points only in one folder, status changes, then |Δν| > T among equal statuses."""
+    tol = out.tol
     for point, (status, nu) in old_rows.items():
         values = dict(zip(out.keys, point, strict=True))
         if point not in new_rows:
@@ -314,8 +322,6 @@ def diff_folders(old: str | Path, new: str | Path, tol: float = DEFAULT_TOL) -> 
             out.only_new += 1
             values = dict(zip(out.keys, point, strict=True))
             out.differences.append(Difference("only_new", values, None, status, None, _num(nu)))
-    _compare_boundaries(out, a, b, dict(zip(a.keys, snaps, strict=True)))
-    return out
 
 
 def _restrict(folder: _Folder, keys: list[str], name: str, out: DiffResult) -> None:
