@@ -284,3 +284,12 @@ def test_run_json_records_the_resolved_section():
     section = json.loads(json.dumps(case.resolved(), allow_nan=False))["expect"]
     assert section["stable"] == "any" and section["points"][0]["omega_zeta"] == 0.3
     assert "expect" not in parse_case(GRID, "c.yaml").resolved()
+
+
+def test_a_point_may_carry_a_name_for_the_reports():
+    checks = outcome(
+        "expect:\n  points:\n    - {name: soft lag in hover, p: 1.0, mu: 0.0, stable: true}\n",
+        STATUS, NU,
+    )  # fmt: skip
+    assert checks[0].name == "soft lag in hover: stable true" and checks[0].passed
+    assert "is not a label" in error("expect:\n  points:\n    - {name: 3, p: 1.0, stable: true}\n")

@@ -12,7 +12,8 @@ A CI smoke run needs something to fail on. The section says what the sweep must 
 
 Rules (each enforced at parse time with ``<file>:<line>: <key>: ...``, exit 2):
 
-- every key is known; every bound is a finite number and ``min <= max``;
+- every key is known (a point may also carry a ``name`` for the reports); every bound
+  is a finite number and ``min <= max``;
 - a point names at least one parameter and expects something (``stable`` and/or
   ``max_real_exponent``); each value must lie on that parameter's grid axis. Floats
   match within a millionth of the axis' spacing (of the value itself on a one-value
@@ -60,7 +61,7 @@ _VERDICTS = ("all", "none", "any")
 #: Keys of a bounds mapping.
 _BOUND_KEYS = ("min", "max")
 #: Keys of a point entry besides the rotor parameters.
-_POINT_CHECKS = ("stable", "max_real_exponent", "allow")
+_POINT_CHECKS = ("stable", "max_real_exponent", "allow", "name")
 #: Statuses an ``allow`` list may name.
 ALLOWABLE = ("suspect",)
 #: Relative match of a float to its grid axis (of the spacing).
@@ -131,6 +132,8 @@ class PointExpectation:
         ``expect.points[<i>]``, for messages.
     line : int or None
         Line of the entry in the case file.
+    name : str or None
+        The entry's optional ``name``, shown instead of its values.
     """
 
     values: tuple[tuple[str, Any], ...]
@@ -139,9 +142,12 @@ class PointExpectation:
     allow: frozenset[str]
     key: str
     line: int | None
+    name: str | None = None
 
     def label(self) -> str:
-        """``p=1.2, omega_zeta=1.2, mu=0.4``."""
+        """The ``name``, else the values: ``p=1.2, omega_zeta=1.2, mu=0.4``."""
+        if self.name:
+            return self.name
         return ", ".join(f"{k}={v:g}" if _is_number(v) else f"{k}={v}" for k, v in self.values)
 
 
@@ -180,8 +186,8 @@ class Expectations:
             return None if b is None else {"min": b.min, "max": b.max}
 
         points = [
-            {**dict(pt.values), "stable": pt.stable, "max_real_exponent": bounds(pt.bounds),
-             "allow": sorted(pt.allow)}
+            {**dict(pt.values), "name": pt.name, "stable": pt.stable,
+             "max_real_exponent": bounds(pt.bounds), "allow": sorted(pt.allow)}
             for pt in self.points
         ]  # fmt: skip
         return {"stable": self.stable, "max_real_exponent": bounds(self.bounds),
@@ -414,7 +420,14 @@ class _ExpectParser:
             )  # fmt: skip
         self.consistent(stable, bounds_all, node, key)
         self.consistent(implied, bounds, node, key)
-        return PointExpectation(tuple(values), stable, bounds, allow, key, _line(node))
+        name = None
+        if "name" in fields:
+            vnode = fields["name"][1]
+            name = self.p.scalar(vnode, f"{key}.name")
+            if not isinstance(name, str) or not name.strip():
+                self.fail(vnode, f"{key}.name", f"{name!r} is not a label", "a short text")
+            name = " ".join(name.split())
+        return PointExpectation(tuple(values), stable, bounds, allow, key, _line(node), name)
 
     def on_grid(self, name: str, node: Node, key: str) -> Any:
         """The grid's own value that ``node`` names; an error when it is not on the grid."""
