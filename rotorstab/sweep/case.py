@@ -17,6 +17,7 @@ solver and, optionally, the output folder::
       full_mbc: false
     output:
       dir: results/seed-000-fig1
+    expect: {stable: any}                    # checked after the sweep: sweep/expect.py
 
 Parsing is ``yaml.SafeLoader``-only: the file is *composed* into nodes (so every error
 can name its line) and each scalar is constructed by the safe constructor, so a tag that
