@@ -16,6 +16,7 @@ Without an ``expect:`` section neither file is written (the output set stays as 
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -93,15 +94,16 @@ def junit_xml(result: Any, checks: Sequence[Check]) -> str:
         ("method", case.method),
         ("tol", repr(case.tol)),
     ):
-        ET.SubElement(props, "property", name=name, value=str(value))
+        ET.SubElement(props, "property", name=name, value=_xml(str(value)))
     for check in checks:
         file, line = _file_line(check.where)
-        attrs = {"classname": f"rotorstab.{case.name}", "name": check.name, "time": "0"}
-        attrs |= {"file": file} | ({"line": line} if line else {})
+        attrs = {"classname": f"rotorstab.{case.name}", "name": _xml(check.name), "time": "0"}
+        attrs |= {"file": _xml(file)} | ({"line": line} if line else {})
         test = ET.SubElement(suite, "testcase", **attrs)
         if not check.passed:
-            failure = ET.SubElement(test, "failure", message=check.message(), type="expectation")
-            failure.text = check.message()
+            message = _xml(check.message())
+            failure = ET.SubElement(test, "failure", message=message, type="expectation")
+            failure.text = message
         else:
             ET.SubElement(test, "system-out").text = f"{check.points} points checked"
     ET.indent(root)
@@ -150,9 +152,14 @@ def summary_markdown(result: Any, checks: Sequence[Check], pictures: Sequence[Pa
     return "\n".join(lines)
 
 
+def _xml(text: str) -> str:
+    """Text that XML 1.0 and UTF-8 can hold (control characters, lone surrogates: ``?``)."""
+    return re.sub(r"[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]", "?", text)
+
+
 def _cell(text: str) -> str:
     """Text safe inside one Markdown table cell (no pipes, no line breaks)."""
-    return " ".join(str(text).split()).replace("|", "\\|")
+    return _xml(" ".join(str(text).split())).replace("|", "\\|")
 
 
 def _file_line(where: str) -> tuple[str, str | None]:
