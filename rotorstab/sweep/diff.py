@@ -104,7 +104,8 @@ class DiffResult:
     boundary_moved : int
         Boundary points of either folder farther than T from the other's boundary.
     largest_move : float
-        Largest such distance (0 if none; inf for a curve family only in one folder).
+        Largest distance of a boundary point to the other boundary, moved or not (0 if
+        none; inf for a curve family only in one folder).
     grid_notes : list of str
         How the grids differ (empty when they are the same).
     notes : list of str
@@ -404,8 +405,8 @@ def _compare_boundaries(out: DiffResult, a: _Folder, b: _Folder, snaps: dict) ->
             points = np.concatenate(curves) if curves else np.empty((0, 2))
             distance = _distances(points, theirs.get(fixed, []))
             moved = distance > out.tol
-            if moved.any():
-                out.largest_move = max(out.largest_move, float(distance[moved].max()))
+            if distance.size:
+                out.largest_move = max(out.largest_move, float(distance.max()))
             out.boundary_moved += int(moved.sum())
             for (p, w), d in zip(points[moved], distance[moved], strict=True):
                 values = {**dict(fixed), "p": float(p), "omega_zeta": float(w)}
