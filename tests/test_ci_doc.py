@@ -154,6 +154,7 @@ def test_a_failed_expectation_stops_the_pipeline_at_the_sweep(project, tmp_path)
     assert outcome["Smoke sweep with expectations"] == 1
     lines = outcome["Smoke sweep with expectations:stderr"].strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("rotorstab: expectation failed: ci/smoke.yaml:")
+    assert f"    {lines[0]}\n" in DOC.read_text()  # the document shows this very line
     assert outcome["Summary"] == 0 and "**FAIL**: 1 of 5" in outcome["summary"]
     assert outcome["junit"].find("testsuite").get("failures") == "1"
     assert outcome["Compare with the baseline"] == "skipped"
