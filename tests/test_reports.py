@@ -73,4 +73,6 @@ def test_summary_counts_rows_and_escaped_cells(tmp_path):
 def test_no_expect_section_no_reports(tmp_path):
     r = result("c.yaml", ["ok"] * 4, [-0.1] * 4)
     r.case = parse_case(CASE.split("expect:")[0], "c.yaml")
+    (tmp_path / "junit.xml").write_text("stale")  # from a run that had expectations
+    (tmp_path / "summary.md").write_text("stale")
     assert write_reports(r, tmp_path) == [] and list(tmp_path.iterdir()) == []

@@ -11,7 +11,8 @@ in its output folder, written with the others (before run.json, atomically):
   row per expectation, the picture's path and the solver. GitHub Actions shows it when
   it is appended to ``$GITHUB_STEP_SUMMARY``; GitLab and others can attach it.
 
-Without an ``expect:`` section neither file is written (the output set stays as before).
+Without an ``expect:`` section neither file is written (the output set stays as before),
+and those of an earlier run into the same folder are removed.
 """
 
 from __future__ import annotations
@@ -51,9 +52,14 @@ def write_reports(result: Any, out: Path, written: Sequence[Path] = ()) -> list[
     Returns
     -------
     list of Path
-        ``[junit.xml, summary.md]``, or ``[]`` when the case has no ``expect:``.
+        ``[junit.xml, summary.md]``, or ``[]`` when the case has no ``expect:`` (then
+        the two files of an earlier run are removed).
     """
     if getattr(result.case, "expect", None) is None:
+        # Reports of an earlier run with expectations would now describe a case that
+        # no longer has them: a CI system must not read them as this run's.
+        for name in (JUNIT_NAME, SUMMARY_NAME):
+            (out / name).unlink(missing_ok=True)
         return []
     checks = check_result(result)
     pictures = [Path(f) for f in written if Path(f).suffix == ".png"]
