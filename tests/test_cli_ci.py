@@ -43,7 +43,8 @@ def nu_rk45(p: float, omega_zeta: float, mu: float) -> float:
 
 @pytest.fixture(scope="module")
 def reference() -> dict[tuple, float]:
-    return {pt: nu_rk45(*pt) for pt in ((1.0, 0.9, 0.0), (1.0, 1.2, 0.0))}
+    points = ((1.0, 0.9, 0.0), (1.0, 1.2, 0.0), (1.0, 1.5, 0.4), (1.2, 1.5, 0.4))
+    return {pt: nu_rk45(*pt) for pt in points}
 
 
 def sweep(tmp_path: Path, expect: str, name: str = "out"):
@@ -292,3 +293,19 @@ def test_a_parameter_column_only_in_one_folder_is_compared_at_its_default(baseli
     edit_csv(new / "points.csv", damped)
     result = diff(str(old), str(new))
     assert result.exit_code == 2 and "grids differ: zeta_zeta" in result.stdout
+
+
+def test_points_may_name_fixed_parameters(tmp_path, reference):
+    # blades and hinge are not swept: a point naming them still matches every p and mu.
+    assert reference[(1.0, 0.9, 0.0)] < 0
+    assert reference[(1.0, 1.5, 0.4)] > 0 and reference[(1.2, 1.5, 0.4)] > 0
+    result, out = sweep(tmp_path, """\
+expect:
+  points:
+    - {blades: 1, hinge: flap-lag, p: 1.0, omega_zeta: 0.9, mu: 0.0, stable: true}
+    - {blades: 1, hinge: flap-lag, omega_zeta: 1.5, mu: 0.4, stable: true}
+""")  # fmt: skip
+    assert result.exit_code == 1, result.output
+    (line,) = failure_lines(result)
+    # omega_zeta = 1.5 at mu = 0.4 is unstable for both p (rk45 above).
+    assert ":11: expect.points[1]" in line and "2 of 2 points fail" in line
