@@ -299,7 +299,7 @@ def test_points_may_name_fixed_parameters(tmp_path, reference):
     # blades and hinge are not swept: a point naming them still matches every p and mu.
     assert reference[(1.0, 0.9, 0.0)] < 0
     assert reference[(1.0, 1.5, 0.4)] > 0 and reference[(1.2, 1.5, 0.4)] > 0
-    result, out = sweep(tmp_path, """\
+    result, _out = sweep(tmp_path, """\
 expect:
   points:
     - {blades: 1, hinge: flap-lag, p: 1.0, omega_zeta: 0.9, mu: 0.0, stable: true}
