@@ -11,6 +11,9 @@ library's exceptions into exit codes at this edge:
 - a sweep of more than 10⁶ points without ``--yes`` when stdin is not a terminal (or
   not confirmed at the prompt when it is) is refused before any work, exit 2;
 - Ctrl-C prints how many points are saved in the journal and how to resume, exit 130;
+- a failed expectation of the case (``expect:``) prints one line each, exit 1 (after
+  every output is written); ``rotorstab diff`` exits 0 equal, 1 different, 2 not
+  comparable;
 - usage errors (unknown option, missing argument) are click's, exit 2.
 """
 
@@ -376,6 +379,8 @@ def sweep(
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
     An interrupted sweep resumes from its journal when the same command is run again.
+    A case with an expect: section also gets junit.xml and summary.md, and exits 1
+    when an expectation fails (one line each on stderr; docs/ci.md).
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
     from rotorstab.output import write_outputs
@@ -449,6 +454,7 @@ def sweep(
         for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(OSError, ValueError):
                 os.dup2(devnull, stream.fileno())
+    _exit_on_failed_expectations(result)  # the case's expect: section (at the end)
 
 
 # ----------------------------------------------------------------------------- compare
@@ -671,3 +677,58 @@ def _terminate(signum: int, frame: Any) -> None:
     # must not kill the process with 143 halfway through it.
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+# ----------------------------------------------------------------------------- CI
+# Expectations of `sweep` (rotorstab.sweep.expect) and `rotorstab diff` (rotorstab.sweep.diff).
+
+EXIT_FAILED = 1  # an expectation failed, or `diff` found differences
+
+
+def _exit_on_failed_expectations(result: Any) -> None:
+    """One stderr line per failed expectation of the case, then exit 1 (outputs are written)."""
+    from rotorstab.sweep.expect import check_result
+
+    failed = [check for check in check_result(result) if not check.passed]
+    for check in failed:
+        typer.echo(f"rotorstab: expectation failed: {_one_line(check.message())}", err=True)
+    if failed:
+        raise typer.Exit(EXIT_FAILED)
+
+
+@app.command(add_help_option=False)
+@_errors_at_the_edge
+def diff(
+    old: Annotated[Path, typer.Argument(metavar="OLD", help="Result folder, e.g. a baseline.")],
+    new: Annotated[Path, typer.Argument(metavar="NEW", help="Result folder to compare.")],
+    tol: Annotated[
+        float,
+        typer.Option(
+            "--tol",
+            help="T: largest |Δ max_real_exponent| (1/rev) and boundary-point move in the"
+            " p-omega_zeta plane (per rev) counted as equal.",
+        ),
+    ] = 1e-6,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Where diff.csv goes (default: NEW/diff.csv)."),
+    ] = None,
+    help_: HelpFlag = False,
+) -> None:
+    """Compare two sweep result folders point by point; exit 0 equal, 1 different, 2 not comparable.
+
+    Points are matched by their parameter values. Prints a summary table and writes
+    diff.csv (one row per difference). Different grids are said so (exit 2) and their
+    common points are still compared.
+    """
+    from rotorstab.output.reports import format_diff, write_diff_csv
+    from rotorstab.sweep.diff import diff_folders
+
+    if not (math.isfinite(tol) and tol >= 0):
+        raise ConfigError(f"--tol {tol!r} is not allowed; allowed: a number >= 0, e.g. 1e-6")
+    result = diff_folders(old, new, tol)
+    path = write_diff_csv(result, out if out is not None else new / "diff.csv")
+    typer.echo(format_diff(result), nl=False)
+    typer.echo(f"rotorstab diff: wrote {path}", err=True)
+    if result.exit_code:
+        raise typer.Exit(result.exit_code)

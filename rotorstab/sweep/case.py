@@ -17,6 +17,7 @@ solver and, optionally, the output folder::
       full_mbc: false
     output:
       dir: results/seed-000-fig1
+    expect: {stable: any}                    # checked after the sweep: sweep/expect.py
 
 Parsing is ``yaml.SafeLoader``-only: the file is *composed* into nodes (so every error
 can name its line) and each scalar is constructed by the safe constructor, so a tag that
@@ -71,7 +72,7 @@ MAX_NAME_LENGTH = 100
 #: Most values one option may expand to through YAML aliases ("billion laughs").
 _MAX_VALUES = 10_000
 
-_TOP_KEYS = ("name", "parameters", "solver", "output")
+_TOP_KEYS = ("name", "parameters", "solver", "output", "expect")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
 _OUTPUT_KEYS = ("dir",)
 _RANGE_KEYS = ("start", "stop", "num")
@@ -154,6 +155,8 @@ class Case:
     full_mbc : bool
         Compute the full nonrotating multi-blade system for b ≥ 2 instead of the single
         blade (identical uncoupled blades have the single blade's multipliers).
+    expect : Expectations or None
+        The ``expect:`` section, checked after the sweep (:mod:`rotorstab.sweep.expect`).
     """
 
     name: str
@@ -164,6 +167,7 @@ class Case:
     options: dict[str, Any] = field(default_factory=dict)
     output_dir: str | None = None
     full_mbc: bool = False
+    expect: Any = None  # rotorstab.sweep.expect.Expectations: checked after the sweep
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -186,6 +190,7 @@ class Case:
                 "full_mbc": self.full_mbc,
             },
             "output": {"dir": self.output_dir},
+            **({"expect": self.expect.as_dict()} if self.expect is not None else {}),
         }
 
     def digest(self) -> str:
@@ -533,7 +538,7 @@ class _Parser:
                 "!!map on mappings, !!seq on lists, !!str/!!int/!!float/!!bool/!!null on values",
             )
         if (
-            key.startswith(("parameters", "solver"))  # numbers; a name may be "017"
+            key.startswith(("parameters", "solver", "expect"))  # numbers; a name may be "017"
             and isinstance(node, ScalarNode)
             and node.style is None
             and node.tag in (_YAML_TAG + "int", _YAML_TAG + "float")
@@ -679,7 +684,11 @@ class _Parser:
                     )
                 output_dir = str(vnode.value)
 
+        from rotorstab.sweep.expect import parse_expect  # the `expect:` section
+
+        expect = parse_expect(self, top["expect"], parameters) if "expect" in top else None
         return Case(
+            expect=expect,
             name=sanitize_name(name),
             source=self.source,
             parameters=parameters,
