@@ -657,3 +657,64 @@ def _terminate(signum: int, frame: Any) -> None:
     # must not kill the process with 143 halfway through it.
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+# ----------------------------------------------------------------------------- frequencies
+
+
+@app.command(add_help_option=False)
+@_errors_at_the_edge
+def frequencies(
+    blade_file: Annotated[
+        Path, typer.Argument(metavar="BLADE.yaml", help="Blade file (YAML): see docs/blade.md.")
+    ],
+    rpm: Annotated[
+        str | None,
+        typer.Option(
+            "--rpm",
+            help="Speeds of the fan plot (rev/min): SPEED, START,STOP (41 speeds) or"
+            " START,STOP,NUM. Default: 0 to 1.25 × the nominal speed.",
+            show_default=False,
+        ),
+    ] = None,
+    out: Annotated[
+        str | None,
+        typer.Option(
+            "--out", "-o", help="Output folder (default: results/NAME).", show_default=False
+        ),
+    ] = None,
+    modes: Annotated[int, typer.Option("--modes", help="Number of modes (1…50).")] = 6,
+    elements: Annotated[
+        int | None,
+        typer.Option("--elements", help="Elements over the span (default 40).", show_default=False),
+    ] = None,
+    _help: HelpFlag = False,
+) -> None:
+    """Natural frequencies of a rotating blade, its fan plot and rigid-blade p, ω_ζ.
+
+    Finite element after Magari, Shultz & Murthy 1988. Prints the table at the nominal
+    speed with the equivalent rigid blade's p and ω_ζ; writes `frequencies.csv` and the
+    fan plot `fan.png` over the speeds of `--rpm`.
+    """
+    from rotorstab.blade import DEFAULT_ELEMENTS, build_model, fan, natural_modes
+    from rotorstab.output.fanplot import format_modes, plot_fan, write_frequencies
+    from rotorstab.sweep.blade_file import load_blade, rpm_values
+    from rotorstab.sweep.case import sanitize_name
+
+    if not 1 <= modes <= 50:
+        raise ConfigError(f"--modes: {modes}; allowed: an integer 1…50")
+    if elements is not None and not 1 <= elements <= 2000:
+        raise ConfigError(f"--elements: {elements}; allowed: an integer 1…2000")
+    blade = load_blade(blade_file)
+    speeds = rpm_values(rpm, blade.rpm)
+    model = build_model(blade, elements or DEFAULT_ELEMENTS)
+    typer.echo(format_modes(natural_modes(model, blade.rpm, modes), blade), nl=False)
+    data = fan(model, speeds, modes)
+    out_dir = Path(out) if out else Path("results") / sanitize_name(blade.name)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [
+        write_frequencies(out_dir / "frequencies.csv", data),
+        plot_fan(out_dir / "fan.png", data, blade),
+    ]
+    typer.echo(f"rotorstab frequencies: {len(speeds)} speeds; wrote {out_dir}/: "
+               + ", ".join(f.name for f in files), err=True)  # fmt: skip

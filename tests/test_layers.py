@@ -14,7 +14,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "rotorstab"
 
 # Lower number = lower layer. The package's own __init__/__main__ are the façade.
-LAYERS = {"errors": 0, "floquet": 1, "model": 2, "sweep": 3, "output": 4, "cli": 5}
+# blade/ (rotating-blade structural dynamics) sits beside model/: neither imports the other.
+LAYERS = {"errors": 0, "floquet": 1, "model": 2, "blade": 2, "sweep": 3, "output": 4, "cli": 5}
 FACADE = {"__init__", "__main__"}
 
 

@@ -1,0 +1,278 @@
+"""The rotating-blade finite element (after Magari, Shultz & Murthy 1988).
+
+Degrees of freedom: axial stretching u, lag bending v (in the plane of rotation, positive
+in the direction of rotation), flap bending w (out of plane) and elastic twist φ of the
+elastic axis. Energies per unit length (x from the rotation axis, β = twist + collective,
+c = cos β, s = sin β, e the mass offset ahead of the elastic axis, k_m the polar and k_m1
+the chord-line mass radius of gyration, k_m2² = k_m² − k_m1²):
+
+* strain (Magari et al. eq. 5)::
+
+      2U' = EI_flap (w'' c − v'' s)² + EI_lag (v'' c + w'' s)² + GJ φ'² + EA u'²
+            + T(x) (v'² + w'²),        T(x) = Ω² ∫_x^R m r dr
+
+  (flap and lag coupled through the pretwist and pitch; the tension integral is the
+  centrifugal stiffening);
+* kinetic, relative to the rotating frame (their eq. 15 without the Coriolis terms)::
+
+      2T' = m (u̇² + v̇² + ẇ²) − 2 m e s v̇ φ̇ + 2 m e c ẇ φ̇ + m k_m² φ̇²
+
+* centrifugal potential, the quadratic part of −½ Ω² ∫ ρ (x_1² + y_1²) dA (their eq. 19)::
+
+      2P' = −Ω² [ m u² + m v² − 2 m e s v φ + 2 m e x φ (s v' − c w')
+                  − m (k_m2² − k_m1²) cos 2β φ² ]
+
+  (−m Ω² v²: the lag softening; the φ² term: the propeller moment).
+
+All four fields use cubic Hermite shape functions (Magari et al. interpolate u and φ
+linearly; the cubics make axial and torsion converge as fast as bending, h⁶ against h²,
+and need no extra nodes: EA u' and GJ φ' are continuous with the properties). The
+matrices are integrated by 6-point Gauss quadrature per element, exact for the
+polynomial parts; element ends include every station, so the integrands are smooth in
+each element. Mass is consistent. Stiffness is ``K0 + Ω² K2``: one assembly serves a
+whole speed sweep. Frequencies are those of the undamped problem ``K q = ω² M q``
+(Coriolis terms, which couple lag and axial motion, left out as in the paper's natural
+frequencies).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotorstab.blade.properties import Blade
+from rotorstab.errors import ConfigError
+
+__all__ = ["DEFAULT_ELEMENTS", "FIELDS", "BladeModel", "build_model"]
+
+#: Default number of elements over the span (more where stations demand it): the first
+#: six frequencies of the bundled blades converge to better than 1e-5 relative
+#: (docs/blade.md, convergence table).
+DEFAULT_ELEMENTS = 40
+
+#: The fields, in their order among a node's degrees of freedom (value, slope each).
+FIELDS = ("axial", "lag", "flap", "torsion")
+_U, _V, _W, _PHI = 0, 2, 4, 6
+_PER_NODE = 8
+_GAUSS = np.polynomial.legendre.leggauss(6)
+
+
+@dataclass(frozen=True)
+class BladeModel:
+    """Assembled matrices of one blade, root condition applied.
+
+    Attributes
+    ----------
+    blade : Blade
+    nodes : ndarray, shape (n_nodes,)
+        Node radii (m).
+    mass : ndarray, shape (n, n)
+        Consistent mass matrix M over the free degrees of freedom.
+    k0, k2 : ndarray, shape (n, n)
+        Stiffness ``K(Ω) = k0 + Ω² k2`` (Ω in rad/s).
+    field : ndarray of int, shape (n,)
+        Index into :data:`FIELDS` of each free degree of freedom.
+    dof : ndarray of int, shape (n,)
+        Each free degree of freedom's index among all ``8 n_nodes``.
+    """
+
+    blade: Blade
+    nodes: np.ndarray
+    mass: np.ndarray
+    k0: np.ndarray
+    k2: np.ndarray
+    field: np.ndarray
+    dof: np.ndarray
+    index: np.ndarray
+    terms: tuple
+
+    def stiffness(self, omega: float) -> np.ndarray:
+        """K at rotor speed ``omega`` (rad/s), shape (n, n)."""
+        return self.k0 + omega**2 * self.k2
+
+    def energy(self, shapes: np.ndarray, omega: float) -> np.ndarray:
+        """qᵀ K(Ω) q of each column of ``shapes`` (n, k), summed term by term: shape (k,).
+
+        Equal to ``einsum('ik,ij,jk->k', shapes, K, shapes)`` in exact arithmetic, but
+        without its cancellation for modes that barely strain stiff elements.
+        """
+        full = np.zeros((self.index.max() + 1, shapes.shape[1]))
+        full[self.dof] = shapes
+        q = full[self.index]  # (n_el, 16, k)
+        total = np.zeros(shapes.shape[1])
+        for group, weight, a, b in self.terms:
+            qa = np.einsum("egi,eik->egk", a, q)
+            qb = qa if b is None else np.einsum("egi,eik->egk", b, q)
+            scale = 1.0 if b is None else 2.0
+            total += (
+                scale
+                * (omega**2 if group == 2 else 1.0)
+                * np.einsum("eg,egk,egk->k", weight, qa, qb)
+            )
+        return total
+
+
+def mesh(blade: Blade, elements: int) -> np.ndarray:
+    """Node radii: every station inside the blade, each interval cut evenly.
+
+    Parameters
+    ----------
+    blade : Blade
+    elements : int
+        Target element count over the span; each station interval gets
+        ``ceil(elements · length / span)`` elements, so the count may exceed it.
+
+    Returns
+    -------
+    ndarray, shape (n_nodes,)
+    """
+    if not (isinstance(elements, int) and 1 <= elements <= 2000):
+        raise ConfigError(f"elements: {elements!r}; allowed: an integer 1…2000")
+    r = blade.stations["r"]
+    span = blade.radius - blade.root
+    inner = r[(r > blade.root + 1e-12 * span) & (r < blade.radius - 1e-12 * span)]
+    cuts = np.concatenate([[blade.root], inner, [blade.radius]])
+    pieces = []
+    for a, b in itertools.pairwise(cuts):
+        count = max(1, int(np.ceil(elements * (b - a) / span - 1e-9)))
+        pieces.append(np.linspace(a, b, count + 1)[:-1])
+    return np.concatenate([*pieces, [blade.radius]])
+
+
+def _tension_per_omega2(blade: Blade, nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """T(x)/Ω² = ∫_x^R m r dr at points ``x`` of shape (n_el, n_gauss) (exact: m linear)."""
+    g3, w3 = np.polynomial.legendre.leggauss(3)
+
+    def integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        s = 0.5 * (a + b)[..., None] + 0.5 * (b - a)[..., None] * g3
+        return 0.5 * (b - a) * np.sum(w3 * blade.table("mass", s) * s, axis=-1)
+
+    a, b = nodes[:-1], nodes[1:]
+    per_element = integral(a, b)
+    beyond = np.concatenate([np.cumsum(per_element[::-1])[::-1][1:], [0.0]])
+    return integral(x, np.broadcast_to(b[:, None], x.shape)) + beyond[:, None]
+
+
+def _shape(length: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hermite cubics and their x-derivatives at s ∈ [0, 1], shape (n_el, n_gauss, 4)."""
+    h = length[:, None, None]
+    s = s[None, :, None] * np.ones_like(h)
+    n = np.concatenate([1 - 3 * s**2 + 2 * s**3, h * (s - 2 * s**2 + s**3),
+                        3 * s**2 - 2 * s**3, h * (s**3 - s**2)], axis=-1)  # fmt: skip
+    d1 = np.concatenate([(-6 * s + 6 * s**2) / h, 1 - 4 * s + 3 * s**2,
+                         (6 * s - 6 * s**2) / h, 3 * s**2 - 2 * s], axis=-1)  # fmt: skip
+    d2 = np.concatenate([(-6 + 12 * s) / h**2, (-4 + 6 * s) / h,
+                         (6 - 12 * s) / h**2, (6 * s - 2) / h], axis=-1)  # fmt: skip
+    return n, d1, d2
+
+
+def _place(values: np.ndarray, offset: int) -> np.ndarray:
+    """One field's 4 shape values spread into an element's 16 degrees of freedom."""
+    out = np.zeros((*values.shape[:-1], 2 * _PER_NODE))
+    out[..., [offset, offset + 1, _PER_NODE + offset, _PER_NODE + offset + 1]] = values
+    return out
+
+
+def _outer(weight: np.ndarray, a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """Σ_g weight a bᵀ (symmetrized when b is given) per element: (n_el, 16, 16)."""
+    if b is None:
+        return np.einsum("eg,egi,egj->eij", weight, a, a)
+    ab = np.einsum("eg,egi,egj->eij", weight, a, b)
+    return ab + ab.transpose(0, 2, 1)
+
+
+def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
+    """Assemble M, K0 and K2 of a blade and apply its root condition.
+
+    Parameters
+    ----------
+    blade : Blade
+    elements : int
+        Target number of elements (:func:`mesh`).
+
+    Returns
+    -------
+    BladeModel
+    """
+    nodes = mesh(blade, elements)
+    h = np.diff(nodes)
+    gs, gw = _GAUSS
+    s = 0.5 * (gs + 1.0)
+    x = nodes[:-1, None] + h[:, None] * s  # (n_el, n_gauss)
+    w = 0.5 * gw[None, :] * h[:, None]  # quadrature weights in x
+
+    n, d1, d2 = _shape(h, s)
+    u, du = _place(n, _U), _place(d1, _U)
+    v, dv, ddv = _place(n, _V), _place(d1, _V), _place(d2, _V)
+    wf, dw, ddw = _place(n, _W), _place(d1, _W), _place(d2, _W)
+    phi, dphi = _place(n, _PHI), _place(d1, _PHI)
+
+    t = blade.table
+    m = t("mass", x)
+    beta = blade.pitch(x)
+    c, sn = np.cos(beta)[..., None], np.sin(beta)[..., None]
+    e = t("mass_offset", x)
+    k_polar2 = t("inertia_radius", x) ** 2
+    k_chord2 = t("inertia_radius_flap", x) ** 2
+    tension = _tension_per_omega2(blade, nodes, x)
+
+    # Stiffness as energy terms (group, weight, a, b): 2U = Σ weight (a·q)(b·q), b = a
+    # when None. Kept besides the matrices: the Rayleigh quotient of a near-rigid mode
+    # (a hinged blade's flapping under EI ≫ m Ω² R⁴) summed from these has no
+    # cancellation, where qᵀ K q loses digits to K's stiff entries.
+    terms = (
+        (0, w * t("ei_flap", x), c * ddw - sn * ddv, None),
+        (0, w * t("ei_lag", x), c * ddv + sn * ddw, None),
+        (0, w * t("gj", x), dphi, None),
+        (0, w * t("ea", x), du, None),
+        (2, w * tension, dv, None),
+        (2, w * tension, dw, None),
+        (2, -w * m, u, None),
+        (2, -w * m, v, None),
+        (2, w * m * e * np.sin(beta), v, phi),
+        (2, -w * m * e * x, phi, sn * dv - c * dw),
+        (2, w * m * (k_polar2 - 2 * k_chord2) * np.cos(2 * beta), phi, None),
+    )
+    k0 = sum(_outer(wt, a, b) for g, wt, a, b in terms if g == 0)
+    k2 = sum(_outer(wt, a, b) for g, wt, a, b in terms if g == 2)
+
+    mass = _outer(w * m, u) + _outer(w * m, v) + _outer(w * m, wf)
+    mass -= _outer(w * m * e * np.sin(beta), v, phi)
+    mass += _outer(w * m * e * np.cos(beta), wf, phi)
+    mass += _outer(w * m * k_polar2, phi)
+
+    total = _PER_NODE * len(nodes)
+    index = (_PER_NODE * np.arange(len(h)))[:, None] + np.arange(2 * _PER_NODE)
+    rows = np.broadcast_to(index[:, :, None], mass.shape)
+    cols = np.broadcast_to(index[:, None, :], mass.shape)
+
+    def assemble(blocks: np.ndarray) -> np.ndarray:
+        out = np.zeros((total, total))
+        np.add.at(out, (rows, cols), blocks)
+        return out
+
+    field = np.tile(np.repeat(np.arange(4), 2), len(nodes))
+    keep = np.ones(total, dtype=bool)
+    if not blade.has_axial:
+        keep &= field != 0
+    if not blade.has_torsion:
+        keep &= field != 3  # rigid (no GJ) or massless and uncoupled (no inertia)
+    held = {"cantilever": (_U, _V, _V + 1, _W, _W + 1, _PHI),
+            "flap-hinge": (_U, _V, _V + 1, _W, _PHI),
+            "hinged": (_U, _V, _W, _PHI)}[blade.root_condition]  # fmt: skip
+    keep[list(held)] = False
+    dof = np.flatnonzero(keep)
+    pick = np.ix_(dof, dof)
+    return BladeModel(
+        blade=blade,
+        nodes=nodes,
+        mass=assemble(mass)[pick],
+        k0=assemble(k0)[pick],
+        k2=assemble(k2)[pick],
+        field=field[dof],
+        dof=dof,
+        index=index,
+        terms=terms,
+    )
