@@ -76,6 +76,14 @@ class BladeModel:
         Index into :data:`FIELDS` of each free degree of freedom.
     dof : ndarray of int, shape (n,)
         Each free degree of freedom's index among all ``8 n_nodes``.
+    index : ndarray of int, shape (n_el, 16)
+        Each element's degrees of freedom among all ``8 n_nodes``.
+    terms : tuple
+        The strain and centrifugal energy terms behind k0 and k2 (:meth:`energy`).
+    kinetic : tuple of 4 ndarray, shape (n, n)
+        Kinetic energy matrices of axial, lag (in-plane), flap (out-of-plane) and
+        torsional motion, mass offset couplings left out: with :meth:`field_energy`
+        they name the modes.
     """
 
     blade: Blade
@@ -87,10 +95,21 @@ class BladeModel:
     dof: np.ndarray
     index: np.ndarray
     terms: tuple
+    kinetic: tuple
 
     def stiffness(self, omega: float) -> np.ndarray:
         """K at rotor speed ``omega`` (rad/s), shape (n, n)."""
         return self.k0 + omega**2 * self.k2
+
+    def _term_energies(self, shapes: np.ndarray, omega: float):
+        full = np.zeros((self.index.max() + 1, shapes.shape[1]))
+        full[self.dof] = shapes
+        q = full[self.index]  # (n_el, 16, k)
+        for group, field, weight, a, b in self.terms:
+            qa = np.einsum("egi,eik->egk", a, q)
+            qb = qa if b is None else np.einsum("egi,eik->egk", b, q)
+            scale = (1.0 if b is None else 2.0) * (omega**2 if group == 2 else 1.0)
+            yield field, scale * np.einsum("eg,egk,egk->k", weight, qa, qb)
 
     def energy(self, shapes: np.ndarray, omega: float) -> np.ndarray:
         """qᵀ K(Ω) q of each column of ``shapes`` (n, k), summed term by term: shape (k,).
@@ -98,20 +117,29 @@ class BladeModel:
         Equal to ``einsum('ik,ij,jk->k', shapes, K, shapes)`` in exact arithmetic, but
         without its cancellation for modes that barely strain stiff elements.
         """
-        full = np.zeros((self.index.max() + 1, shapes.shape[1]))
-        full[self.dof] = shapes
-        q = full[self.index]  # (n_el, 16, k)
-        total = np.zeros(shapes.shape[1])
-        for group, weight, a, b in self.terms:
-            qa = np.einsum("egi,eik->egk", a, q)
-            qb = qa if b is None else np.einsum("egi,eik->egk", b, q)
-            scale = 1.0 if b is None else 2.0
-            total += (
-                scale
-                * (omega**2 if group == 2 else 1.0)
-                * np.einsum("eg,egk,egk->k", weight, qa, qb)
-            )
-        return total
+        return sum(value for _, value in self._term_energies(shapes, omega))
+
+    def field_energy(self, shapes: np.ndarray, omega: float, lam: np.ndarray) -> np.ndarray:
+        """Each mode's energy by field of :data:`FIELDS`: shape (k, 4), rows summing to 1.
+
+        Kinetic (ω² qᵀ M_f q) plus potential (the field's strain, tension and
+        centrifugal terms, clipped at 0); couplings are left out. Kinetic energy alone
+        cannot tell a twisted blade's edgewise mode (its displacement turns with the
+        twist) and strain alone a hinged blade's rigid modes (none): the sum tells both.
+        """
+        kinetic = np.stack([np.einsum("ik,ij,jk->k", shapes, part, shapes)
+                            for part in self.kinetic], axis=1)  # fmt: skip
+        potential = np.zeros_like(kinetic)
+        for field, value in self._term_energies(shapes, omega):
+            if field is not None:
+                potential[:, field] += value
+        # Both as fractions of the mode's energy ω²/2; a rigid-body mode (ω = 0, a lag
+        # hinge on the axis) has only kinetic energy to go by.
+        strained = lam > 1e-9 * max(float(np.max(lam, initial=0.0)), omega**2, 1e-300)
+        scale = np.where(strained, 1.0 / np.where(strained, lam, 1.0), 0.0)
+        out = kinetic + np.maximum(potential, 0.0) * scale[:, None]
+        total = out.sum(axis=1, keepdims=True)
+        return out / np.where(total > 0, total, 1.0)
 
 
 def mesh(blade: Blade, elements: int) -> np.ndarray:
@@ -218,26 +246,29 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
     k_chord2 = t("inertia_radius_flap", x) ** 2
     tension = _tension_per_omega2(blade, nodes, x)
 
-    # Stiffness as energy terms (group, weight, a, b): 2U = Σ weight (a·q)(b·q), b = a
-    # when None. Kept besides the matrices: the Rayleigh quotient of a near-rigid mode
-    # (a hinged blade's flapping under EI ≫ m Ω² R⁴) summed from these has no
-    # cancellation, where qᵀ K q loses digits to K's stiff entries.
+    # Stiffness as energy terms (group, field, weight, a, b): 2U = Σ weight (a·q)(b·q),
+    # b = a when None; group 0 in k0, 2 in k2 (times Ω²). Kept besides the matrices: the
+    # Rayleigh quotient of a near-rigid mode (a hinged blade's flapping under EI ≫ m Ω² R⁴)
+    # summed from these has no cancellation, where qᵀ K q loses digits to K's stiff entries.
+    ax, lag, flap, tor, both = 0, 1, 2, 3, None  # fields of FIELDS; both: a coupling
     terms = (
-        (0, w * t("ei_flap", x), c * ddw - sn * ddv, None),
-        (0, w * t("ei_lag", x), c * ddv + sn * ddw, None),
-        (0, w * t("gj", x), dphi, None),
-        (0, w * t("ea", x), du, None),
-        (2, w * tension, dv, None),
-        (2, w * tension, dw, None),
-        (2, -w * m, u, None),
-        (2, -w * m, v, None),
-        (2, w * m * e * np.sin(beta), v, phi),
-        (2, -w * m * e * x, phi, sn * dv - c * dw),
-        (2, w * m * (k_polar2 - 2 * k_chord2) * np.cos(2 * beta), phi, None),
+        (0, flap, w * t("ei_flap", x), c * ddw - sn * ddv, None),
+        (0, lag, w * t("ei_lag", x), c * ddv + sn * ddw, None),
+        (0, tor, w * t("gj", x), dphi, None),
+        (0, ax, w * t("ea", x), du, None),
+        (2, lag, w * tension, dv, None),
+        (2, flap, w * tension, dw, None),
+        (2, ax, -w * m, u, None),
+        (2, lag, -w * m, v, None),
+        (2, both, w * m * e * np.sin(beta), v, phi),
+        (2, both, -w * m * e * x, phi, sn * dv - c * dw),
+        (2, tor, w * m * (k_polar2 - 2 * k_chord2) * np.cos(2 * beta), phi, None),
     )
-    k0 = sum(_outer(wt, a, b) for g, wt, a, b in terms if g == 0)
-    k2 = sum(_outer(wt, a, b) for g, wt, a, b in terms if g == 2)
+    k0 = sum(_outer(wt, a, b) for g, _, wt, a, b in terms if g == 0)
+    k2 = sum(_outer(wt, a, b) for g, _, wt, a, b in terms if g == 2)
 
+    # Kinetic energy by field (rotor plane: lag v, flap w), for naming modes.
+    parts = (_outer(w * m, u), _outer(w * m, v), _outer(w * m, wf), _outer(w * m * k_polar2, phi))
     mass = _outer(w * m, u) + _outer(w * m, v) + _outer(w * m, wf)
     mass -= _outer(w * m * e * np.sin(beta), v, phi)
     mass += _outer(w * m * e * np.cos(beta), wf, phi)
@@ -275,4 +306,5 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
         dof=dof,
         index=index,
         terms=terms,
+        kinetic=tuple(assemble(part)[pick] for part in parts),
     )

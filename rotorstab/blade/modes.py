@@ -8,12 +8,14 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
-from rotorstab.blade.fe import FIELDS, BladeModel
+from rotorstab.blade.fe import BladeModel
 from rotorstab.errors import ConfigError, ConvergenceError
+from rotorstab.floquet import single_threaded_blas
 
 __all__ = ["MODE_TYPES", "FanData", "Modes", "fan", "natural_modes"]
 
-#: Mode types, named after the field holding most of the mode's kinetic energy.
+#: Mode types, named after the field holding most of the mode's energy (flap: out of the
+#: rotor plane; lag: in it; bending strain counted about the section's principal axes).
 MODE_TYPES = ("axial", "lag", "flap", "torsion")
 
 
@@ -29,7 +31,8 @@ class Modes:
     shapes : ndarray, shape (n, k)
         Mode shapes over the model's free degrees of freedom, M-orthonormal.
     energy : ndarray, shape (k, 4)
-        Each mode's kinetic energy fractions in the fields of :data:`MODE_TYPES`.
+        Each mode's energy fractions in the fields of :data:`MODE_TYPES` (kinetic plus
+        potential, :meth:`BladeModel.field_energy`).
     """
 
     rpm: float
@@ -86,13 +89,33 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
     count = min(count, n)
     omega = rpm * np.pi / 30.0
     stiffness = model.stiffness(omega)
-    try:
-        lam, shapes = scipy.linalg.eigh(stiffness, model.mass, subset_by_index=[0, count - 1])
-    except np.linalg.LinAlgError as exc:
-        raise ConvergenceError(f"blade eigenproblem at {rpm:g} rpm failed: {exc}") from None
+    # Shift and invert: M q = μ (K + s M) q, μ = 1/(ω² + s), the lowest modes being the
+    # largest μ. Solved directly, K q = ω² M q loses the lowest modes to K's stiffest
+    # entries (a hinged blade with EI = 10⁸ m Ω² R⁴ got p² = 0.91 instead of 1.375);
+    # inverted, they are the best conditioned. s > 0 keeps K + s M positive where K has
+    # rigid-body modes; 2 Ω² covers the centrifugal softening of lag, axial and torsion.
+    diag = np.diag(stiffness) / np.diag(model.mass)
+    shift = 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
+    lam = shapes = None
+    for _ in range(4):
+        try:
+            with single_threaded_blas():
+                mu, shapes = scipy.linalg.eigh(
+                    model.mass, stiffness + shift * model.mass, subset_by_index=[n - count, n - 1]
+                )
+        except np.linalg.LinAlgError:
+            shift *= 100.0  # K + s M not positive: a mode below -s (divergent)?
+            continue
+        lam = 1.0 / mu[::-1] - shift
+        shapes = shapes[:, ::-1] / np.sqrt(mu[::-1])  # from (K + s M)- to M-orthonormal
+        break
+    if lam is None:
+        raise ConvergenceError(
+            f"{model.blade.source}: at {rpm:g} rpm the blade eigenproblem has no positive "
+            "shift: the blade diverges (stiffness below the centrifugal softening)"
+        )
     # Eigenvalues again as Rayleigh quotients of the energy sums (M-orthonormal shapes):
-    # accurate to rounding of the mode's own strain, not of K's largest entry (a hinged
-    # blade's flapping under EI = 10⁶ m Ω² R⁴ gets its p² to 1e-8, not to 1e-2).
+    # accurate to rounding of the mode's own strain, not of K's largest entry.
     lam = model.energy(shapes, omega)
     order = np.argsort(lam)
     lam, shapes = lam[order], shapes[:, order]
@@ -101,12 +124,7 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
             f"{model.blade.source}: at {rpm:g} rpm the blade diverges (ω² = {lam[0]:.3g} "
             "rad²/s² < 0): its stiffness is below the centrifugal softening"
         )
-    energy = np.stack(
-        [np.einsum("ik,ij,jk->k", shapes * (model.field == f)[:, None], model.mass,
-                   shapes * (model.field == f)[:, None]) for f in range(len(FIELDS))],
-        axis=1,
-    )  # fmt: skip
-    energy /= energy.sum(axis=1, keepdims=True)
+    energy = model.field_energy(shapes, omega, np.maximum(lam, 0.0))
     return Modes(rpm=float(rpm), omega=np.sqrt(np.maximum(lam, 0.0)), shapes=shapes, energy=energy)
 
 
@@ -153,8 +171,9 @@ def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
     omega = np.empty((len(rpms), count))
     types: list[list[str]] = []
     previous = None
-    for i, rpm in enumerate(rpms):
-        modes = natural_modes(model, rpm, extra)
+    with single_threaded_blas():
+        speeds = [natural_modes(model, rpm, extra) for rpm in rpms]
+    for i, modes in enumerate(speeds):
         if previous is None:
             order = np.arange(count)
         else:

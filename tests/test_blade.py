@@ -1,0 +1,218 @@
+"""The rotating-blade finite element against exact and published spectra.
+
+Independent values: the Euler-Bernoulli cantilever's (β_n L)² (exact roots of
+cos βL cosh βL = -1), the uniform rotating cantilever at nondimensional speed 12
+(published: 13.1702, 37.6031, 79.6145, e.g. Wright et al. 1982), exact torsion and axial
+rods, rigid flapping and lagging of a hinged blade with offset e, the lag = flap - Ω²
+identity of a uniform isotropic blade, pitch invariances, and Magari, Shultz & Murthy
+(1988): the WADC S-5 propeller (their Table 2) and the transfer-matrix frequencies of
+their single-load-path blade (Table 5).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from rotorstab.blade import DEFAULT_ELEMENTS, Blade, build_model, fan, natural_modes
+from rotorstab.errors import ConfigError
+from rotorstab.sweep.blade_file import load_blade
+
+CONFIGS = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs"
+
+
+def uniform(
+    lam: float = 12.0,
+    *,
+    ei_lag: float = 4.0,
+    root: float = 0.0,
+    condition: str = "cantilever",
+    collective: float = 0.0,
+    **tables: float,
+) -> Blade:
+    """Unit blade (R = m = EI_flap = 1) at Ω = lam rad/s (nondimensional speed lam)."""
+    stations = {"r": np.array([0.0, 1.0]), "mass": np.ones(2), "ei_flap": np.ones(2),
+                "ei_lag": np.full(2, ei_lag)}  # fmt: skip
+    stations |= {key: np.full(2, value) for key, value in tables.items()}
+    rpm = lam * 30 / math.pi if lam > 0 else 100.0  # nominal; rpm=0 asked for explicitly
+    return Blade("uniform", 1.0, root, rpm, condition, stations, collective)
+
+
+def frequencies(blade: Blade, rpm: float | None = None, count: int = 6, **kw) -> tuple:
+    modes = natural_modes(build_model(blade, **kw), blade.rpm if rpm is None else rpm, count)
+    return modes.omega, modes.types
+
+
+def by_type(blade: Blade, kind: str, count: int = 3, rpm: float | None = None) -> np.ndarray:
+    omega, types = frequencies(blade, rpm, 10 * count)
+    return np.array([w for w, t in zip(omega, types, strict=True) if t == kind][:count])
+
+
+def test_rotating_cantilever_published_values():
+    # Uniform cantilever, no root offset, Ω √(m L⁴/EI) = 12: first three flap modes.
+    flap = by_type(uniform(12.0), "flap")
+    np.testing.assert_allclose(flap, [13.1702, 37.6031, 79.6145], rtol=5e-6)
+
+
+def test_nonrotating_cantilever_exact_roots():
+    roots = [brentq(lambda b: math.cos(b) * math.cosh(b) + 1, a, a + 1.5)
+             for a in (1.5, 4.0, 7.5, 10.5, 13.5, 16.8)]  # fmt: skip
+    flap = by_type(uniform(0.0, ei_lag=7.0), "flap", 6, rpm=0.0)
+    np.testing.assert_allclose(flap, np.square(roots), rtol=3e-5)  # h⁴: 2.4e-5 in the 6th
+
+
+def test_torsion_and_axial_rods_exact():
+    # Uniform, untwisted: torsion ω² = ((2n-1)π/2)² GJ/(m k²) + Ω² (propeller moment of a
+    # thin section), axial ω² = ((2n-1)π/2)² EA/m - Ω² (centrifugal softening).
+    lam = 3.0
+    blade = uniform(lam, ei_lag=1e4, gj=2.0, inertia_radius=0.1, ea=5.0)
+    n = np.arange(1, 4)
+    base = ((2 * n - 1) * math.pi / 2) ** 2
+    np.testing.assert_allclose(by_type(blade, "torsion"), np.sqrt(base * 200.0 + lam**2), rtol=1e-8)
+    np.testing.assert_allclose(by_type(blade, "axial"), np.sqrt(base * 5.0 - lam**2), rtol=1e-8)
+
+
+@pytest.mark.parametrize("e", [0.0, 0.05, 0.2])
+def test_hinged_blade_rigid_flap_and_lag(e):
+    # A stiff blade hinged at x = e R: rigid flapping p² = 1 + 3e/(2(1-e)) and lagging
+    # ω_ζ² = 3e/(2(1-e)) per rev, whatever Ω. EI = 10⁶ m Ω² R⁴ leaves an elastic part
+    # of ~1e-8 (and shows the energy-sum eigenvalues: qᵀ K q alone is off by 1e-2).
+    blade = uniform(10.0, ei_lag=1e8, root=e, condition="hinged", ei_flap=1e8)
+    omega, types = frequencies(blade, count=2)
+    per_rev2 = dict(zip(types, (omega / 10.0) ** 2, strict=True))
+    assert per_rev2["flap"] == pytest.approx(1 + 1.5 * e / (1 - e), rel=1e-6)
+    assert per_rev2["lag"] == pytest.approx(1.5 * e / (1 - e), rel=1e-6, abs=1e-7)
+    flap_only = uniform(10.0, ei_lag=1e8, root=e, condition="flap-hinge", ei_flap=1e8)
+    omega, types = frequencies(flap_only, count=1)
+    assert types == ["flap"] and (omega[0] / 10) ** 2 == pytest.approx(
+        1 + 1.5 * e / (1 - e), rel=1e-6
+    )
+
+
+@pytest.mark.parametrize(
+    ("lam", "root", "condition"),
+    [(12.0, 0.0, "cantilever"), (5.0, 0.15, "cantilever"), (8.0, 0.1, "hinged")],
+)
+def test_lag_is_flap_minus_omega_squared(lam, root, condition):
+    # Isotropic uniform section: the in-plane equation is the flap equation less m Ω² v.
+    blade = uniform(lam, ei_lag=1.0, root=root, condition=condition)
+    flap, lag = by_type(blade, "flap"), by_type(blade, "lag")
+    np.testing.assert_allclose(lag**2, flap**2 - lam**2, rtol=1e-9, atol=1e-9 * lam**2)
+
+
+def test_isotropic_section_does_not_feel_pitch():
+    # EI_flap = EI_lag: the pitch angle turns nothing that matters, rotating or not.
+    plain = frequencies(uniform(6.0, ei_lag=1.0), count=8)[0]
+    for collective in (0.3, -1.1):
+        pitched = frequencies(uniform(6.0, ei_lag=1.0, collective=collective), count=8)[0]
+        np.testing.assert_allclose(pitched, plain, rtol=1e-10)
+
+
+def test_quarter_turn_swaps_flap_and_lag_stiffness_at_rest():
+    # At Ω = 0 a section turned by 90° is the unturned one with EI_flap and EI_lag swapped.
+    turned = uniform(0.0, ei_lag=3.0, collective=math.pi / 2)
+    swapped = uniform(0.0, ei_lag=1 / 3.0)  # EI scaled by 1/3: frequencies by 1/√3
+    a = frequencies(turned, rpm=0.0, count=8)[0]
+    b = frequencies(swapped, rpm=0.0, count=8)[0] * math.sqrt(3.0)
+    np.testing.assert_allclose(a, b, rtol=1e-10)
+
+
+# Magari, Shultz & Murthy 1988, Table 2 (WADC S-5, Hz): rpm -> (FEM, TMM) per mode, and
+# the measured first (and second) modes at 1567, 2609 and 3583 rpm.
+S5_FEM_TMM = {
+    1567: [(40.79, 40.96), (109.32, 109.22), (279.95, 279.79)],
+    1589: [(41.31, 41.35), (109.97, 109.77), (280.62, 280.47)],
+    2609: [(60.16, 60.07), (139.65, 139.52), (319.38, 319.40)],
+    2614: [(60.44, 60.16), (139.47, 139.68), (319.59, 319.62)],
+    3583: [(78.27, 78.34)],
+}
+S5_MEASURED = {1567: [40.08, 107.53], 2609: [58.73, 137.02], 3583: [76.52]}
+
+
+def test_s5_propeller_table_2():
+    model = build_model(load_blade(CONFIGS / "s5-blade.yaml"))
+    # The paper's own FEM-vs-experiment differences are 1.7 to 2.4 %: the smallest bounds
+    # our distance from its FEM and transfer-matrix values in every row.
+    bound = min(abs(f - m) / m for rpm, measured in S5_MEASURED.items()
+                for (f, _), m in zip(S5_FEM_TMM[rpm], measured, strict=False))  # fmt: skip
+    assert bound == pytest.approx(0.0166, abs=1e-3)
+    for rpm, rows in S5_FEM_TMM.items():
+        hz = natural_modes(model, rpm, 3).hz
+        for mine, (fem, tmm) in zip(hz, rows, strict=False):
+            assert abs(mine - fem) / fem < bound and abs(mine - tmm) / tmm < bound
+        for mine, measured in zip(hz, S5_MEASURED.get(rpm, []), strict=False):
+            assert abs(mine - measured) / measured < 0.03  # as the paper's FEM: 1.7-2.4 %
+
+
+def table3_blade(rpm: float = 360.0) -> Blade:
+    """Magari et al. 1988 Table 3, single load path, in their inch-pound units."""
+    m = 0.0015
+    stations = {"r": np.array([0.0, 260.0])} | {
+        key: np.full(2, value)
+        for key, value in dict(
+            mass=m,
+            ei_flap=0.2977e8,
+            ei_lag=10e8,
+            gj=0.2e8,
+            ea=1e9,
+            mass_offset=-0.6,
+            inertia_radius=math.sqrt(0.04 / m),
+            inertia_radius_flap=math.sqrt(0.8945e-4 / m),
+        ).items()
+    }
+    return Blade("table3", 260.0, 0.0, rpm, "cantilever", stations, math.radians(15.026))
+
+
+def test_single_load_path_blade_table_5_bending():
+    # Their transfer-matrix (exact) frequencies at 360 rpm, rad/s, bending modes: we agree
+    # to 1e-4 (their FEM to 2e-3). Their torsion modes (138.29, 402.55) come out 1.8 %
+    # higher here: the OCR-damaged Table 3 leaves the section inertia uncertain.
+    tmm = {"flap": [36.7738, 104.9309, 202.4001, 336.3352, 507.5868],
+           "lag": [48.1092, 280.5927]}  # fmt: skip
+    for kind, values in tmm.items():
+        np.testing.assert_allclose(by_type(table3_blade(), kind, len(values)), values, rtol=2e-4)
+
+
+@pytest.mark.parametrize("name", ["uniform", "s5", "table3", "hingeless"])
+def test_default_mesh_converged_to_1e_4(name):
+    blade = {"uniform": lambda: uniform(12.0, gj=100.0, ea=1e6, inertia_radius=0.05),
+             "s5": lambda: load_blade(CONFIGS / "s5-blade.yaml"),
+             "table3": table3_blade,
+             "hingeless": lambda: load_blade(CONFIGS / "hingeless-blade.yaml")}[name]()  # fmt: skip
+    coarse = frequencies(blade, count=6)[0]
+    fine = frequencies(blade, count=6, elements=4 * DEFAULT_ELEMENTS)[0]
+    assert np.max(np.abs(coarse / fine - 1)) < 1e-4
+
+
+def test_tracking_follows_crossing_modes():
+    # EI_lag = 4 EI_flap: at rest lag₁ = 2 flap₁ lies between flap₁ and flap₂; at λ = 12
+    # lag₁ (8.53) has fallen below flap₁ (13.17). Tracked by shape, each mode keeps its type.
+    data = fan(build_model(uniform(12.0)), np.linspace(0, 12 * 30 / math.pi, 25), 4)
+    for j in range(4):
+        assert len({types[j] for types in data.types}) == 1
+    assert data.types[0][:2] == ["flap", "lag"]
+    assert data.omega[-1, 1] < data.omega[-1, 0]  # crossed
+    final = natural_modes(build_model(uniform(12.0)), 12 * 30 / math.pi, 4).omega
+    np.testing.assert_allclose(np.sort(data.omega[-1]), final, rtol=1e-12)
+
+
+def test_divergence_is_reported():
+    # EA below m Ω² R²: the axial mode's stiffness is negative.
+    from rotorstab.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError, match="diverges"):
+        frequencies(uniform(12.0, ea=10.0))
+
+
+@pytest.mark.parametrize(
+    ("tables", "match"),
+    [({"mass_offset": 0.1}, "needs stations.inertia_radius"),
+     ({"mass_offset": 0.1, "inertia_radius": 0.05, "gj": 1.0}, "must be < inertia_radius"),
+     ({"ei_flap": -1.0}, "must be > 0")],
+)  # fmt: skip
+def test_bad_sections_refused(tables, match):
+    with pytest.raises(ConfigError, match=match):
+        uniform(1.0, **tables)
