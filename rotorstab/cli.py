@@ -686,7 +686,7 @@ def frequencies(
     modes: Annotated[int, typer.Option("--modes", help="Number of modes (1…50).")] = 6,
     elements: Annotated[
         int | None,
-        typer.Option("--elements", help="Elements over the span (default 40).", show_default=False),
+        typer.Option("--elements", help="Elements over the span (default 64).", show_default=False),
     ] = None,
     _help: HelpFlag = False,
 ) -> None:

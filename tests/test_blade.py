@@ -61,7 +61,7 @@ def test_nonrotating_cantilever_exact_roots():
     roots = [brentq(lambda b: math.cos(b) * math.cosh(b) + 1, a, a + 1.5)
              for a in (1.5, 4.0, 7.5, 10.5, 13.5, 16.8)]  # fmt: skip
     flap = by_type(uniform(0.0, ei_lag=7.0), "flap", 6, rpm=0.0)
-    np.testing.assert_allclose(flap, np.square(roots), rtol=3e-5)  # h⁴: 2.4e-5 in the 6th
+    np.testing.assert_allclose(flap, np.square(roots), rtol=5e-6)  # h⁴: 3.7e-6 in the 6th
 
 
 def test_torsion_and_axial_rods_exact():

@@ -48,9 +48,9 @@ from rotorstab.errors import ConfigError
 __all__ = ["DEFAULT_ELEMENTS", "FIELDS", "BladeModel", "build_model"]
 
 #: Default number of elements over the span (more where stations demand it): the first
-#: six frequencies of the bundled blades converge to better than 1e-5 relative
+#: six frequencies of the bundled blades converge to better than 2e-5 relative
 #: (docs/blade.md, convergence table).
-DEFAULT_ELEMENTS = 40
+DEFAULT_ELEMENTS = 64
 
 #: The fields, in their order among a node's degrees of freedom (value, slope each).
 FIELDS = ("axial", "lag", "flap", "torsion")
