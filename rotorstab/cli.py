@@ -688,16 +688,33 @@ def frequencies(
         int | None,
         typer.Option("--elements", help="Elements over the span (default 64).", show_default=False),
     ] = None,
+    stability_map: Annotated[
+        Path | None,
+        typer.Option(
+            "--map",
+            help="A sweep's boundary.csv (or its folder): its stability"
+            " boundaries under the blade's path in path.png.",
+            show_default=False,
+        ),
+    ] = None,
     _help: HelpFlag = False,
 ) -> None:
     """Natural frequencies of a rotating blade, its fan plot and rigid-blade p, ω_ζ.
 
     Finite element after Magari, Shultz & Murthy 1988. Prints the table at the nominal
-    speed with the equivalent rigid blade's p and ω_ζ; writes `frequencies.csv` and the
-    fan plot `fan.png` over the speeds of `--rpm`.
+    speed with the equivalent rigid blade's p and ω_ζ; writes `frequencies.csv`, the
+    fan plot `fan.png`, the rigid blade's path `rigid.csv` and `path.png` (over a map's
+    boundaries with `--map`) over the speeds of `--rpm`.
     """
     from rotorstab.blade import DEFAULT_ELEMENTS, build_model, fan, natural_modes
-    from rotorstab.output.fanplot import format_modes, plot_fan, write_frequencies
+    from rotorstab.output.fanplot import (
+        format_modes,
+        plot_fan,
+        plot_path,
+        read_boundary,
+        write_frequencies,
+        write_rigid,
+    )
     from rotorstab.sweep.blade_file import load_blade, rpm_values
     from rotorstab.sweep.case import sanitize_name
 
@@ -707,6 +724,9 @@ def frequencies(
         raise ConfigError(f"--elements: {elements}; allowed: an integer 1…2000")
     blade = load_blade(blade_file)
     speeds = rpm_values(rpm, blade.rpm)
+    if stability_map is not None and stability_map.is_dir():
+        stability_map = stability_map / "boundary.csv"
+    boundary = read_boundary(stability_map) if stability_map is not None else None
     model = build_model(blade, elements or DEFAULT_ELEMENTS)
     typer.echo(format_modes(natural_modes(model, blade.rpm, modes), blade), nl=False)
     data = fan(model, speeds, modes)
@@ -715,6 +735,8 @@ def frequencies(
     files = [
         write_frequencies(out_dir / "frequencies.csv", data),
         plot_fan(out_dir / "fan.png", data, blade),
+        write_rigid(out_dir / "rigid.csv", data, blade),
+        plot_path(out_dir / "path.png", data, blade, boundary),
     ]
     typer.echo(f"rotorstab frequencies: {len(speeds)} speeds; wrote {out_dir}/: "
                + ", ".join(f.name for f in files), err=True)  # fmt: skip

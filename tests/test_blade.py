@@ -216,3 +216,14 @@ def test_divergence_is_reported():
 def test_bad_sections_refused(tables, match):
     with pytest.raises(ConfigError, match=match):
         uniform(1.0, **tables)
+
+
+def test_lock_number():
+    # γ = ρ a c R⁴ / ∫ m r² dr: a uniform blade from 0.2 R, m = 3: I = (1 - 0.008) R³.
+    stations = {"r": np.array([0.0, 0.5, 2.0]), "mass": np.full(3, 3.0),
+                "ei_flap": np.ones(3), "ei_lag": np.ones(3)}  # fmt: skip
+    blade = Blade("g", 2.0, 0.4, 300.0, "hinged", stations, chord=0.1, air_density=1.2,
+                  lift_slope=6.0)  # fmt: skip
+    inertia = 3.0 * (2.0**3 - 0.4**3) / 3
+    assert blade.lock_number() == pytest.approx(1.2 * 6.0 * 0.1 * 2.0**4 / inertia, rel=1e-12)
+    assert uniform().lock_number() is None

@@ -133,3 +133,26 @@ def test_missing_file_exit_2(tmp_path: Path):
     result = runner.invoke(app, ["frequencies", str(tmp_path / "none.yaml")])
     assert result.exit_code == 2
     assert "blade file not found" in _error_line(result)
+
+
+def test_rigid_path_and_map_overlay(blade_file: Path, tmp_path: Path):
+    # The uniform blade's path: p = ω_flap1/Ω and ω_ζ = √(p² - 1) at every speed (EI_lag
+    # = EI_flap); over a map's boundary.csv given as --map.
+    boundary = tmp_path / "map" / "boundary.csv"
+    boundary.parent.mkdir()
+    boundary.write_text("curve,mu,p,omega_zeta\n0,0.0,1.0,1.3\n0,0.0,1.1,1.39\n")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["frequencies", str(blade_file), "--rpm", "0,200,5",
+                                 "--map", str(boundary.parent), "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    rows = _rows(out / "rigid.csv")
+    assert [r["rpm"] for r in rows] == ["0.0", "50.0", "100.0", "150.0", "200.0"]
+    assert rows[0]["p"] == "" and rows[0]["gamma"] == ""
+    for r in rows[1:]:
+        p, omega_zeta = float(r["p"]), float(r["omega_zeta"])
+        assert omega_zeta == pytest.approx(math.sqrt(p**2 - 1), rel=1e-9)
+        assert p > 1
+    assert (out / "path.png").read_bytes()[:4] == b"\x89PNG"
+    bad = runner.invoke(app, ["frequencies", str(blade_file), "--map", str(blade_file),
+                              "--out", str(tmp_path / "o2")])  # fmt: skip
+    assert bad.exit_code == 2 and "not a boundary.csv" in _error_line(bad)

@@ -146,6 +146,22 @@ class FanData:
     omega: np.ndarray
     types: list[list[str]]
 
+    def rigid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The equivalent rigid blade's path: (p, ω_ζ) per rev at each speed, shape (s,).
+
+        The lowest tracked flap and lag frequencies over the speed; NaN at 0 rpm or
+        where no tracked mode has that type.
+        """
+        out = np.full((2, len(self.rpm)), np.nan)
+        for i, rpm in enumerate(self.rpm):
+            if rpm <= 0:
+                continue
+            for row, kind in enumerate(("flap", "lag")):
+                hits = [w for w, t in zip(self.omega[i], self.types[i], strict=True) if t == kind]
+                if hits:
+                    out[row, i] = min(hits) / (rpm * np.pi / 30.0)
+        return out[0], out[1]
+
 
 def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
     """Track the ``count`` lowest modes over the speeds ``rpms`` (in the given order).

@@ -15,11 +15,13 @@ from rotorstab.blade import Blade, FanData, Modes
 from rotorstab.output.atomic import atomic_write_bytes
 from rotorstab.output.csvfiles import write_csv
 
-__all__ = ["FREQUENCY_COLUMNS", "format_modes", "plot_fan", "rigid_equivalent",
-           "write_frequencies"]  # fmt: skip
+__all__ = ["FREQUENCY_COLUMNS", "RIGID_COLUMNS", "format_modes", "plot_fan", "plot_path",
+           "read_boundary", "rigid_equivalent", "write_frequencies", "write_rigid"]  # fmt: skip
 
 #: Columns of frequencies.csv: one row per speed and tracked mode.
 FREQUENCY_COLUMNS = ("rpm", "mode", "type", "frequency_hz", "per_rev")
+#: Columns of rigid.csv: the equivalent rigid blade along the speeds.
+RIGID_COLUMNS = ("rpm", "p", "omega_zeta", "gamma")
 _DPI = 120
 
 
@@ -128,3 +130,99 @@ def format_modes(modes: Modes, blade: Blade) -> str:
     if gamma is not None:
         lines.append(f"Lock number gamma = {gamma:.6g}")
     return "\n".join(lines) + "\n"
+
+
+def write_rigid(path: str | os.PathLike[str], data: FanData, blade: Blade) -> Path:
+    """Write rigid.csv: rpm, p, omega_zeta (per rev; empty where undefined) and gamma.
+
+    The blade's path through the p–ω_ζ plane as the rotor speed varies (first tracked
+    flap and lag modes); gamma is the blade's Lock number (empty without aerodynamics),
+    the same at every speed.
+    """
+    p, omega_zeta = data.rigid()
+    gamma = blade.lock_number()
+    text = lambda v: "" if v is None or not math.isfinite(v) else float(v)  # noqa: E731
+    rows = [{"rpm": float(r), "p": text(a), "omega_zeta": text(b), "gamma": text(gamma)}
+            for r, a, b in zip(data.rpm, p, omega_zeta, strict=True)]  # fmt: skip
+    return write_csv(path, rows, RIGID_COLUMNS)
+
+
+def read_boundary(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """The curves of a sweep's boundary.csv: ``{curve label: array (n, 2) of (p, ω_ζ)}``.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or has no ``curve``, ``p`` and ``omega_zeta`` columns.
+    """
+    import csv
+
+    from rotorstab.errors import ConfigError
+
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            if not {"curve", "p", "omega_zeta"} <= set(reader.fieldnames or ()):
+                raise ConfigError(
+                    f"--map: {path}: not a boundary.csv (columns curve, p, omega_zeta)"
+                )
+            curves: dict[str, list] = {}
+            for row in reader:
+                others = [
+                    f"{k}={v}" for k, v in row.items() if k not in ("curve", "p", "omega_zeta")
+                ]
+                label = ", ".join(others) or "boundary"
+                curves.setdefault(f"{label}#{row['curve']}", []).append(
+                    (float(row["p"]), float(row["omega_zeta"]))
+                )
+    except FileNotFoundError:
+        raise ConfigError(
+            f"--map: {path}: no such file; allowed: a sweep's boundary.csv or its folder"
+        ) from None
+    except (ValueError, KeyError) as exc:
+        raise ConfigError(f"--map: {path}: unreadable boundary.csv ({exc})") from None
+    return {k: np.array(v) for k, v in curves.items()}
+
+
+def plot_path(
+    path: str | os.PathLike[str],
+    data: FanData,
+    blade: Blade,
+    boundary: dict[str, np.ndarray] | None = None,
+) -> Path:
+    """Write path.png: the blade's (p, ω_ζ) as rpm varies, over a map's boundary curves.
+
+    Parameters
+    ----------
+    path : str or PathLike
+    data : FanData
+    blade : Blade
+    boundary : dict, optional
+        Curves of :func:`read_boundary` (stability boundaries, max ν = 0), drawn grey.
+
+    Returns
+    -------
+    Path
+    """
+    fig = Figure(figsize=(6.0, 5.0), dpi=_DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for k, curve in enumerate((boundary or {}).values()):
+        ax.plot(curve[:, 0], curve[:, 1], color="0.45", lw=1.2,
+                label="stability boundary (map)" if k == 0 else None)  # fmt: skip
+    p, omega_zeta = data.rigid()
+    ok = np.isfinite(p) & np.isfinite(omega_zeta)
+    ax.plot(p[ok], omega_zeta[ok], "-o", color="tab:red", ms=3, lw=1.6, label=f"{blade.name}: rpm")
+    for i in np.flatnonzero(ok)[:: max(1, int(ok.sum()) // 6)]:
+        ax.annotate(f"{data.rpm[i]:g}", (p[i], omega_zeta[i]), fontsize=7,
+                    xytext=(4, 4), textcoords="offset points")  # fmt: skip
+    ax.set_xlabel("p (flap frequency, per rev)")
+    ax.set_ylabel("ω_ζ (lag frequency, per rev)")
+    gamma = blade.lock_number()
+    extra = "" if gamma is None else f", γ = {gamma:.3g}"
+    ax.set_title(f"{blade.name}: equivalent rigid blade over rotor speed{extra}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=_DPI)
+    return atomic_write_bytes(path, buffer.getvalue())
