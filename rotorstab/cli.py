@@ -683,7 +683,7 @@ def frequencies(
             "--out", "-o", help="Output folder (default: results/NAME).", show_default=False
         ),
     ] = None,
-    modes: Annotated[int, typer.Option("--modes", help="Number of modes (1…50).")] = 6,
+    modes: Annotated[int, typer.Option("--modes", help="Number of modes (1…50).")] = 10,
     elements: Annotated[
         int | None,
         typer.Option("--elements", help="Elements over the span (default 64).", show_default=False),

@@ -92,6 +92,18 @@ def test_hinged_blade_rigid_flap_and_lag(e):
     )
 
 
+@pytest.mark.parametrize(("e", "precone"), [(0.0, 0.1), (0.1, 0.05), (0.2, -0.2)])
+def test_coned_hinged_blade_rigid_flap(e, precone):
+    # Rigid flapping about a hinge at e R along the coned axis (horizontally e R cos β_p):
+    # the centrifugal moment's slope gives p² = cos 2β_p + cos²β_p · 3e/(2(1-e)).
+    stations = {"r": np.array([0.0, 1.0]), "mass": np.ones(2), "ei_flap": np.full(2, 1e8),
+                "ei_lag": np.full(2, 1e8)}  # fmt: skip
+    blade = Blade("coned", 1.0, e, 100.0, "flap-hinge", stations, precone=precone)
+    modes = natural_modes(build_model(blade), blade.rpm, 1)
+    expected = math.cos(2 * precone) + math.cos(precone) ** 2 * 1.5 * e / (1 - e)
+    assert modes.types == ["flap"] and modes.per_rev[0] ** 2 == pytest.approx(expected, rel=1e-6)
+
+
 @pytest.mark.parametrize(
     ("lam", "root", "condition"),
     [(12.0, 0.0, "cantilever"), (5.0, 0.15, "cantilever"), (8.0, 0.1, "hinged")],

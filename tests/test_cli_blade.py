@@ -53,10 +53,10 @@ def test_table_csv_and_fan(blade_file: Path, tmp_path: Path):
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
     assert lines[1].split() == ["mode", "type", "frequency_hz", "rad_per_s", "per_rev"]
-    table = [line.split() for line in lines[2:8]]
+    table = [line.split() for line in lines[2:12]]  # 10 modes by default
     flap = [float(r[3]) for r in table if r[1] == "flap"]
     lag = [float(r[3]) for r in table if r[1] == "lag"]
-    np.testing.assert_allclose(flap, [13.1702, 37.6031, 79.6145], rtol=1e-5)
+    np.testing.assert_allclose(flap[:3], [13.1702, 37.6031, 79.6145], rtol=1e-5)
     np.testing.assert_allclose(np.square(lag), np.square(flap) - 144, rtol=1e-5)  # 7 digits
     # Equivalent rigid blade: first flap and first lag per rev.
     rigid = lines[-1].replace(",", " ").split()
@@ -65,17 +65,24 @@ def test_table_csv_and_fan(blade_file: Path, tmp_path: Path):
     assert omega_zeta == pytest.approx(math.sqrt(13.1702**2 - 144) / 12, rel=1e-4)
 
     rows = _rows(out / "frequencies.csv")
-    assert list(rows[0]) == ["rpm", "mode", "type", "frequency_hz", "per_rev"]
-    assert len(rows) == 5 * 6
+    assert list(rows[0]) == ["rpm", "mode", "type", "frequency_hz", "per_rev", "tracked"]
+    assert len(rows) == 5 * 10
     assert rows[0]["per_rev"] == ""  # 0 rpm
     last = [r for r in rows if float(r["rpm"]) > 114]
     hz = {(r["type"], round(float(r["frequency_hz"]) * 2 * math.pi, 3)) for r in last}
     assert ("flap", 13.17) in hz and ("flap", 37.603) in hz
     for r in last:
         assert float(r["per_rev"]) == pytest.approx(float(r["frequency_hz"]) * 2 * math.pi / 12)
-    # Tracked modes keep their identity (flap stays flap, lag stays lag).
-    for mode in range(1, 7):
-        assert len({r["type"] for r in rows if r["mode"] == str(mode)}) == 1
+    # `mode` ranks by frequency at each speed; tracked modes keep their identity (flap
+    # stays flap, lag stays lag).
+    for rpm in {r["rpm"] for r in rows}:
+        at = [r for r in rows if r["rpm"] == rpm]
+        assert [r["mode"] for r in at] == [str(k) for k in range(1, 11)]
+        assert [float(r["frequency_hz"]) for r in at] == sorted(
+            float(r["frequency_hz"]) for r in at
+        )
+    for tracked in range(1, 11):
+        assert len({r["type"] for r in rows if r["tracked"] == str(tracked)}) == 1
     assert (out / "fan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -22,7 +22,10 @@ the chord-line mass radius of gyration, k_m2² = k_m² − k_m1²):
       2P' = −Ω² [ m u² + m v² − 2 m e s v φ + 2 m e x φ (s v' − c w')
                   − m (k_m2² − k_m1²) cos 2β φ² ]
 
-  (−m Ω² v²: the lag softening; the φ² term: the propeller moment).
+  (−m Ω² v²: the lag softening; the φ² term: the propeller moment). A precone β_p
+  (no mass offset) scales T, the u² and φ² terms by cos²β_p and adds
+  −Ω² (sin²β_p m w² − 2 sin β_p cos β_p m u w) (the quadratic part of the centrifugal
+  potential about the tilted axis).
 
 All four fields use cubic Hermite shape functions (Magari et al. interpolate u and φ
 linearly; the cubics make axial and torsion converge as fast as bending, h⁶ against h²,
@@ -244,7 +247,12 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
     e = t("mass_offset", x)
     k_polar2 = t("inertia_radius", x) ** 2
     k_chord2 = t("inertia_radius_flap", x) ** 2
-    tension = _tension_per_omega2(blade, nodes, x)
+    # Precone β_p (x along the coned blade): the centrifugal force's component along
+    # the blade is cos²β_p of the flat rotor's, the flap direction feels the softening
+    # sin²β_p m Ω² w², and axial and flap motion couple by sin β_p cos β_p m Ω² u w.
+    cp2, sp2 = np.cos(blade.precone) ** 2, np.sin(blade.precone) ** 2
+    spcp = np.sin(blade.precone) * np.cos(blade.precone)
+    tension = cp2 * _tension_per_omega2(blade, nodes, x)
 
     # Stiffness as energy terms (group, field, weight, a, b): 2U = Σ weight (a·q)(b·q),
     # b = a when None; group 0 in k0, 2 in k2 (times Ω²). Kept besides the matrices: the
@@ -258,11 +266,13 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
         (0, ax, w * t("ea", x), du, None),
         (2, lag, w * tension, dv, None),
         (2, flap, w * tension, dw, None),
-        (2, ax, -w * m, u, None),
+        (2, ax, -cp2 * w * m, u, None),
         (2, lag, -w * m, v, None),
+        (2, flap, -sp2 * w * m, wf, None),
+        (2, both, spcp * w * m, u, wf),
         (2, both, w * m * e * np.sin(beta), v, phi),
         (2, both, -w * m * e * x, phi, sn * dv - c * dw),
-        (2, tor, w * m * (k_polar2 - 2 * k_chord2) * np.cos(2 * beta), phi, None),
+        (2, tor, cp2 * w * m * (k_polar2 - 2 * k_chord2) * np.cos(2 * beta), phi, None),
     )
     k0 = sum(_outer(wt, a, b) for g, _, wt, a, b in terms if g == 0)
     k2 = sum(_outer(wt, a, b) for g, _, wt, a, b in terms if g == 2)

@@ -58,6 +58,9 @@ class Blade:
         Span-wise tables (:data:`STATION_KEYS`); they must cover [root, radius].
     collective : float
         Pitch (rad) added to the twist everywhere.
+    precone : float
+        Precone angle (rad) of the blade axis above the plane of rotation, |β_p| < π/4;
+        not combined with a mass offset.
     chord, air_density, lift_slope : float or None
         Aerodynamics for the Lock number (all three or none).
     """
@@ -69,6 +72,7 @@ class Blade:
     root_condition: str
     stations: dict[str, np.ndarray]
     collective: float = 0.0
+    precone: float = 0.0
     chord: float | None = None
     air_density: float | None = None
     lift_slope: float | None = None
@@ -90,6 +94,8 @@ class Blade:
             )
         if not np.isfinite(self.collective):
             fail("collective", "must be a finite angle (rad)")
+        if not (np.isfinite(self.precone) and abs(self.precone) < np.pi / 4):
+            fail("precone", f"{self.precone!r} must be an angle (rad) with |precone| < π/4")
         aero = (self.chord, self.air_density, self.lift_slope)
         if any(a is not None for a in aero):
             if any(a is None for a in aero):
@@ -135,6 +141,11 @@ class Blade:
                 fail("stations.mass_offset", "|mass_offset| must be < inertia_radius")
             if "gj" not in st:
                 fail("stations.mass_offset", "needs stations.gj (torsion)")
+            if self.precone != 0:
+                fail(
+                    "stations.mass_offset",
+                    "with a precone is not modelled (precone 0 or no offset)",
+                )
 
     @property
     def omega(self) -> float:

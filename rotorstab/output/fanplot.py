@@ -18,18 +18,20 @@ from rotorstab.output.csvfiles import write_csv
 __all__ = ["FREQUENCY_COLUMNS", "RIGID_COLUMNS", "format_modes", "plot_fan", "plot_path",
            "read_boundary", "rigid_equivalent", "write_frequencies", "write_rigid"]  # fmt: skip
 
-#: Columns of frequencies.csv: one row per speed and tracked mode.
-FREQUENCY_COLUMNS = ("rpm", "mode", "type", "frequency_hz", "per_rev")
+#: Columns of frequencies.csv: one row per speed and mode.
+FREQUENCY_COLUMNS = ("rpm", "mode", "type", "frequency_hz", "per_rev", "tracked")
 #: Columns of rigid.csv: the equivalent rigid blade along the speeds.
 RIGID_COLUMNS = ("rpm", "p", "omega_zeta", "gamma")
 _DPI = 120
 
 
 def write_frequencies(path: str | os.PathLike[str], data: FanData) -> Path:
-    """Write frequencies.csv, one row per speed and tracked mode.
+    """Write frequencies.csv, one row per speed and mode.
 
-    Columns: rpm, mode (tracked, numbered in frequency order at the first speed), type,
-    frequency_hz and per_rev (empty at 0 rpm).
+    Columns: rpm, mode (1 = lowest at that speed), type, frequency_hz, per_rev (empty at
+    0 rpm) and tracked: the mode's number in fan.png, which follows it by its shape
+    from the first speed (numbered there in frequency order), so that where modes
+    cross, ``mode`` and ``tracked`` differ.
 
     Parameters
     ----------
@@ -42,11 +44,13 @@ def write_frequencies(path: str | os.PathLike[str], data: FanData) -> Path:
     """
     rows = []
     for i, rpm in enumerate(data.rpm):
-        for j, omega in enumerate(data.omega[i]):
-            per_rev = omega / (rpm * math.pi / 30.0) if rpm > 0 else ""
-            rows.append({"rpm": float(rpm), "mode": j + 1, "type": data.types[i][j],
-                         "frequency_hz": float(omega / (2 * math.pi)),
-                         "per_rev": per_rev if per_rev == "" else float(per_rev)})  # fmt: skip
+        speed = rpm * math.pi / 30.0
+        for rank, j in enumerate(np.argsort(data.omega[i], kind="stable")):
+            omega = float(data.omega[i, j])
+            rows.append({"rpm": float(rpm), "mode": rank + 1, "type": data.types[i][j],
+                         "frequency_hz": omega / (2 * math.pi),
+                         "per_rev": omega / speed if speed > 0 else "",
+                         "tracked": int(j) + 1})  # fmt: skip
     return write_csv(path, rows, FREQUENCY_COLUMNS)
 
 

@@ -8,6 +8,7 @@
     rpm: 114.59                 # nominal rotor speed
     root_condition: cantilever  # or flap-hinge, or hinged (flap and lag)
     collective: 0.0             # rad, added to the twist (optional)
+    precone: 0.0                # rad, blade axis above the rotation plane (optional)
     chord: 0.05                 # m; with air_density and lift_slope: the Lock number
     air_density: 1.225          # kg/m³
     lift_slope: 5.73            # 1/rad
@@ -38,13 +39,14 @@ from rotorstab.sweep.case import MAX_CASE_BYTES, CaseError, _line, _number, _Par
 
 __all__ = ["DEFAULT_RPM_POINTS", "load_blade", "parse_blade", "rpm_values"]
 
-_TOP_KEYS = ("name", "radius", "root", "rpm", "root_condition", "collective", "chord",
+_TOP_KEYS = ("name", "radius", "root", "rpm", "root_condition", "collective", "precone", "chord",
              "air_density", "lift_slope", "stations")  # fmt: skip
 _NUMBERS = {
     "radius": "a length in m, > 0",
     "root": "a length in m, 0 ≤ root < radius",
     "rpm": "a rotor speed in rev/min, > 0",
     "collective": "an angle in rad",
+    "precone": "an angle in rad, |precone| < π/4",
     "chord": "a length in m, > 0",
     "air_density": "a density in kg/m³, > 0",
     "lift_slope": "a lift-curve slope in 1/rad, > 0",
@@ -177,6 +179,7 @@ def parse_blade(text: str, source: str = "<string>", *, default_name: str = "bla
             root_condition=condition,
             stations=stations,
             collective=numbers.get("collective", 0.0),
+            precone=numbers.get("precone", 0.0),
             chord=numbers.get("chord"),
             air_density=numbers.get("air_density"),
             lift_slope=numbers.get("lift_slope"),
