@@ -239,3 +239,20 @@ def test_lock_number():
     inertia = 3.0 * (2.0**3 - 0.4**3) / 3
     assert blade.lock_number() == pytest.approx(1.2 * 6.0 * 0.1 * 2.0**4 / inertia, rel=1e-12)
     assert uniform().lock_number() is None
+
+
+def test_sparse_path_agrees_with_dense(monkeypatch):
+    # Beyond DENSE_LIMIT unknowns the matrices are sparse and ARPACK solves them: the same
+    # modes (a fine station table must not need gigabytes of dense matrices).
+    import rotorstab.blade.fe as fe
+
+    blade = load_blade(CONFIGS / "hingeless-blade.yaml")
+    dense = natural_modes(build_model(blade, 32), blade.rpm, 8)
+    monkeypatch.setattr(fe, "DENSE_LIMIT", 0)
+    model = build_model(blade, 32)
+    assert __import__("scipy.sparse").sparse.issparse(model.mass)
+    sparse = natural_modes(model, blade.rpm, 8)
+    np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-9)
+    assert sparse.types == dense.types
+    data = fan(model, np.array([0.0, 190.0, 380.0]), 4)
+    np.testing.assert_allclose(np.sort(data.omega[-1]), dense.omega[:4], rtol=1e-9)

@@ -44,6 +44,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse
 
 from rotorstab.blade.properties import Blade
 from rotorstab.errors import ConfigError
@@ -59,6 +60,8 @@ DEFAULT_ELEMENTS = 64
 FIELDS = ("axial", "lag", "flap", "torsion")
 _U, _V, _W, _PHI = 0, 2, 4, 6
 _PER_NODE = 8
+#: Largest number of unknowns solved with dense matrices; more go sparse (ARPACK).
+DENSE_LIMIT = 1500
 _GAUSS = np.polynomial.legendre.leggauss(6)
 
 
@@ -71,9 +74,10 @@ class BladeModel:
     blade : Blade
     nodes : ndarray, shape (n_nodes,)
         Node radii (m).
-    mass : ndarray, shape (n, n)
-        Consistent mass matrix M over the free degrees of freedom.
-    k0, k2 : ndarray, shape (n, n)
+    mass : ndarray or scipy.sparse.csc_matrix, shape (n, n)
+        Consistent mass matrix M over the free degrees of freedom (sparse when
+        n > :data:`DENSE_LIMIT`, as are all the matrices).
+    k0, k2 : ndarray or sparse, shape (n, n)
         Stiffness ``K(Ω) = k0 + Ω² k2`` (Ω in rad/s).
     field : ndarray of int, shape (n,)
         Index into :data:`FIELDS` of each free degree of freedom.
@@ -130,8 +134,8 @@ class BladeModel:
         cannot tell a twisted blade's edgewise mode (its displacement turns with the
         twist) and strain alone a hinged blade's rigid modes (none): the sum tells both.
         """
-        kinetic = np.stack([np.einsum("ik,ij,jk->k", shapes, part, shapes)
-                            for part in self.kinetic], axis=1)  # fmt: skip
+        kinetic = np.stack([np.sum(shapes * (part @ shapes), axis=0) for part in self.kinetic],
+                           axis=1)  # fmt: skip
         potential = np.zeros_like(kinetic)
         for field, value in self._term_energies(shapes, omega):
             if field is not None:
@@ -289,10 +293,13 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
     rows = np.broadcast_to(index[:, :, None], mass.shape)
     cols = np.broadcast_to(index[:, None, :], mass.shape)
 
-    def assemble(blocks: np.ndarray) -> np.ndarray:
-        out = np.zeros((total, total))
-        np.add.at(out, (rows, cols), blocks)
-        return out
+    def assemble(blocks: np.ndarray):
+        out = scipy.sparse.coo_matrix(
+            (blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(total, total)
+        ).tocsr()[dof][:, dof]
+        # Dense up to DENSE_LIMIT unknowns (LAPACK, all at once); sparse beyond (a blade
+        # file with thousands of stations must not need gigabytes).
+        return out.toarray() if len(dof) <= DENSE_LIMIT else out.tocsc()
 
     field = np.tile(np.repeat(np.arange(4), 2), len(nodes))
     keep = np.ones(total, dtype=bool)
@@ -305,16 +312,15 @@ def build_model(blade: Blade, elements: int = DEFAULT_ELEMENTS) -> BladeModel:
             "hinged": (_U, _V, _W, _PHI)}[blade.root_condition]  # fmt: skip
     keep[list(held)] = False
     dof = np.flatnonzero(keep)
-    pick = np.ix_(dof, dof)
     return BladeModel(
         blade=blade,
         nodes=nodes,
-        mass=assemble(mass)[pick],
-        k0=assemble(k0)[pick],
-        k2=assemble(k2)[pick],
+        mass=assemble(mass),
+        k0=assemble(k0),
+        k2=assemble(k2),
         field=field[dof],
         dof=dof,
         index=index,
         terms=terms,
-        kinetic=tuple(assemble(part)[pick] for part in parts),
+        kinetic=tuple(assemble(part) for part in parts),
     )

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 from scipy.optimize import linear_sum_assignment
 
 from rotorstab.blade.fe import BladeModel
@@ -94,20 +96,15 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
     # entries (a hinged blade with EI = 10⁸ m Ω² R⁴ got p² = 0.91 instead of 1.375);
     # inverted, they are the best conditioned. s > 0 keeps K + s M positive where K has
     # rigid-body modes; 2 Ω² covers the centrifugal softening of lag, axial and torsion.
-    diag = np.diag(stiffness) / np.diag(model.mass)
+    diag = stiffness.diagonal() / model.mass.diagonal()
     shift = 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
     lam = shapes = None
     for _ in range(4):
         try:
-            with single_threaded_blas():
-                mu, shapes = scipy.linalg.eigh(
-                    model.mass, stiffness + shift * model.mass, subset_by_index=[n - count, n - 1]
-                )
-        except np.linalg.LinAlgError:
+            lam, shapes = _lowest(model.mass, stiffness, shift, count)
+        except (np.linalg.LinAlgError, RuntimeError):
             shift *= 100.0  # K + s M not positive: a mode below -s (divergent)?
             continue
-        lam = 1.0 / mu[::-1] - shift
-        shapes = shapes[:, ::-1] / np.sqrt(mu[::-1])  # from (K + s M)- to M-orthonormal
         break
     if lam is None:
         raise ConvergenceError(
@@ -126,6 +123,26 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
         )
     energy = model.field_energy(shapes, omega, np.maximum(lam, 0.0))
     return Modes(rpm=float(rpm), omega=np.sqrt(np.maximum(lam, 0.0)), shapes=shapes, energy=energy)
+
+
+def _lowest(mass, stiffness, shift: float, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` lowest (ω², M-orthonormal shapes) of ``K q = ω² M q``, shifted by s."""
+    n = mass.shape[0]
+    if scipy.sparse.issparse(mass):
+        # Shift-invert Lanczos about -s: the eigenvalues nearest it are the lowest.
+        lam, shapes = scipy.sparse.linalg.eigsh(
+            stiffness.tocsc(), k=count, M=mass, sigma=-shift, which="LM"
+        )
+        order = np.argsort(lam)
+        lam, shapes = lam[order], shapes[:, order]
+        shapes = shapes / np.sqrt(np.sum(shapes * (mass @ shapes), axis=0))
+        return lam, shapes
+    with single_threaded_blas():
+        mu, shapes = scipy.linalg.eigh(
+            mass, stiffness + shift * mass, subset_by_index=[n - count, n - 1]
+        )
+    # From (K + s M)- to M-orthonormal shapes, lowest ω² first.
+    return 1.0 / mu[::-1] - shift, shapes[:, ::-1] / np.sqrt(mu[::-1])
 
 
 @dataclass(frozen=True)
@@ -193,7 +210,7 @@ def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
         if previous is None:
             order = np.arange(count)
         else:
-            overlap = (previous.T @ model.mass @ modes.shapes) ** 2  # (count, extra)
+            overlap = (previous.T @ (model.mass @ modes.shapes)) ** 2  # (count, extra)
             _, order = linear_sum_assignment(-overlap)
         omega[i] = modes.omega[order]
         kinds = modes.types
