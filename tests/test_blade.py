@@ -256,3 +256,42 @@ def test_sparse_path_agrees_with_dense(monkeypatch):
     assert sparse.types == dense.types
     data = fan(model, np.array([0.0, 190.0, 380.0]), 4)
     np.testing.assert_allclose(np.sort(data.omega[-1]), dense.omega[:4], rtol=1e-9)
+
+
+def _ritz_flap_torsion(lam: float, e: float, k: float, k1: float, gj: float) -> np.ndarray:
+    """Lowest five ω of the unit blade's flap-torsion problem (β = 0) by Rayleigh-Ritz.
+
+    An independent discretization of the same energies: global polynomial bases
+    w = x² P_j(2x-1), φ = x P_j(2x-1) (Legendre P_j, j < 14), 40-point Gauss quadrature.
+    """
+    from numpy.polynomial import Legendre, Polynomial
+
+    x, wq = np.polynomial.legendre.leggauss(40)
+    x, wq = 0.5 * (x + 1), 0.5 * wq
+    legendre = [Legendre.basis(j).convert(kind=Polynomial)(Polynomial([-1, 2])) for j in range(14)]
+    w = np.array(
+        [[f(x), f.deriv()(x), f.deriv(2)(x)] for f in (Polynomial([0, 0, 1]) * q for q in legendre)]
+    )
+    p = np.array([[f(x), f.deriv()(x)] for f in (Polynomial([0, 1]) * q for q in legendre)])
+
+    def inner(a, b, weight):
+        return np.einsum("g,ig,jg->ij", wq * weight, a, b)
+
+    tension = lam**2 * (1 - x**2) / 2
+    k_ww = inner(w[:, 2], w[:, 2], 1.0) + inner(w[:, 1], w[:, 1], tension)
+    k_pp = inner(p[:, 1], p[:, 1], gj) + inner(p[:, 0], p[:, 0], lam**2 * (k**2 - 2 * k1**2))
+    k_wp = inner(w[:, 1], p[:, 0], lam**2 * e * x)  # 2P' ∋ 2 Ω² m e x φ w' at β = 0
+    m_wp = inner(w[:, 0], p[:, 0], e)
+    stiffness = np.block([[k_ww, k_wp], [k_wp.T, k_pp]])
+    mass = np.block([[inner(w[:, 0], w[:, 0], 1.0), m_wp], [m_wp.T, inner(p[:, 0], p[:, 0], k**2)]])
+    return np.sqrt(__import__("scipy.linalg").linalg.eigh(stiffness, mass, eigvals_only=True)[:5])
+
+
+@pytest.mark.parametrize(("lam", "e"), [(0.0, 0.05), (6.0, 0.05), (10.0, -0.08)])
+def test_mass_offset_flap_torsion_against_ritz(lam, e):
+    # Mass offset couples flap and torsion (inertia, and in rotation the Ω² m e x φ w'
+    # term); lag is far away (EI_lag = 10⁴). FE and Ritz agree to 1e-6.
+    blade = uniform(lam, ei_lag=1e4, gj=0.5, mass_offset=e, inertia_radius=0.1,
+                    inertia_radius_flap=0.02)  # fmt: skip
+    omega = frequencies(blade, rpm=lam * 30 / math.pi, count=5)[0]
+    np.testing.assert_allclose(omega, _ritz_flap_torsion(lam, e, 0.1, 0.02, 0.5), rtol=1e-6)
