@@ -50,3 +50,11 @@ examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minut
 
 clean:  ## remove the virtual environment and results
 	rm -rf $(VENV) results .pytest_cache .ruff_cache
+
+.PHONY: examples-blade
+examples-blade: $(STAMP)  ## regenerate the blade fan plots in examples/ (a few seconds)
+	@mkdir -p examples
+	$(BIN)/rotorstab frequencies configs/s5-blade.yaml --rpm 0,4000,41 --out results/s5-blade > /dev/null
+	cp results/s5-blade/fan.png examples/s5-blade-fan.png
+	$(BIN)/rotorstab frequencies configs/hingeless-blade.yaml --rpm 0,480,49 --out results/hingeless-blade > /dev/null
+	cp results/hingeless-blade/fan.png examples/hingeless-blade-fan.png
