@@ -99,6 +99,11 @@ def test_extreme_point(mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, e
         # The trim converges to a blade folded past the hub plane (|β₀| or |ζ₀| > π/2):
         # the number is still MODEL.md's, but the row must say it is no equilibrium.
         assert row["status"] == "suspect" and "beyond ±π/2" in row["reason"]
+    elif row["status"] == "suspect":
+        # Extreme pitch or coning is outside the small-angle aerodynamics (MODEL.md,
+        # "Validity"): still MODEL.md's number, flagged as such and for no other reason.
+        reasons = row["reason"].split("; ")
+        assert all("outside the small-angle model" in r for r in reasons), row["reason"]
     else:
         assert row["status"] in ("ok", "unstable"), row["reason"]
     assert abs(row["max_real_exponent"] - _reference(point, full_mbc)) <= AGREEMENT

@@ -24,6 +24,16 @@ MODEL_DEFAULTS = {
     "hinge": "flap-lag",
     "zeta_beta": 0.0,
     "zeta_zeta": 0.0,
+    # MODEL.md, "Options", column "default": every option off.
+    "precone": 0.0,
+    "kp_beta": 0.0,
+    "kp_zeta": 0.0,
+    "elastic_coupling": 0.0,
+    "inertia": "second-degree",
+    "trim": "moment",
+    "theta0": None,
+    "theta1c": None,
+    "theta1s": None,
 }
 
 
@@ -80,6 +90,15 @@ BAD = [
     ("cd0", 1.5),
     ("zeta_beta", 1e10),
     ("zeta_zeta", 10.5),
+    # The options' ranges (MODEL.md, "Options").
+    ("precone", 0.30001),
+    ("precone", -0.31),
+    ("kp_beta", 3.01),
+    ("kp_zeta", -3.5),
+    ("elastic_coupling", -0.1),
+    ("elastic_coupling", 1.01),
+    ("inertia", "second_degree"),
+    ("trim", "periodic"),
 ]
 
 
@@ -113,6 +132,12 @@ def test_message_format():
         ("cd0", 1.0),
         ("zeta_beta", 10.0),
         ("zeta_zeta", 10.0),
+        ("precone", -0.3),
+        ("kp_beta", 3.0),
+        ("kp_zeta", -3.0),
+        ("elastic_coupling", 1.0),
+        ("inertia", "exact"),
+        ("trim", "moment-periodic"),
     ],
 )
 def test_edges_accepted(key, value):
@@ -141,3 +166,19 @@ def test_derived_quantities():
     rp = RotorParameters()
     assert rp.drag_ratio == pytest.approx(0.01 / (2 * math.pi), rel=1e-15)
     assert rp.thrust_coefficient == pytest.approx(0.01, rel=1e-15)
+
+
+def test_option_combinations():
+    # R > 0 needs a flap spring (MODEL.md: "R > 0 needs p > 1").
+    with pytest.raises(ConfigError, match=r"elastic_coupling = 0\.5 needs p > 1"):
+        RotorParameters(elastic_coupling=0.5, p=1.0)
+    # Controls belong to trim: fixed, which needs theta0; the cyclics default to 0.
+    with pytest.raises(ConfigError, match="theta0 is a control for trim = 'fixed' only"):
+        RotorParameters(theta0=0.2)
+    with pytest.raises(ConfigError, match="needs the collective theta0"):
+        RotorParameters(trim="fixed", theta1s=-0.1)
+    fixed = RotorParameters(trim="fixed", theta0=0.3)
+    assert (fixed.theta0, fixed.theta1c, fixed.theta1s) == (0.3, 0.0, 0.0)
+    with pytest.raises(ConfigError, match=r"theta1c = 0\.61 is out of range"):
+        RotorParameters(trim="fixed", theta0=0.3, theta1c=0.61)
+    assert RotorParameters().options_off and not RotorParameters(kp_zeta=0.1).options_off

@@ -24,6 +24,10 @@ from rotorstab.sweep.case import (
 MODEL_MD_DEFAULTS = {
     "blades": 1, "p": 1.2, "omega_zeta": 1.2, "mu": 0.4, "gamma": 5.0, "ct_sigma": 0.2,
     "sigma": 0.05, "cd0": 0.01, "hinge": "flap-lag", "zeta_beta": 0.0, "zeta_zeta": 0.0,
+    # MODEL.md, "Options": all off; the controls only exist with trim: fixed.
+    "precone": 0.0, "kp_beta": 0.0, "kp_zeta": 0.0, "elastic_coupling": 0.0,
+    "inertia": "second-degree", "trim": "moment", "theta0": None, "theta1c": None,
+    "theta1s": None,
 }  # fmt: skip
 
 
@@ -304,3 +308,40 @@ def test_an_integral_float_num_is_that_integer():
     a = parse_case("parameters:\n  p: {start: 1.0, stop: 1.5, num: 6.0}\n", "case.yaml")
     b = parse_case("parameters:\n  p: {start: 1.0, stop: 1.5, num: 6}\n", "case.yaml")
     assert a.parameters["p"] == b.parameters["p"] == (1.0, 1.1, 1.2, 1.3, 1.4, 1.5)
+
+
+@pytest.mark.parametrize(
+    ("body", "line", "key", "other"),
+    [
+        # ct_sigma is the output of a fixed-controls trim: both keys named.
+        ("  trim: fixed\n  theta0: 0.25\n  ct_sigma: 0.1\n", 5, "parameters.ct_sigma", "trim"),
+        # a control with a moment trim (the default, or given).
+        ("  theta1s: -0.1\n", 3, "parameters.theta1s", "trim: fixed"),
+        ("  trim: [moment, fixed]\n  theta0: 0.2\n", 4, "parameters.theta0", "trim: fixed"),
+        # trim: fixed without its collective.
+        ("  trim: fixed\n", 3, "parameters.trim", "theta0"),
+    ],
+)
+def test_trim_and_control_keys_conflict(body, line, key, other):
+    error = error_of("name: x\nparameters:\n" + body)
+    assert f"case.yaml:{line}: {key}:" in str(error) and other in str(error)
+
+
+def test_option_keys_sweep_like_any_other():
+    case = parse("""\
+        name: x
+        parameters:
+          elastic_coupling: {start: 0.0, stop: 1.0, num: 3}
+          kp_zeta: [-0.2, 0.2]
+          inertia: [second-degree, exact]
+          trim: fixed
+          theta0: [0.2, 0.3]
+        """)
+    assert case.parameters["elastic_coupling"] == (0.0, 0.5, 1.0)
+    assert case.parameters["inertia"] == ("second-degree", "exact")
+    assert case.parameters["theta1c"] == (None,)
+    assert case.num_points() == 24
+    assert "is out of range" in str(error_of("name: x\nparameters: {precone: 0.4}\n"))
+    assert "a range is not possible" in str(
+        error_of("name: x\nparameters: {trim: {start: 0, stop: 1, num: 2}}\n")
+    )

@@ -17,11 +17,19 @@ import numpy as np
 from rotorstab.errors import ConfigError
 from rotorstab.floquet.system import PeriodicSystem
 from rotorstab.model.multiblade import mbc_coordinates, mbc_system
-from rotorstab.model.parameters import LIFT_SLOPE, PARAMETERS, ParameterSpec, RotorParameters
+from rotorstab.model.parameters import (
+    CONTROLS,
+    LIFT_SLOPE,
+    PARAMETERS,
+    ParameterSpec,
+    RotorParameters,
+    context_for,
+)
 from rotorstab.model.perturbation import blade_matrices, blade_system
 from rotorstab.model.trim import TrimState, inflow_ratio, trim
 
 __all__ = [
+    "CONTROLS",
     "LIFT_SLOPE",
     "PARAMETERS",
     "ParameterSpec",
@@ -30,6 +38,7 @@ __all__ = [
     "blade_matrices",
     "blade_system",
     "build_system",
+    "context_for",
     "inflow_ratio",
     "mbc_coordinates",
     "mbc_system",

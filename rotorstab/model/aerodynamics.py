@@ -14,7 +14,11 @@ closed form, exactly:
 
 The ``params`` arguments are duck-typed: anything with the attributes of
 :class:`~rotorstab.model.parameters.RotorParameters` used here (``hinge``, ``mu``,
-``gamma``, ``p``, ``omega_zeta``, ``zeta_beta``, ``zeta_zeta``, ``drag_ratio``).
+``gamma``, ``p``, ``omega_zeta``, ``zeta_beta``, ``zeta_zeta``, ``drag_ratio``; the
+options ``precone``, ``kp_beta``, ``kp_zeta``, ``elastic_coupling``, ``inertia`` are
+read with their defaults when absent). The options' terms (MODEL.md, "Options") live
+in :mod:`rotorstab.model.options`; with every option off the residual is evaluated by
+the baseline's own expressions, so its numbers are the baseline's to the bit.
 """
 
 from __future__ import annotations
@@ -24,10 +28,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rotorstab.model.options import coupled_pitch, inertia_and_springs
 from rotorstab.model.parameters import LIFT_SLOPE
 
 __all__ = [
     "aerodynamic_moments",
+    "coupled_pitch",
     "force_integrals",
     "pitch",
     "residual",
@@ -181,9 +187,15 @@ def thrust_integral(
     psi: ArrayLike,
     theta: ArrayLike,
     inflow: ArrayLike,
+    dbeta: ArrayLike = 0.0,
+    dzeta: ArrayLike = 0.0,
 ) -> Array:
-    """Instantaneous blade thrust (a/2) ∫₀¹ F_z dr at zero rates; its ψ-average is C_T/σ."""
-    coeffs = velocity_coefficients(params.hinge, beta, zeta, 0.0, 0.0, psi, params.mu, inflow)
+    """Instantaneous blade thrust (a/2) ∫₀¹ F_z dr; its ψ-average is C_T/σ.
+
+    ``theta`` is the blade's instantaneous pitch; the rates default to zero (a
+    constant trim state), a periodic orbit gives its own.
+    """
+    coeffs = velocity_coefficients(params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow)
     fz, _ = force_integrals(0, theta, params.drag_ratio, coeffs)
     return 0.5 * LIFT_SLOPE * fz
 
@@ -197,11 +209,17 @@ def residual(
     theta: ArrayLike,
     inflow: ArrayLike,
 ) -> tuple[Array, Array]:
-    r"""Residual R(q, q', q'', ψ) of the equations of motion (seed 003 eq. 13, MODEL.md).
+    r"""Residual R(q, q', q'', ψ) of the equations of motion (MODEL.md).
+
+    Baseline (Kaza & Kvaternik 1979, eq. 13):
 
     .. math::
         R_β = β'' + 2ζ_β p β' + p^2 β + 2 β ζ' − M_β, \qquad
         R_ζ = ζ'' + 2ζ_ζ ω_ζ ζ' + ω_ζ^2 ζ − 2 β β' − M_ζ
+
+    General form with the options: R_β = I_β + 2ζ_β p β' + S_β − M_β,
+    R_ζ = I_ζ + 2ζ_ζ ω_ζ ζ' + S_ζ − M_ζ, the pitch coupled to the instantaneous
+    angles, θ − K_Pβ β − K_Pζ ζ (see :mod:`rotorstab.model.options`).
 
     Parameters
     ----------
@@ -212,7 +230,8 @@ def residual(
     psi : array_like
         Azimuth (rad).
     theta : array_like
-        Pitch at ``psi`` (rad).
+        Control pitch θ₀ + θ₁c cos ψ + θ₁s sin ψ at ``psi`` (rad); the kinematic
+        couplings are added here, from ``q``.
     inflow : array_like
         Inflow ratio λ.
 
@@ -224,8 +243,15 @@ def residual(
     beta, zeta = q
     dbeta, dzeta = dq
     ddbeta, ddzeta = ddq
+    theta = coupled_pitch(params, theta, beta, zeta)
     m_beta, m_zeta = aerodynamic_moments(params, beta, zeta, dbeta, dzeta, psi, theta, inflow)
     p, wz = params.p, params.omega_zeta
+    general = inertia_and_springs(params, q, dq, ddq, theta)
+    if general is not None:
+        i_beta, i_zeta = general
+        r_beta = i_beta + 2.0 * params.zeta_beta * p * dbeta
+        r_zeta = i_zeta + 2.0 * params.zeta_zeta * wz * dzeta
+        return r_beta - m_beta, r_zeta - m_zeta
     r_beta = ddbeta + 2.0 * params.zeta_beta * p * dbeta + p * p * beta + 2.0 * beta * dzeta
     r_zeta = ddzeta + 2.0 * params.zeta_zeta * wz * dzeta + wz * wz * zeta - 2.0 * beta * dbeta
     return r_beta - m_beta, r_zeta - m_zeta

@@ -26,6 +26,8 @@ from rotorstab.model.trim import inflow_ratio, linear_trim, trim_residual
 __all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batch", "trim_batch"]
 
 _NUMERIC = ("p", "omega_zeta", "mu", "gamma", "ct_sigma", "sigma", "cd0", "zeta_beta", "zeta_zeta")
+#: The options the batch path carries (moment trim only: a periodic orbit is scalar).
+_OPTIONS = ("precone", "kp_beta", "kp_zeta", "elastic_coupling")
 _STEP = 1e-30
 _PROBE = 1j * _STEP * np.eye(5)
 # Complex-step directions β, ζ, β', ζ', β'', ζ'' (as in perturbation.py).
@@ -35,32 +37,46 @@ _DIRECTIONS = 1j * _STEP * np.eye(6)[:, :, None]
 #: harmonics 0…3 exactly, and each series is checked at incommensurate azimuths.
 BLADE_SAMPLES = 8
 _PSI = 2.0 * np.pi * np.arange(BLADE_SAMPLES) / BLADE_SAMPLES
+#: With elastic coupling the springs hold sin θ, cos θ: the series is no longer a
+#: polynomial, its harmonics decay geometrically; 32 samples (harmonics 0…15) hold it
+#: to rounding for |θ| ≤ 0.8 rad, and the check below catches any point they do not.
+ELASTIC_SAMPLES = 32
+_PSI_E = 2.0 * np.pi * np.arange(ELASTIC_SAMPLES) / ELASTIC_SAMPLES
 _CHECK_PSI = 2.0 * np.pi * np.array([0.1234567, 0.5772157, 0.8660254])
 
 
 @dataclass(frozen=True)
 class ParameterStack:
-    """P operating points with one hinge sequence, as arrays of shape (P,).
+    """P moment-trim operating points with one hinge sequence and inertia, as arrays.
 
     Attributes
     ----------
     hinge : str
         Hinge sequence shared by all points.
     values : dict of str to ndarray, shape (P,)
-        p, omega_zeta, mu, gamma, ct_sigma, sigma, cd0, zeta_beta, zeta_zeta.
+        p, omega_zeta, mu, gamma, ct_sigma, sigma, cd0, zeta_beta, zeta_zeta, and the
+        options precone, kp_beta, kp_zeta, elastic_coupling.
+    inertia : str
+        Inertia model shared by all points.
     """
 
     hinge: str
     values: dict[str, NDArray[np.float64]]
+    inertia: str = "second-degree"
 
     @classmethod
     def from_parameters(cls, points: Sequence[RotorParameters]) -> ParameterStack:
-        """Stack validated parameter objects (all with the same hinge)."""
+        """Stack validated parameter objects (one hinge and inertia, moment trim)."""
         hinges = {pt.hinge for pt in points}
         if len(hinges) != 1:
             raise ValueError(f"a stack needs one hinge sequence, got {sorted(hinges)}")
-        values = {k: np.array([float(getattr(pt, k)) for pt in points]) for k in _NUMERIC}
-        return cls(hinges.pop(), values)
+        inertias = {pt.inertia for pt in points}
+        if len(inertias) != 1 or any(pt.trim != "moment" for pt in points):
+            raise ValueError("a stack needs one inertia model and the moment trim")
+        values = {
+            k: np.array([float(getattr(pt, k)) for pt in points]) for k in _NUMERIC + _OPTIONS
+        }
+        return cls(hinges.pop(), values, inertias.pop())
 
     @property
     def size(self) -> int:
@@ -69,7 +85,9 @@ class ParameterStack:
 
     def take(self, index: NDArray[np.intp]) -> ParameterStack:
         """The sub-stack of the points ``index``."""
-        return ParameterStack(self.hinge, {k: v[index] for k, v in self.values.items()})
+        return ParameterStack(
+            self.hinge, {k: v[index] for k, v in self.values.items()}, self.inertia
+        )
 
     def shaped(self, ndim: int) -> SimpleNamespace:
         """A duck-typed parameter object whose arrays have shape (P, 1, …, 1).
@@ -81,7 +99,7 @@ class ParameterStack:
         attrs = {k: v.reshape(shape) for k, v in self.values.items()}
         attrs["drag_ratio"] = attrs["cd0"] / LIFT_SLOPE
         attrs["thrust_coefficient"] = attrs["sigma"] * attrs["ct_sigma"]
-        return SimpleNamespace(hinge=self.hinge, **attrs)
+        return SimpleNamespace(hinge=self.hinge, inertia=self.inertia, **attrs)
 
 
 @dataclass(frozen=True)
@@ -176,8 +194,11 @@ class BladeSeriesBatch:
 
     Attributes
     ----------
-    damping_cos, damping_sin, stiffness_cos, stiffness_sin : ndarray, shape (P, 4, 2, 2)
-        Harmonics 0…3 of C(ψ) and K(ψ), period 2π (as :class:`FourierSeries`).
+    damping_cos, damping_sin, stiffness_cos, stiffness_sin : ndarray, shape (P, H + 1, 2, 2)
+        Harmonics 0…H of C(ψ) and K(ψ), period 2π (as :class:`FourierSeries`); H = 3,
+        or 15 with elastic coupling. With exact inertia the (constant) mass matrix M
+        of the constant trim is divided out: these are M⁻¹C and M⁻¹K, a unit-mass
+        system with the same transition matrix.
     valid : ndarray of bool, shape (P,)
         The series reproduce direct Jacobians at check azimuths (to 1e-12 relative).
     """
@@ -207,19 +228,29 @@ def _jacobians(
 
 def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBatch:
     """Exact Fourier series of C(ψ), K(ψ) for every point of ``stack`` about its trim."""
-    jac = _jacobians(stack, trim, _PSI)  # (P, 8, 2, 6)
-    spec = np.fft.rfft(jac, axis=1) / BLADE_SAMPLES
-    cos = 2.0 * spec.real[:, :4]
-    sin = -2.0 * spec.imag[:, :4]
+    elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
+    psi, samples = (_PSI_E, ELASTIC_SAMPLES) if elastic else (_PSI, BLADE_SAMPLES)
+    jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
+    if stack.inertia != "second-degree":
+        # About a constant trim M = ∂R/∂q'' is constant: M⁻¹(C, K) is the same system
+        # with unit mass (a singular M makes the point non-finite: the scalar path).
+        minv = np.linalg.inv(jac[:, :1, :, 4:6])
+        jac = minv @ jac
+    harmonics = samples // 2
+    spec = np.fft.rfft(jac, axis=1) / samples
+    cos = 2.0 * spec.real[:, :harmonics]
+    sin = -2.0 * spec.imag[:, :harmonics]
     cos[:, 0] = spec.real[:, 0]
     sin[:, 0] = 0.0
     # Verify: the series must reproduce the Jacobian at incommensurate azimuths.
-    k = np.arange(4)
+    k = np.arange(harmonics)
     phase = np.multiply.outer(_CHECK_PSI, k)
     series = np.einsum("nk,pkij->pnij", np.cos(phase), cos) + np.einsum(
         "nk,pkij->pnij", np.sin(phase), sin
     )
     direct = _jacobians(stack, trim, _CHECK_PSI)
+    if stack.inertia != "second-degree":
+        direct = minv @ direct
     scale = np.maximum(np.abs(jac).max(axis=(1, 2, 3)), 1.0)
     error = np.abs(series - direct).max(axis=(1, 2, 3))
     valid = np.isfinite(error) & (error <= 1e-12 * scale)

@@ -16,6 +16,10 @@ the nonrotating equations are Q'' + C_NR Q' + K_NR Q = 0 with
 
     C_NR = L⁻¹(2L' + C_b L),   K_NR = L⁻¹(L'' + C_b L' + K_b L)   (each L ⊗ I₂).
 
+With a blade mass matrix M_b (exact inertia) the formulas are M_NR = L⁻¹ M_b L,
+C_NR = L⁻¹(2 M_b L' + C_b L), K_NR = L⁻¹(M_b L'' + C_b L' + K_b L) (MODEL.md); with
+M_b = I they are the ones above, which are then used as written.
+
 The columns of L are orthogonal, LᵀL = diag(b, b/2, …, b/2, b), so L⁻¹ is exact:
 L⁻¹ = diag(1/b, 2/b, …, 2/b, 1/b) Lᵀ.
 """
@@ -30,10 +34,10 @@ from numpy.typing import ArrayLike, NDArray
 from rotorstab.floquet.fourier import FourierSeries
 from rotorstab.floquet.system import PeriodicSystem
 from rotorstab.model.parameters import RotorParameters
-from rotorstab.model.perturbation import blade_matrices, column_block, exact_series
+from rotorstab.model.perturbation import blade_series, column_block, exact_series
 from rotorstab.model.trim import TrimState, trim
 
-__all__ = ["mbc_coordinates", "mbc_matrices", "mbc_system", "mbc_transform"]
+__all__ = ["mbc_coordinates", "mbc_matrices", "mbc_series", "mbc_system", "mbc_transform"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -121,6 +125,9 @@ def mbc_matrices(
 ) -> tuple[FourierSeries, FourierSeries]:
     """Nonrotating damping and stiffness C_NR(ψ), K_NR(ψ) as exact Fourier series.
 
+    For unit blade mass (second-degree inertia); :func:`mbc_series` gives all three
+    nonrotating matrices for any inertia.
+
     Parameters
     ----------
     params : RotorParameters
@@ -135,24 +142,49 @@ def mbc_matrices(
     C_NR, K_NR : FourierSeries
         Shape (2b, 2b), period 2π, in the coordinate order of :func:`mbc_coordinates`.
     """
-    b = params.blades
-    c_blade, k_blade = blade if blade is not None else blade_matrices(params, trim_state)
+    if blade is None:
+        mass, c_blade, k_blade = blade_series(params, trim_state)
+        if mass is not None:
+            raise ValueError("mbc_matrices is for unit blade mass; use mbc_series")
+    else:
+        c_blade, k_blade = blade
+    return _mbc(params.blades, None, c_blade, k_blade)[1:]
+
+
+def mbc_series(
+    params: RotorParameters, trim_state: TrimState
+) -> tuple[FourierSeries | None, FourierSeries, FourierSeries]:
+    """Nonrotating M_NR, C_NR, K_NR (M_NR None when the blade mass is the identity)."""
+    return _mbc(params.blades, *blade_series(params, trim_state))
+
+
+def _mbc(
+    b: int, m_blade: FourierSeries | None, c_blade: FourierSeries, k_blade: FourierSeries
+) -> tuple[FourierSeries | None, FourierSeries, FourierSeries]:
+    n2 = 2 * b
+    series = [c_blade, k_blade] + ([] if m_blade is None else [m_blade])
 
     def sample(psi: NDArray[np.float64]) -> NDArray[np.float64]:
         lmat, dl, ddl, linv = mbc_transform(psi, b)
         psi_k = (psi[:, None] + TWO_PI * np.arange(b) / b).ravel()
         ck = c_blade(psi_k).reshape(psi.size, b, 2, 2)
         kk = k_blade(psi_k).reshape(psi.size, b, 2, 2)
-        c_nr = _kron_i2(2.0 * linv @ dl) + _sandwich(linv, ck, lmat)
-        k_nr = _kron_i2(linv @ ddl) + _sandwich(linv, ck, dl) + _sandwich(linv, kk, lmat)
-        return np.concatenate([c_nr, k_nr], axis=2)
+        if m_blade is None:
+            c_nr = _kron_i2(2.0 * linv @ dl) + _sandwich(linv, ck, lmat)
+            k_nr = _kron_i2(linv @ ddl) + _sandwich(linv, ck, dl) + _sandwich(linv, kk, lmat)
+            return np.concatenate([c_nr, k_nr], axis=2)
+        mk = m_blade(psi_k).reshape(psi.size, b, 2, 2)
+        m_nr = _sandwich(linv, mk, lmat)
+        c_nr = _sandwich(linv, mk, 2.0 * dl) + _sandwich(linv, ck, lmat)
+        k_nr = _sandwich(linv, mk, ddl) + _sandwich(linv, ck, dl) + _sandwich(linv, kk, lmat)
+        return np.concatenate([c_nr, k_nr, m_nr], axis=2)
 
     # Degree ≤ blade degree + 2·(highest harmonic of L); start with enough samples.
-    degree = max(c_blade.num_harmonics, k_blade.num_harmonics) + 2 * (b // 2)
+    degree = max(s.num_harmonics for s in series) + 2 * (b // 2)
     start = max(16, 1 << (4 * degree + 3).bit_length())
     both = exact_series(sample, start=start)
-    n2 = 2 * b
-    return column_block(both, slice(0, n2)), column_block(both, slice(n2, 2 * n2))
+    mass = None if m_blade is None else column_block(both, slice(2 * n2, 3 * n2))
+    return mass, column_block(both, slice(0, n2)), column_block(both, slice(n2, 2 * n2))
 
 
 def mbc_system(params: RotorParameters, trim_state: TrimState | None = None) -> PeriodicSystem:
@@ -168,12 +200,15 @@ def mbc_system(params: RotorParameters, trim_state: TrimState | None = None) -> 
     Returns
     -------
     PeriodicSystem
-        Second order, n = 2b, period 2π, mass the identity, state (Q, Q') with Q
-        ordered as in :func:`mbc_coordinates`. ``repeats`` is detected from the
-        harmonics present (multiples of b/2 for even b, of b for odd b, in general).
+        Second order, n = 2b, period 2π, mass the identity (M_NR with exact
+        inertia), state (Q, Q') with Q ordered as in :func:`mbc_coordinates`.
+        ``repeats`` is detected from the harmonics present (multiples of b/2 for
+        even b, of b for odd b, in general).
     """
     if trim_state is None:
         trim_state = trim(params)
-    damping, stiffness = mbc_matrices(params, trim_state)
+    mass, damping, stiffness = mbc_series(params, trim_state)
     n = 2 * params.blades
-    return PeriodicSystem.from_fourier(TWO_PI, mass=np.eye(n), damping=damping, stiffness=stiffness)
+    return PeriodicSystem.from_fourier(
+        TWO_PI, mass=np.eye(n) if mass is None else mass, damping=damping, stiffness=stiffness
+    )

@@ -17,13 +17,34 @@ from typing import Any, Literal
 
 from rotorstab.errors import ConfigError
 
-__all__ = ["HINGES", "LIFT_SLOPE", "PARAMETERS", "ParameterSpec", "RotorParameters"]
+__all__ = [
+    "CONTROLS",
+    "HINGES",
+    "INERTIAS",
+    "LIFT_SLOPE",
+    "PARAMETERS",
+    "TRIMS",
+    "ParameterSpec",
+    "RotorParameters",
+    "context_for",
+]
 
 #: Lift-curve slope a of the blade sections, fixed at 2π per radian (MODEL.md).
 LIFT_SLOPE: float = 2.0 * math.pi
 
 #: The two hinge sequences: the lag hinge flaps with the blade, or the flap hinge lags.
 HINGES: tuple[str, ...] = ("flap-lag", "lag-flap")
+
+#: Inertia models: Kaza & Kvaternik's second-degree terms (the baseline) or the rigid
+#: blade's exact Lagrange equations (MODEL.md, "Options").
+INERTIAS: tuple[str, ...] = ("second-degree", "exact")
+
+#: Trim kinds: constant-state moment trim (the baseline), the same moment trim on the
+#: periodic orbit with every harmonic, or given (fixed) controls.
+TRIMS: tuple[str, ...] = ("moment", "moment-periodic", "fixed")
+
+#: The control keys, given only with ``trim: fixed``.
+CONTROLS: tuple[str, ...] = ("theta0", "theta1c", "theta1s")
 
 
 @dataclass(frozen=True)
@@ -44,6 +65,8 @@ class ParameterSpec:
         One line for help texts.
     unit : str
         Unit of the value ("-" when dimensionless, "per rev" for frequencies).
+    symbol : str
+        The physics symbol, for legends and tables (e.g. ``"K_Pβ"``).
     low, high : float or None
         Bounds (None: unbounded on that side).
     low_inclusive, high_inclusive : bool
@@ -63,8 +86,9 @@ class ParameterSpec:
     low_inclusive: bool = True
     high_inclusive: bool = True
     choices: tuple[str, ...] = ()
+    symbol: str = ""
 
-    def validate(self, value: Any) -> float | int | str:
+    def validate(self, value: Any) -> float | int | str | None:
         """Check one value and return it normalized (float, int or str).
 
         Only genuine numbers are accepted for numeric keys: strings such as ``"1e-2"``
@@ -76,6 +100,8 @@ class ParameterSpec:
         ConfigError
             Naming the key, the value and the allowed range.
         """
+        if value is None and self.default is None:  # an optional key left out
+            return None
         if self.kind == "choice":
             if not isinstance(value, str) or value not in self.choices:
                 raise ConfigError(f"{self.key} = {value!r} is not allowed: {self.allowed}")
@@ -116,6 +142,10 @@ def _float(key: str, default: float, allowed: str, description: str, unit: str =
 #: tens of thousands of Chebyshev terms per revolution, and 1e300 for non-finite ones.
 MAX_FREQUENCY = 20.0
 MAX_DAMPING = 10.0
+#: Bounds of the options (MODEL.md, "Options").
+MAX_PRECONE = 0.3
+MAX_COUPLING = 3.0
+MAX_CONTROL = 0.6
 
 #: Every rotor parameter, in the order of the :class:`RotorParameters` fields.
 PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
@@ -164,8 +194,72 @@ PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
             "lag structural damping, fraction of critical",
             low=0.0, high=MAX_DAMPING,
         ),
+        _float(
+            "precone", 0.0, "|precone| <= 0.3", "precone angle beta_pc (up positive)", "rad",
+            low=-MAX_PRECONE, high=MAX_PRECONE, symbol="β_pc",
+        ),
+        _float(
+            "kp_beta", 0.0, "|kp_beta| <= 3",
+            "pitch-flap coupling K_Pbeta = tan(delta_3); > 0: nose down as the blade flaps up",
+            low=-MAX_COUPLING, high=MAX_COUPLING, symbol="K_Pβ",
+        ),
+        _float(
+            "kp_zeta", 0.0, "|kp_zeta| <= 3",
+            "pitch-lag coupling K_Pzeta; > 0: nose down as the blade leads",
+            low=-MAX_COUPLING, high=MAX_COUPLING, symbol="K_Pζ",
+        ),
+        _float(
+            "elastic_coupling", 0.0, "0 <= elastic_coupling <= 1 (> 0 needs p > 1)",
+            "Ormiston-Hodges elastic coupling R (fraction of the flexibility outboard of pitch)",
+            low=0.0, high=1.0, symbol="R",
+        ),
+        ParameterSpec(
+            "inertia", "choice", "second-degree", "one of 'second-degree', 'exact'",
+            "inertia terms: second-degree (Kaza & Kvaternik) or exact (rigid-blade Lagrange)",
+            "-", choices=INERTIAS,
+        ),
+        ParameterSpec(
+            "trim", "choice", "moment", "one of 'moment', 'moment-periodic', 'fixed'",
+            "trim: moment (constant state), moment-periodic (periodic orbit) or fixed controls",
+            "-", choices=TRIMS,
+        ),
+        _float(
+            "theta0", None, "|theta0| <= 0.6, only with trim: fixed",
+            "collective pitch for trim: fixed", "rad",
+            low=-MAX_CONTROL, high=MAX_CONTROL, symbol="θ₀",
+        ),
+        _float(
+            "theta1c", None, "|theta1c| <= 0.6, only with trim: fixed (default 0)",
+            "lateral cyclic pitch (cos psi) for trim: fixed", "rad",
+            low=-MAX_CONTROL, high=MAX_CONTROL, symbol="θ₁c",
+        ),
+        _float(
+            "theta1s", None, "|theta1s| <= 0.6, only with trim: fixed (default 0)",
+            "longitudinal cyclic pitch (sin psi) for trim: fixed", "rad",
+            low=-MAX_CONTROL, high=MAX_CONTROL, symbol="θ₁s",
+        ),
     )
 )  # fmt: skip
+
+_SYMBOLS = {
+    "blades": "b", "p": "p", "omega_zeta": "ω_ζ", "mu": "μ", "gamma": "γ",
+    "ct_sigma": "C_T/σ", "sigma": "σ", "cd0": "C_d0", "zeta_beta": "ζ_β", "zeta_zeta": "ζ_ζ",
+}  # fmt: skip
+for _key, _symbol in _SYMBOLS.items():
+    PARAMETERS[_key] = _dc_replace(PARAMETERS[_key], symbol=_symbol)
+
+
+def context_for(key: str, value: Any) -> dict[str, Any]:
+    """Other fields that let ``RotorParameters(**{key: value}, **context)`` check one value.
+
+    A control is valid only with ``trim="fixed"``, and that trim only with a theta0;
+    every other key is checked on its own.
+    """
+    if key in CONTROLS:
+        return {"trim": "fixed", **({} if key == "theta0" else {"theta0": 0.0})}
+    if key == "trim" and value == "fixed":
+        return {"theta0": 0.0}
+    return {}
 
 
 @dataclass(frozen=True)
@@ -196,6 +290,20 @@ class RotorParameters:
         Hinge sequence.
     zeta_beta, zeta_zeta : float
         Flap and lag structural damping, fractions of critical.
+    precone : float
+        Precone β_pc (rad), the flap angle at which the flap spring is unloaded.
+    kp_beta, kp_zeta : float
+        Pitch-flap (tan δ₃) and pitch-lag couplings: θ gains −K_Pβ β − K_Pζ ζ.
+    elastic_coupling : float
+        Ormiston–Hodges R: the fraction of the flap and lag flexibility that pitches
+        with the blade (0 = all at the hub, the baseline).
+    inertia : {"second-degree", "exact"}
+        Inertia terms of the equations of motion.
+    trim : {"moment", "moment-periodic", "fixed"}
+        How the steady state is found.
+    theta0, theta1c, theta1s : float or None
+        The controls (rad), given only with ``trim="fixed"`` (θ₀ required, the
+        cyclics default to 0); None otherwise.
 
     Raises
     ------
@@ -214,10 +322,36 @@ class RotorParameters:
     hinge: str = "flap-lag"
     zeta_beta: float = 0.0
     zeta_zeta: float = 0.0
+    precone: float = 0.0
+    kp_beta: float = 0.0
+    kp_zeta: float = 0.0
+    elastic_coupling: float = 0.0
+    inertia: str = "second-degree"
+    trim: str = "moment"
+    theta0: float | None = None
+    theta1c: float | None = None
+    theta1s: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, PARAMETERS[f.name].validate(getattr(self, f.name)))
+        if self.elastic_coupling > 0.0 and not self.p > 1.0:
+            raise ConfigError(
+                f"elastic_coupling = {self.elastic_coupling} needs p > 1 (a flap spring), "
+                f"got p = {self.p}"
+            )
+        given = [k for k in CONTROLS if getattr(self, k) is not None]
+        if self.trim == "fixed":
+            if self.theta0 is None:
+                raise ConfigError("trim = 'fixed' needs the collective theta0 (rad)")
+            for key in ("theta1c", "theta1s"):
+                if getattr(self, key) is None:
+                    object.__setattr__(self, key, 0.0)
+        elif given:
+            raise ConfigError(
+                f"{given[0]} is a control for trim = 'fixed' only, but trim = {self.trim!r} "
+                "computes the controls"
+            )
 
     @property
     def drag_ratio(self) -> float:
@@ -228,6 +362,18 @@ class RotorParameters:
     def thrust_coefficient(self) -> float:
         """C_T = σ · (C_T/σ)."""
         return self.sigma * self.ct_sigma
+
+    @property
+    def options_off(self) -> bool:
+        """True when every option has its default: the model is the baseline."""
+        return (
+            self.precone == 0.0
+            and self.kp_beta == 0.0
+            and self.kp_zeta == 0.0
+            and self.elastic_coupling == 0.0
+            and self.inertia == "second-degree"
+            and self.trim == "moment"
+        )
 
     def replace(self, **changes: Any) -> RotorParameters:
         """A copy with some fields changed (validated again).
@@ -244,6 +390,6 @@ class RotorParameters:
             )
         return _dc_replace(self, **changes)
 
-    def as_dict(self) -> dict[str, float | int | str]:
+    def as_dict(self) -> dict[str, float | int | str | None]:
         """The fields as an ordered ``{key: value}`` dict (the order of PARAMETERS)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}

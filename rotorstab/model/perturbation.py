@@ -2,11 +2,15 @@
 
 M = ∂R/∂q'', C = ∂R/∂q', K = ∂R/∂q of the residual R(q, q', q'', ψ) of
 :func:`~rotorstab.model.aerodynamics.residual`, at q = (β₀, ζ₀), q' = q'' = 0, by complex
-step (exact to rounding: no subtractive cancellation). M is the identity. C(ψ) and K(ψ)
-are trigonometric polynomials (degree 3 for this model), so sampling them at N uniform
+step (exact to rounding: no subtractive cancellation). With second-degree inertia M is
+the identity; with ``exact`` inertia it is ∂R/∂q'' of the Lagrange terms (constant about
+a constant trim, periodic along a periodic orbit). About the moment trim of the baseline
+C(ψ) and K(ψ) are trigonometric polynomials (degree 3), so sampling them at N uniform
 azimuths and taking the FFT gives their Fourier series exactly once N exceeds twice the
-degree; :func:`exact_series` doubles N until the upper half of the spectrum vanishes to
-rounding and then drops the rounding noise, so that
+degree; with elastic coupling (sin θ) or along a periodic orbit they are smooth periodic
+functions whose harmonics decay geometrically, and the same doubling stops once the
+spectrum has fallen to rounding. :func:`exact_series` doubles N until the upper half of
+the spectrum vanishes to rounding and then drops the rounding noise, so that
 :meth:`FourierSeries.repeats` sees only the genuine harmonics.
 """
 
@@ -28,6 +32,7 @@ from rotorstab.model.trim import TrimState, trim
 __all__ = [
     "blade_jacobians",
     "blade_matrices",
+    "blade_series",
     "blade_system",
     "column_block",
     "exact_series",
@@ -65,9 +70,15 @@ def blade_jacobians(
     """
     psi = np.atleast_1d(np.asarray(psi, dtype=float))
     d = _DIRECTIONS
-    q = (trim_state.beta0 + d[0], trim_state.zeta0 + d[1])
     theta = pitch(psi, trim_state.theta0, trim_state.theta1c, trim_state.theta1s)
-    r_beta, r_zeta = residual(params, q, (d[2], d[3]), (d[4], d[5]), psi, theta, trim_state.inflow)
+    if trim_state.orbit is None:
+        q = (trim_state.beta0 + d[0], trim_state.zeta0 + d[1])
+        dq, ddq = (d[2], d[3]), (d[4], d[5])
+    else:  # along the periodic orbit q_e(ψ)
+        q_e, dq_e, ddq_e = trim_state.orbit.states(psi)
+        q = (q_e[0] + d[0], q_e[1] + d[1])
+        dq, ddq = (dq_e[0] + d[2], dq_e[1] + d[3]), (ddq_e[0] + d[4], ddq_e[1] + d[5])
+    r_beta, r_zeta = residual(params, q, dq, ddq, psi, theta, trim_state.inflow)
     # jac[n, i, j] = ∂R_i/∂x_j at psi[n]; x = (β, ζ, β', ζ', β'', ζ'').
     jac = np.stack([r_beta.imag, r_zeta.imag], axis=0).transpose(2, 0, 1) / _STEP
     return jac[:, :, 4:6], jac[:, :, 2:4], jac[:, :, 0:2]
@@ -146,13 +157,32 @@ def blade_matrices(
         Shape (2, 2), period 2π, rows (flap, lag equation), columns (Δβ, Δζ).
 
     """
+    _, damping, stiffness = blade_series(params, trim_state)
+    return damping, stiffness
+
+
+def blade_series(
+    params: RotorParameters, trim_state: TrimState
+) -> tuple[FourierSeries | None, FourierSeries, FourierSeries]:
+    """Mass, damping and stiffness M(ψ), C(ψ), K(ψ) of the blade perturbation equations.
+
+    Returns
+    -------
+    M : FourierSeries or None
+        None with second-degree inertia (M is the identity, exactly); otherwise the
+        exact-inertia mass matrix, shape (2, 2).
+    C, K : FourierSeries
+        Shape (2, 2), period 2π, rows (flap, lag equation), columns (Δβ, Δζ).
+    """
+    with_mass = params.inertia != "second-degree"
 
     def sample(psi: NDArray[np.float64]) -> NDArray[np.float64]:
-        _, c, k = blade_jacobians(params, trim_state, psi)
-        return np.concatenate([c, k], axis=2)
+        m, c, k = blade_jacobians(params, trim_state, psi)
+        return np.concatenate([c, k, m] if with_mass else [c, k], axis=2)
 
     both = exact_series(sample)
-    return column_block(both, slice(0, 2)), column_block(both, slice(2, 4))
+    mass = column_block(both, slice(4, 6)) if with_mass else None
+    return mass, column_block(both, slice(0, 2)), column_block(both, slice(2, 4))
 
 
 def column_block(series: FourierSeries, cols: slice) -> FourierSeries:
@@ -174,10 +204,12 @@ def blade_system(params: RotorParameters, trim_state: TrimState | None = None) -
     Returns
     -------
     PeriodicSystem
-        Second order, n = 2, period 2π (ψ in rad), mass the identity; state order
-        (Δβ, Δζ, Δβ', Δζ').
+        Second order, n = 2, period 2π (ψ in rad), mass the identity (second-degree
+        inertia) or the exact-inertia M(ψ); state order (Δβ, Δζ, Δβ', Δζ').
     """
     if trim_state is None:
         trim_state = trim(params)
-    damping, stiffness = blade_matrices(params, trim_state)
-    return PeriodicSystem.from_fourier(TWO_PI, mass=np.eye(2), damping=damping, stiffness=stiffness)
+    mass, damping, stiffness = blade_series(params, trim_state)
+    return PeriodicSystem.from_fourier(
+        TWO_PI, mass=np.eye(2) if mass is None else mass, damping=damping, stiffness=stiffness
+    )

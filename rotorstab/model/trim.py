@@ -5,27 +5,48 @@ The trim is a constant flap β₀ and lag ζ₀ with controls θ₀, θ₁c, θ�
 (β₀, ζ₀) every integrand is a trigonometric polynomial in ψ: U_T, U_P and θ are of
 degree 1, so F_z, M_β, M_ζ are of degree 3 and M_β cos ψ, M_β sin ψ of degree 4. The
 N-point uniform rule is exact for degree ≤ N − 1, so :data:`TRIM_SAMPLES` = 8 points
-give the averages exactly (a test checks against 64 points).
+give the averages exactly (a test checks against 64 points). With elastic coupling the
+springs depend on sin θ, which is no trigonometric polynomial: :data:`ELASTIC_SAMPLES`
+points then give the averages to rounding (the harmonics of sin²θ at |θ₁| ≤ 0.6 fall
+below 1e-40 long before the 64th).
+
+``trim: moment`` is solved here; ``moment-periodic`` and ``fixed``, whose trim state is
+a periodic orbit, by :mod:`rotorstab.model.orbit`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.model.aerodynamics import aerodynamic_moments, pitch, thrust_integral
+from rotorstab.model.options import coupled_pitch, static_terms, uses_elastic_coupling
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 
-__all__ = ["TRIM_SAMPLES", "TrimState", "inflow_ratio", "linear_trim", "trim", "trim_residual"]
+__all__ = [
+    "TRIM_SAMPLES",
+    "TrimState",
+    "angle_reasons",
+    "inflow_ratio",
+    "linear_trim",
+    "trim",
+    "trim_residual",
+    "validity_reasons",
+]
 
 #: Uniform azimuth samples for the trim averages: exact for integrands of degree ≤ 7 (4 needed).
 TRIM_SAMPLES = 8
 _PSI = 2.0 * np.pi * np.arange(TRIM_SAMPLES) / TRIM_SAMPLES
 _COS, _SIN = np.cos(_PSI), np.sin(_PSI)
+#: Samples of the averages when the springs depend on the pitch (elastic coupling).
+ELASTIC_SAMPLES = 64
+_PSI_E = 2.0 * np.pi * np.arange(ELASTIC_SAMPLES) / ELASTIC_SAMPLES
+_COS_E, _SIN_E = np.cos(_PSI_E), np.sin(_PSI_E)
 # Complex-step size: far below rounding of O(1) quantities, far above underflow.
 _STEP = 1e-30
 
@@ -43,9 +64,19 @@ class TrimState:
     inflow : float
         Inflow ratio λ = −λ_i (positive up, so negative when thrusting).
     residual : float
-        Max abs of the five trim equations at the solution.
+        Max abs of the five trim equations at the solution (for a periodic orbit: of
+        the equations of motion at every azimuth, and of its side conditions).
     iterations : int
         Newton iterations taken.
+    orbit : Orbit or None
+        The periodic trim orbit q_e(ψ) (``trim`` ``moment-periodic`` or ``fixed``);
+        None for the constant-state moment trim. β₀, ζ₀ are then its means.
+    ct_sigma : float or None
+        The thrust coefficient over solidity the trim produces (given for moment
+        trims, an output of ``fixed``).
+    validity : tuple of str
+        Why the trim is outside the small-angle model (MODEL.md, "Validity"); empty
+        when it is inside.
     """
 
     theta0: float
@@ -56,6 +87,9 @@ class TrimState:
     inflow: float
     residual: float = 0.0
     iterations: int = 0
+    orbit: Any = None
+    ct_sigma: float | None = None
+    validity: tuple[str, ...] = ()
 
     @property
     def unknowns(self) -> NDArray[np.float64]:
@@ -102,9 +136,28 @@ def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray
     # A trailing ψ axis on every unknown; the averages keep it (keepdims) so that
     # parameters given as arrays of shape (P, 1, 1) broadcast over a batch of points.
     th0, th1c, th1s, b0, z0 = (x[..., j, None] for j in range(5))
-    theta = pitch(_PSI, th0, th1c, th1s)
-    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, _PSI, theta, inflow)
-    thrust = thrust_integral(params, b0, z0, _PSI, theta, inflow)
+    elastic = uses_elastic_coupling(params)
+    psi, cos, sin = (_PSI_E, _COS_E, _SIN_E) if elastic else (_PSI, _COS, _SIN)
+    theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
+    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, psi, theta, inflow)
+    thrust = thrust_integral(params, b0, z0, psi, theta, inflow)
+    static = static_terms(params, b0, z0, theta)
+    if static is not None:
+        # General form (MODEL.md, "Moment trim, general form"): ⟨R_β⟩, −⟨R_β cos ψ⟩,
+        # −⟨R_β sin ψ⟩, ⟨R_ζ⟩ with R = I + S − M at constant state; the signs keep the
+        # baseline's equations where the options vanish.
+        flap = static[0] - m_beta
+        lag = static[1] - m_zeta
+        return np.concatenate(
+            [
+                thrust.mean(axis=-1, keepdims=True) - params.ct_sigma,
+                flap.mean(axis=-1, keepdims=True),
+                -(flap * cos).mean(axis=-1, keepdims=True),
+                -(flap * sin).mean(axis=-1, keepdims=True),
+                lag.mean(axis=-1, keepdims=True),
+            ],
+            axis=-1,
+        )
     return np.concatenate(
         [
             thrust.mean(axis=-1, keepdims=True) - params.ct_sigma,
@@ -173,7 +226,11 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
         # A non-finite residual ends the iteration below (as a ConvergenceError); the
         # arithmetic leading to it need not warn as well.
         with np.errstate(all="ignore"):
-            return _newton(params, tol, max_iter)
+            if params.trim != "moment":
+                from rotorstab.model.orbit import orbit_trim
+
+                return orbit_trim(params)
+            state = _newton(params, tol, max_iter)
     except (ZeroDivisionError, OverflowError, FloatingPointError) as error:
         # Legal but extreme values (p or ω_ζ near 1e-300: p² underflows) break the
         # arithmetic itself; that is a trim that cannot be found, said as such.
@@ -181,6 +238,40 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
             f"trim failed ({error}) at {_describe(params)}; p and omega_zeta that small "
             "are outside what double precision can trim"
         ) from None
+    return replace(state, ct_sigma=params.ct_sigma, validity=validity_reasons(params, state))
+
+
+def validity_reasons(params: RotorParameters, state: TrimState) -> tuple[str, ...]:
+    """Why a constant-state trim is outside the small-angle model (MODEL.md, "Validity").
+
+    |β| or |ζ| above :data:`ANGLE_LIMIT` or the instantaneous pitch above
+    :data:`PITCH_LIMIT` anywhere on the azimuth; () when the trim is inside.
+    """
+    # At constant (β₀, ζ₀) the pitch is a constant plus one harmonic: its largest
+    # magnitude over ψ is |constant| + amplitude, exactly.
+    constant = coupled_pitch(params, state.theta0, state.beta0, state.zeta0)
+    max_theta = abs(float(constant)) + math.hypot(state.theta1c, state.theta1s)
+    return angle_reasons(abs(state.beta0), abs(state.zeta0), max_theta)
+
+
+#: Small-angle limits of the aerodynamics (rad): flap and lag, and pitch (MODEL.md).
+ANGLE_LIMIT = 0.5
+PITCH_LIMIT = 0.8
+
+
+def angle_reasons(max_beta: float, max_zeta: float, max_theta: float) -> tuple[str, ...]:
+    """The validity reasons for the largest |β|, |ζ|, |θ| of a trim over the azimuth."""
+    out = []
+    for name, value, limit in (
+        ("beta", max_beta, ANGLE_LIMIT),
+        ("zeta", max_zeta, ANGLE_LIMIT),
+        ("theta", max_theta, PITCH_LIMIT),
+    ):
+        if not value <= limit:
+            out.append(
+                f"trim |{name}| reaches {value:.3g} rad > {limit:g}: outside the small-angle model"
+            )
+    return tuple(out)
 
 
 def _newton(params: RotorParameters, tol: float, max_iter: int) -> TrimState:

@@ -24,11 +24,11 @@ import numpy as np
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet.batch import direct_fourier_batch
 from rotorstab.model import RotorParameters
-from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
-from rotorstab.model.trim import TrimState
+from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
+from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT, TrimState
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
-    PARAMETER_COLUMNS,
+    MODEL_KEYS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     _fill_trim,
@@ -102,20 +102,21 @@ def evaluate_items(
     if KILL_INDEX_VARIABLE in os.environ:
         _test_kill_hook(items)
     out: dict[int, dict[str, Any]] = {}
-    groups: dict[str, list[tuple[int, Item, RotorParameters]]] = {}
+    groups: dict[tuple, list[tuple[int, Item, RotorParameters]]] = {}
     for position, item in enumerate(items):
         _, point = item
         single = point.get("blades", 1) == 1 or not full_mbc
         params = None
         if single and vectorizable(method, options):
             try:
-                params = RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+                params = RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
             except RotorstabError:
                 params = None
-        if params is None:
+        if params is None or params.trim != "moment":
+            # A periodic trim orbit (trim: moment-periodic, fixed) is the scalar path's.
             out[position] = _scalar(item, method, tol, options, full_mbc)
         else:
-            groups.setdefault(params.hinge, []).append((position, item, params))
+            groups.setdefault(_group_key(params), []).append((position, item, params))
     for members in groups.values():
         try:
             # Non-finite values are tested for and sent to the scalar path below; the
@@ -129,6 +130,20 @@ def evaluate_items(
         for (position, item, _), entry in zip(members, entries, strict=True):
             out[position] = entry or _scalar(item, method, tol, options, full_mbc)
     return [out[i] for i in range(len(items))]
+
+
+def _group_key(params: RotorParameters) -> tuple:
+    """Points batched together: one hinge and inertia, and the same options on or off.
+
+    The model's formulas take an option's terms only when some point of a stack has it
+    on; grouping by which options are on keeps every point's arithmetic that of its
+    own group, whatever its batch-mates (rows depend only on the point).
+    """
+    return (
+        params.hinge,
+        params.inertia,
+        *(getattr(params, k) != 0.0 for k in ("precone", "kp_beta", "kp_zeta", "elastic_coupling")),
+    )
 
 
 def _evaluate_group(
@@ -154,6 +169,8 @@ def _evaluate_group(
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
+        # So do trims outside the small-angle model (MODEL.md, "Validity").
+        & _inside_model(stack, trim)
     )
     entries: list[dict[str, Any] | None] = []
     for j, (_, (index, point), _) in enumerate(members):
@@ -185,6 +202,15 @@ def _evaluate_group(
         ]
         entries.append(_entry(index, row, exponents))
     return entries
+
+
+def _inside_model(stack: ParameterStack, trim: TrimBatch) -> np.ndarray:
+    """Trims within the small-angle limits of MODEL.md ("Validity"), shape (P,)."""
+    th0, th1c, th1s, b0, z0 = trim.unknowns.T
+    values = stack.values
+    constant = th0 - values["kp_beta"] * b0 - values["kp_zeta"] * z0
+    max_theta = np.abs(constant) + np.hypot(th1c, th1s)
+    return (np.abs(b0) <= ANGLE_LIMIT) & (np.abs(z0) <= ANGLE_LIMIT) & (max_theta <= PITCH_LIMIT)
 
 
 def max_real_exponents_items(

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from rotorstab.sweep.batch import max_real_exponents_items
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.lazygrid import Grid
-from rotorstab.sweep.point import _NUMERICAL_FAILURES, PARAMETER_COLUMNS, max_real_exponent_at
+from rotorstab.sweep.point import _NUMERICAL_FAILURES, MODEL_KEYS, max_real_exponent_at
 from rotorstab.sweep.workers import stream
 
 __all__ = [
@@ -230,7 +230,7 @@ def _base_at(
         for k in grid.keys
     ]
     point = grid[grid.flat_index(positions)]
-    return {k: point[k] for k in PARAMETER_COLUMNS}
+    return {k: point[k] for k in MODEL_KEYS}
 
 
 def _value(row: dict[str, Any]) -> float:

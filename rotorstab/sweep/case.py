@@ -770,7 +770,12 @@ class _Parser:
         out: dict[str, tuple] = {}
         for key, spec in table.items():
             if key not in given:
-                out[key] = (self.validate(key, spec.default, None, f"parameters.{key}"),)
+                default = spec.default  # None: an optional key (a control) left out
+                out[key] = (
+                    default
+                    if default is None
+                    else self.validate(key, default, None, f"parameters.{key}"),
+                )
                 continue
             vnode = given[key][1]
             where = f"parameters.{key}"
@@ -786,7 +791,25 @@ class _Parser:
             if len(set(values)) != len(values):
                 self.fail(vnode, where, "values repeat", "distinct values")
             out[key] = tuple(values)
+        self.check_trim_keys(given, out)
         return out
+
+    def check_trim_keys(self, given: dict, out: dict[str, tuple]) -> None:
+        """Keys that contradict the trim: ct_sigma with trim fixed, controls without."""
+        trims = set(out["trim"])
+        controls = [k for k in _model().CONTROLS if k in given]
+        inputs = "theta0, theta1c, theta1s with trim: fixed; ct_sigma with a moment trim"
+        if "fixed" in trims and "ct_sigma" in given:
+            problem = "ct_sigma is an output with parameters.trim: fixed (the controls set it)"
+            self.fail(given["ct_sigma"][0], "parameters.ct_sigma", problem, inputs)
+        if controls and trims != {"fixed"}:
+            key = controls[0]
+            problem = f"{key} is a control, given only with parameters.trim: fixed"
+            self.fail(given[key][0], f"parameters.{key}", problem, inputs)
+        if "fixed" in trims and "theta0" not in given:
+            node = given["trim"][0] if "trim" in given else None
+            problem = "trim: fixed needs parameters.theta0 (the collective pitch, rad)"
+            self.fail(node, "parameters.trim", problem, inputs)
 
     def range(self, key: str, spec: Any, node: MappingNode, where: str) -> list:
         if spec.kind == "choice":
@@ -868,7 +891,7 @@ class _Parser:
                 self.fail(node, where, f"{raw!r} is not one of the choices", spec.allowed)
             value = raw
         try:
-            checked = model.RotorParameters(**{key: value})
+            checked = model.RotorParameters(**{key: value}, **model.context_for(key, value))
         except (ConfigError, TypeError, ValueError) as exc:
             # The model says "<key> = <value> is out of range: allowed <rule>"; keep
             # the first part and give the rule in this module's "; allowed:" form.

@@ -16,9 +16,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet import FloquetResult, floquet
+from rotorstab.model.parameters import CONTROLS, PARAMETERS
 
 __all__ = [
     "LIOUVILLE_LIMIT",
+    "MODEL_KEYS",
     "PARAMETER_COLUMNS",
     "POINT_COLUMNS",
     "TIGHTER_TOL_FACTOR",
@@ -32,11 +34,11 @@ __all__ = [
 ]
 
 #: The rotor parameters, in :data:`rotorstab.model.PARAMETERS` order (also the row's
-#: leading columns after ``index``).
-PARAMETER_COLUMNS: list[str] = [
-    "blades", "p", "omega_zeta", "mu", "gamma", "ct_sigma", "sigma", "cd0", "hinge",
-    "zeta_beta", "zeta_zeta",
-]  # fmt: skip
+#: leading columns after ``index``). The controls theta0, theta1c, theta1s of
+#: ``trim: fixed`` are not among them: they are the row's trim columns, given or computed.
+PARAMETER_COLUMNS: list[str] = [k for k in PARAMETERS if k not in CONTROLS]
+#: Every key a point may carry into :class:`~rotorstab.model.RotorParameters`.
+MODEL_KEYS: list[str] = list(PARAMETERS)
 
 #: Columns of one row of ``points`` (and of points.csv).
 POINT_COLUMNS: list[str] = [
@@ -89,7 +91,7 @@ def _system(point: dict[str, Any], full_mbc: bool):
     """Rotor parameters, trim and periodic system of a point (raises on failure)."""
     import rotorstab.model as model
 
-    params = model.RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+    params = model.RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
     trim_state = model.trim(params)
     system = model.build_system(params, trim_state, full_mbc=full_mbc)
     return params, trim_state, system
@@ -178,7 +180,7 @@ def evaluate_point_full(
     try:
         import rotorstab.model as model
 
-        params = model.RotorParameters(**{k: point[k] for k in PARAMETER_COLUMNS if k in point})
+        params = model.RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
         trim_state = model.trim(params)
         _fill_trim(row, trim_state)
         system = model.build_system(params, trim_state, full_mbc=full_mbc)
@@ -212,6 +214,9 @@ def evaluate_point_full(
         error_estimate=_finite(result.error_estimate),
         liouville=_finite(result.liouville),
     )
+    # Outside the small-angle model (MODEL.md, "Validity"): no tighter tolerance cures
+    # that, so it is added after the retry.
+    reasons += list(getattr(trim_state, "validity", ()))
     if reasons:
         row["status"] = "suspect"
         row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
@@ -228,11 +233,17 @@ def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str
     row["index"] = index
     for key in PARAMETER_COLUMNS:
         row[key] = point.get(key)
+    for key in CONTROLS:  # given controls (trim: fixed) are known before any trim
+        if point.get(key) is not None:
+            row[key] = point[key]
     row["method"] = method
     return row
 
 
 def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
+    if trim_state.orbit is not None and trim_state.ct_sigma is not None:
+        # trim: fixed produces its thrust; the row reports it (MODEL.md, "Fixed controls").
+        row["ct_sigma"] = _finite(trim_state.ct_sigma)
     row.update(
         theta0=_finite(trim_state.theta0),
         theta1c=_finite(trim_state.theta1c),

@@ -333,7 +333,9 @@ def _check_entry(entry: dict[str, Any], grid: Sequence[dict[str, Any]], path: Pa
 
 
 def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
-    return all(row[k] == point[k] for k in PARAMETER_COLUMNS)
+    # trim: fixed reports the thrust it produces in ct_sigma (MODEL.md, "Fixed controls").
+    produced = point.get("trim") == "fixed"
+    return all(row[k] == point[k] for k in PARAMETER_COLUMNS if not (produced and k == "ct_sigma"))
 
 
 def _notes(case: Case, stats: dict[str, int]) -> list[str]:
