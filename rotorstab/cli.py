@@ -362,6 +362,17 @@ def sweep(
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
 
     An interrupted sweep resumes from its journal when the same command is run again.
+
+    Case-file keys under `parameters:` (scalar, list or range; default in brackets):
+    blades [1], p [1.2 per rev], omega_zeta [1.2 per rev], mu [0.4], gamma [5],
+    ct_sigma [0.2], sigma [0.05], cd0 [0.01], hinge [flap-lag | lag-flap],
+    zeta_beta, zeta_zeta [0]. Model options: precone [0 rad, |β_pc| ≤ 0.3, up
+    positive]; kp_beta [0, |K_Pβ| ≤ 3, tan δ₃: > 0 pitches nose down as the blade
+    flaps up]; kp_zeta [0, |K_Pζ| ≤ 3: > 0 nose down as the blade leads];
+    elastic_coupling [0, 0 ≤ R ≤ 1, R > 0 needs p > 1]; inertia [second-degree |
+    exact]; trim [moment | moment-periodic | fixed]; theta0, theta1c, theta1s
+    [rad, |θ| ≤ 0.6, only with trim: fixed, which needs theta0 and takes no
+    ct_sigma]. See README.md and docs/model-options.md.
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
     from rotorstab.output import write_outputs

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotorstab.errors import ConvergenceError
+from rotorstab.floquet import single_threaded_blas
 from rotorstab.model.aerodynamics import pitch, residual, thrust_integral
 from rotorstab.model.options import coupled_pitch
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
@@ -41,7 +42,10 @@ TWO_PI = 2.0 * math.pi
 ORBIT_TOL = 1e-10
 #: Newton stops at this max |residual| on the nodes (well below ORBIT_TOL).
 _NEWTON_TOL = 1e-13
-_START_NODES = 17
+#: Nodes of the first Newton solve: hover orbits are constant (few suffice); in forward
+#: flight 33 nodes (harmonics ≤ 16) usually meet ORBIT_TOL at once up to μ ≈ 0.6.
+_START_NODES = 9
+_START_NODES_FORWARD = 33
 _MAX_NODES = 513
 _MAX_ITER = 40
 _STEP = 1e-30
@@ -122,8 +126,10 @@ def _equations(
     """Collocation residuals at unknowns x, shape (..., 2N + E) → (..., 2N + E)."""
     num = psi.size
     beta, zeta = x[..., :num], x[..., num : 2 * num]
-    dbeta, dzeta = beta @ d1.T, zeta @ d1.T
-    ddbeta, ddzeta = dbeta @ d1.T, dzeta @ d1.T
+    # One dtype for both operands: numpy's complex-by-real matmul bypasses BLAS (200×).
+    d1t = d1.T.astype(x.dtype)
+    dbeta, dzeta = beta @ d1t, zeta @ d1t
+    ddbeta, ddzeta = dbeta @ d1t, dzeta @ d1t
     th0, th1c, th1s, inflow = _controls(params, x[..., 2 * num :], kind)
     theta_c = pitch(psi, th0, th1c, th1s)
     r_beta, r_zeta = residual(
@@ -230,11 +236,17 @@ def orbit_trim(params: RotorParameters):
     ConvergenceError
         When no orbit with residual ≤ ORBIT_TOL is found; the message says why.
     """
+    # Small dense products: one BLAS thread (more only synchronise, badly on a busy host).
+    with single_threaded_blas():
+        return _orbit_trim(params)
+
+
+def _orbit_trim(params: RotorParameters):
     from rotorstab.model.trim import TrimState, angle_reasons
 
     kind = params.trim
     extras = 1 if kind == "fixed" else 3
-    num = _START_NODES
+    num = _START_NODES if params.mu == 0.0 else _START_NODES_FORWARD
     x = _first_guess(params, kind, num)
     total = 0
     last = math.inf

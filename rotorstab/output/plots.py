@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from rotorstab.model.parameters import PARAMETERS
 from rotorstab.output.atomic import atomic_write_bytes
 
 __all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
@@ -58,6 +59,8 @@ _UNSTABLE_ALPHA = 0.2
 
 
 def _symbol(key: str) -> str:
+    if key not in SYMBOLS and key in PARAMETERS and PARAMETERS[key].symbol:
+        return PARAMETERS[key].symbol  # the model options' symbols (K_Pβ, R, β_pc, …)
     return SYMBOLS.get(key, (key, key, ""))[0]
 
 
@@ -112,6 +115,8 @@ def title_lines(case: Any, shown: Sequence[str]) -> tuple[str, str]:
         value = values[0]
         if key in _OMIT_WHEN_ZERO and value == 0:
             continue
+        if key in PARAMETERS and key not in SYMBOLS and value == PARAMETERS[key].default:
+            continue  # an option left off (or a control not given) is the baseline: noise
         fixed[key] = value
     return str(case.name), _label_values(fixed)
 
