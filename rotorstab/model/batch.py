@@ -21,6 +21,8 @@ from numpy.typing import NDArray
 
 from rotorstab.model.aerodynamics import pitch, residual
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
+from rotorstab.model.perturbation import NOISE_RTOL
+from rotorstab.model.trim import ELASTIC_SAMPLES as ELASTIC_TRIM_SAMPLES
 from rotorstab.model.trim import inflow_ratio, linear_trim, trim_residual
 
 __all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batch", "trim_batch"]
@@ -168,6 +170,14 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
         active[rows[~ok]] = False
         x_prev[rows] = x[rows]
         x[rows[ok]] = x[rows[ok]] + step[ok]
+    if np.any(stack.values["elastic_coupling"] != 0.0):
+        # As the scalar trim: confirm the averages on a 4× finer rule; points it does
+        # not confirm go to the scalar path (which refines further).
+        finer = trim_residual(x[:, None, :], stack.shaped(3), inflow[:, None, None],
+                              4 * ELASTIC_TRIM_SAMPLES)[:, 0, :]  # fmt: skip
+        check = np.max(np.abs(finer), axis=1)
+        residual_out = np.maximum(residual_out, check)
+        converged &= check < tol
     return TrimBatch(x, np.asarray(inflow), residual_out, iterations, converged)
 
 
@@ -254,6 +264,16 @@ def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBat
     scale = np.maximum(np.abs(jac).max(axis=(1, 2, 3)), 1.0)
     error = np.abs(series - direct).max(axis=(1, 2, 3))
     valid = np.isfinite(error) & (error <= 1e-12 * scale)
+    if elastic:
+        # Harmonics at rounding level would make the Chebyshev expansion resolve
+        # cos 15ψ for nothing: drop them (as exact_series does) and the trailing
+        # harmonics no point of the stack has.
+        noise = NOISE_RTOL * scale[:, None, None, None]
+        cos[np.abs(cos) <= noise] = 0.0
+        sin[np.abs(sin) <= noise] = 0.0
+        present = np.flatnonzero(np.any((cos != 0.0) | (sin != 0.0), axis=(0, 2, 3)))
+        top = int(present[-1]) + 1 if present.size else 1
+        cos, sin = cos[:, :top], sin[:, :top]
     return BladeSeriesBatch(
         damping_cos=cos[..., 2:4],
         damping_sin=sin[..., 2:4],

@@ -6,9 +6,11 @@ The trim is a constant flap β₀ and lag ζ₀ with controls θ₀, θ₁c, θ�
 degree 1, so F_z, M_β, M_ζ are of degree 3 and M_β cos ψ, M_β sin ψ of degree 4. The
 N-point uniform rule is exact for degree ≤ N − 1, so :data:`TRIM_SAMPLES` = 8 points
 give the averages exactly (a test checks against 64 points). With elastic coupling the
-springs depend on sin θ, which is no trigonometric polynomial: :data:`ELASTIC_SAMPLES`
-points then give the averages to rounding (the harmonics of sin²θ at |θ₁| ≤ 0.6 fall
-below 1e-40 long before the 64th).
+springs depend on sin θ and on 1/Δ(θ), which are no trigonometric polynomials; their
+harmonics decay geometrically, slowly where ω_β0 is small (Δ has a pole near the real
+θ axis). The averages then use :data:`ELASTIC_SAMPLES` points, and the solution is
+checked on 4× as many: where they differ the trim is solved again on the finer rule
+(up to :data:`MAX_ELASTIC_SAMPLES`).
 
 ``trim: moment`` is solved here; ``moment-periodic`` and ``fixed``, whose trim state is
 a periodic orbit, by :mod:`rotorstab.model.orbit`.
@@ -44,9 +46,15 @@ TRIM_SAMPLES = 8
 _PSI = 2.0 * np.pi * np.arange(TRIM_SAMPLES) / TRIM_SAMPLES
 _COS, _SIN = np.cos(_PSI), np.sin(_PSI)
 #: Samples of the averages when the springs depend on the pitch (elastic coupling).
-ELASTIC_SAMPLES = 64
-_PSI_E = 2.0 * np.pi * np.arange(ELASTIC_SAMPLES) / ELASTIC_SAMPLES
-_COS_E, _SIN_E = np.cos(_PSI_E), np.sin(_PSI_E)
+ELASTIC_SAMPLES = 32
+MAX_ELASTIC_SAMPLES = 2048
+
+
+def _rule(samples: int) -> tuple[NDArray, NDArray, NDArray]:
+    psi = 2.0 * np.pi * np.arange(samples) / samples
+    return psi, np.cos(psi), np.sin(psi)
+
+
 # Complex-step size: far below rounding of O(1) quantities, far above underflow.
 _STEP = 1e-30
 
@@ -115,7 +123,9 @@ def inflow_ratio(params: RotorParameters) -> float:
     return -np.sqrt(lam_i2)  # float for scalars; also works on arrays of points
 
 
-def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray:
+def trim_residual(
+    x: NDArray, params: RotorParameters, inflow: float, samples: int | None = None
+) -> NDArray:
     """The five trim equations of MODEL.md at unknowns x = (θ₀, θ₁c, θ₁s, β₀, ζ₀).
 
     Parameters
@@ -136,8 +146,9 @@ def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray
     # A trailing ψ axis on every unknown; the averages keep it (keepdims) so that
     # parameters given as arrays of shape (P, 1, 1) broadcast over a batch of points.
     th0, th1c, th1s, b0, z0 = (x[..., j, None] for j in range(5))
-    elastic = uses_elastic_coupling(params)
-    psi, cos, sin = (_PSI_E, _COS_E, _SIN_E) if elastic else (_PSI, _COS, _SIN)
+    if samples is None:
+        samples = ELASTIC_SAMPLES if uses_elastic_coupling(params) else TRIM_SAMPLES
+    psi, cos, sin = (_PSI, _COS, _SIN) if samples == TRIM_SAMPLES else _rule(samples)
     theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
     m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, psi, theta, inflow)
     thrust = thrust_integral(params, b0, z0, psi, theta, inflow)
@@ -231,6 +242,8 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
 
                 return orbit_trim(params)
             state = _newton(params, tol, max_iter)
+            if uses_elastic_coupling(params):
+                state = _elastic_check(params, state, tol, max_iter)
     except (ZeroDivisionError, OverflowError, FloatingPointError) as error:
         # Legal but extreme values (p or ω_ζ near 1e-300: p² underflows) break the
         # arithmetic itself; that is a trim that cannot be found, said as such.
@@ -274,7 +287,28 @@ def angle_reasons(max_beta: float, max_zeta: float, max_theta: float) -> tuple[s
     return tuple(out)
 
 
-def _newton(params: RotorParameters, tol: float, max_iter: int) -> TrimState:
+def _elastic_check(
+    params: RotorParameters, state: TrimState, tol: float, max_iter: int
+) -> TrimState:
+    """Re-solve on finer azimuth rules until a 4× finer rule confirms the residual."""
+    samples = ELASTIC_SAMPLES
+    while True:
+        finer = trim_residual(state.unknowns, params, state.inflow, 4 * samples)
+        check = float(np.max(np.abs(finer)))
+        if check < tol:
+            return replace(state, residual=max(state.residual, check))
+        samples *= 4
+        if samples > MAX_ELASTIC_SAMPLES:
+            raise ConvergenceError(
+                f"trim averages not resolved by {MAX_ELASTIC_SAMPLES} azimuths (residual "
+                f"{check:.3g}) at {_describe(params)}"
+            )
+        state = _newton(params, tol, max_iter, samples)
+
+
+def _newton(
+    params: RotorParameters, tol: float, max_iter: int, samples: int | None = None
+) -> TrimState:
     inflow = float(inflow_ratio(params))
     x = linear_trim(params, inflow)
     probe = 1j * _STEP * np.eye(5)
@@ -283,7 +317,7 @@ def _newton(params: RotorParameters, tol: float, max_iter: int) -> TrimState:
     for iteration in range(max_iter + 1):
         # Row j of f perturbs unknown j: its imaginary part is column j of the Jacobian,
         # its real part the residual itself (the O(h²) change is far below rounding).
-        f = trim_residual(x + probe, params, inflow)
+        f = trim_residual(x + probe, params, inflow, samples)
         res = f[0].real
         new_norm = float(np.max(np.abs(res)))
         if not math.isfinite(new_norm):
