@@ -135,3 +135,24 @@ parameters:
     again = _sweep(tmp_path, (tmp_path / "case.yaml").read_text())
     assert again.exit_code == 0, again.output
     assert np.isfinite(thrust).all()
+
+
+def test_compare_accepts_a_case_with_options(tmp_path):
+    from rotorstab.sweep.compare import reference_exponent, rotor_from_case, rotor_system
+
+    case = tmp_path / "c.yaml"
+    case.write_text("name: c\nparameters:\n  blades: [1, 3]\n  hinge: lag-flap\n"
+                    "  inertia: exact\n  trim: moment-periodic\n  kp_zeta: 0.1\n")  # fmt: skip
+    rotor, blades, mus = rotor_from_case(case)
+    assert (rotor.inertia, rotor.trim, rotor.kp_zeta, blades, mus) == (
+        "exact",
+        "moment-periodic",
+        0.1,
+        (1, 3),
+        None,
+    )
+    system = rotor_system(rotor, 3, 0.4)
+    assert system.fourier("mass").num_harmonics > 0  # the periodic mass of the MBC system
+    # The reference (cheb-direct and DOP853 must agree) is established on it.
+    ref = reference_exponent(system, 3, 0.4, digits=7)
+    assert math.isfinite(ref.max_real_exponent) and ref.check < 1e-9
