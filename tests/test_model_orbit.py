@@ -183,5 +183,5 @@ def test_outside_the_small_angle_model_is_suspect():
     row = evaluate_point({"index": 0, "mu": 0.0, "omega_zeta": 0.05}, "cheb", 1e-9, {}, False)
     assert row["status"] == "suspect" and "outside the small-angle model" in row["reason"]
     assert trim(RotorParameters(mu=0.0, omega_zeta=0.05)).validity
-    # The seed-000 point reaches θ ≈ 0.53 on the retreating side and stays ok.
+    # Wu & Sinha's point at μ = 0.4 reaches θ ≈ 0.53 on the retreating side and stays ok.
     assert not trim(RotorParameters()).validity
