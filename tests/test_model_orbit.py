@@ -185,3 +185,47 @@ def test_outside_the_small_angle_model_is_suspect():
     assert trim(RotorParameters(mu=0.0, omega_zeta=0.05)).validity
     # Wu & Sinha's point at μ = 0.4 reaches θ ≈ 0.53 on the retreating side and stays ok.
     assert not trim(RotorParameters()).validity
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"hinge": "lag-flap", "trim": "fixed", "theta0": 0.24, "theta1c": 0.02,
+         "theta1s": -0.12, "kp_beta": 0.2, "elastic_coupling": 0.3},
+        {"hinge": "flap-lag", "trim": "moment-periodic", "kp_zeta": -0.2, "precone": 0.04},
+    ],
+)  # fmt: skip
+def test_perturbation_along_the_orbit_is_the_linearized_flow(options):
+    # The monodromy matrix of the nonlinear equations about the orbit, by central
+    # differences of DOP853 solutions, has the multipliers of the perturbation system
+    # (the complex-step Jacobian along q_e with its periodic mass, then Chebyshev).
+    prm = RotorParameters(mu=0.3, p=1.12, omega_zeta=0.75, zeta_zeta=0.02, inertia="exact",
+                          **options)  # fmt: skip
+    state = trim(prm)
+    controls = (state.theta0, state.theta1c, state.theta1s)
+
+    def rhs(psi, y):
+        theta = controls[0] + controls[1] * math.cos(psi) + controls[2] * math.sin(psi)
+        q, dq = (y[0], y[1]), (y[2], y[3])
+        r0 = np.array(residual(prm, q, dq, (0.0, 0.0), psi, theta, state.inflow))
+        mass = np.column_stack(
+            [np.array(residual(prm, q, dq, e, psi, theta, state.inflow)) - r0
+             for e in ((1.0, 0.0), (0.0, 1.0))]
+        )  # fmt: skip
+        return np.concatenate([y[2:], np.linalg.solve(mass, -r0)])
+
+    (b, z), (db, dz), _ = state.orbit.states(np.array([0.0]))
+    y0 = np.array([b[0], z[0], db[0], dz[0]])
+    h = 1e-5
+    columns = []
+    for j in range(4):
+        ends = [
+            solve_ivp(rhs, (0.0, TWO_PI), y0 + s * h * np.eye(4)[j], method="DOP853",
+                      rtol=1e-13, atol=1e-14).y[:, -1]
+            for s in (1.0, -1.0)
+        ]  # fmt: skip
+        columns.append((ends[0] - ends[1]) / (2 * h))
+    monodromy = np.column_stack(columns)
+    want = np.sort_complex(np.linalg.eigvals(monodromy))
+    got = np.sort_complex(_nu(prm, state, tol=1e-12).multipliers)
+    assert np.allclose(got, want, rtol=0, atol=1e-7)
