@@ -2,7 +2,9 @@
 
 The physics is ``MODEL.md`` (the baseline "kk" model of Kaza & Kvaternik, seed 003):
 an isolated, centrally hinged, spring-restrained rigid blade with flap β and lag ζ,
-quasi-steady strip aerodynamics, uniform momentum inflow and a moment trim.
+quasi-steady strip aerodynamics, uniform momentum inflow and a moment trim; and its
+options (precone, pitch-flap and pitch-lag coupling, elastic coupling, exact inertia,
+periodic-orbit trims: :mod:`rotorstab.model.options`, :mod:`rotorstab.model.orbit`).
 
 Typical use::
 
@@ -70,7 +72,9 @@ def build_system(
     Returns
     -------
     PeriodicSystem
-        Second order, period 2π (ψ in rad), mass the identity. b = 1 (or
+        Second order, period 2π (ψ in rad), mass the identity (second-degree inertia;
+        with ``inertia="exact"`` the exact M(ψ), periodic along a periodic trim
+        orbit). b = 1 (or
         ``full_mbc=False``): n = 2, state (Δβ, Δζ, Δβ', Δζ'). Otherwise n = 2b, state
         (Q, Q') in the order of :func:`mbc_coordinates`.
     """
