@@ -169,6 +169,7 @@ def _read_csv(path: Path, what: str) -> tuple[list[str], list[dict[str, str]]]:
 
 def _read_folder(path: Path) -> _Folder:
     from rotorstab.model import PARAMETERS
+    from rotorstab.sweep.point import PARAMETER_COLUMNS  # the inputs (controls are trim outputs)
 
     if not path.is_dir():
         raise DiffError(f"{path}: not a folder; allowed: a result folder of rotorstab sweep")
@@ -179,7 +180,7 @@ def _read_folder(path: Path) -> _Folder:
             " rotorstab sweep (points.csv, boundary.csv, ...)"
         )
     header, raw = _read_csv(points, "points.csv")
-    keys = [k for k in PARAMETERS if k in header]
+    keys = [k for k in PARAMETER_COLUMNS if k in header]
     missing = [c for c in ("status", "max_real_exponent") if c not in header]
     if not keys or missing:
         need = ", ".join(missing) if missing else "parameter columns"
@@ -199,7 +200,7 @@ def _read_folder(path: Path) -> _Folder:
                 f"{path / 'boundary.csv'}: no p and omega_zeta columns;"
                 " allowed: a boundary.csv of rotorstab sweep"
             )
-        boundary_keys = [k for k in PARAMETERS if k in bheader and k not in _PLANE]
+        boundary_keys = [k for k in PARAMETER_COLUMNS if k in bheader and k not in _PLANE]
     return _Folder(path, keys, rows, refined, boundary, boundary_keys)
 
 
