@@ -62,6 +62,9 @@ class BatchFloquet:
         |det Φ / exp(∫ tr A) − 1|.
     ok : ndarray of bool, shape (P,)
         False where the batch path gave up (the other fields are then NaN).
+    vectors : ndarray of complex, shape (P, N, N)
+        Column j: the eigenvector of Φ(T) of exponent j (for
+        :mod:`rotorstab.floquet.modes`).
     """
 
     ftm: Array
@@ -73,6 +76,7 @@ class BatchFloquet:
     error_estimate: Array
     liouville: Array
     ok: NDArray[np.bool_]
+    vectors: NDArray[np.complex128] | None = None
 
 
 def _chebyshev_of_fourier(
@@ -158,8 +162,13 @@ def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
     return tail, floor, slope
 
 
-def _eigen(phi: Array, dphi: Array, T: float) -> tuple[NDArray[np.complex128], Array]:
-    """Multipliers and the exponent error bound from ‖δΦ‖ (as cheb_control.exponent_error)."""
+def _eigen(
+    phi: Array, dphi: Array, T: float
+) -> tuple[NDArray[np.complex128], Array, NDArray[np.complex128]]:
+    """Multipliers, exponent error bound from ‖δΦ‖ (as cheb_control) and eigenvectors.
+
+    The eigenvectors are the columns of the third array (for the mode analysis).
+    """
     lam, V = np.linalg.eig(phi)
     Vinv = np.linalg.inv(V)
     # κ_i = ‖v_i‖ ‖w_i‖ with the left vectors w_i the rows of V⁻¹ (w_iᴴ v_i = 1).
@@ -170,7 +179,7 @@ def _eigen(phi: Array, dphi: Array, T: float) -> tuple[NDArray[np.complex128], A
     dl = np.minimum(kappa * dphi[:, None], 2.0 * np.sqrt(norm * dphi[:, None]))
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(mod >= RESOLVED * top, dl / (mod * T), 0.0)
-    return lam, rel.max(axis=1)
+    return lam, rel.max(axis=1), V
 
 
 def direct_fourier_batch(
@@ -213,6 +222,7 @@ def direct_fourier_batch(
     target = SAFETY * tol
     phi = np.full((P, N, N), np.nan)
     lam = np.full((P, N), np.nan, dtype=complex)
+    vec = np.full((P, N, N), np.nan, dtype=complex)
     err = np.full(P, np.nan)
     terms = np.zeros(P, dtype=np.int64)
     ok = np.zeros(P, dtype=bool)
@@ -240,7 +250,7 @@ def direct_fourier_batch(
             * np.linalg.norm(phi[idx], axis=(1, 2))
             * np.maximum(1.0, T * np.linalg.norm(mean_a[idx], axis=(1, 2)))
         )
-        lam[idx], err[idx] = _eigen(phi[idx], dphi, T)
+        lam[idx], err[idx], vec[idx] = _eigen(phi[idx], dphi, T)
         ok[idx] = True
 
     periodic = np.flatnonzero(~constant)
@@ -271,11 +281,13 @@ def direct_fourier_batch(
                 finite = np.all(np.isfinite(Phi), axis=(1, 2)) & np.isfinite(dphi)
                 e = np.full(group.size, np.inf)
                 la = np.full((group.size, N), np.nan, dtype=complex)
+                ve = np.full((group.size, N, N), np.nan, dtype=complex)
                 if np.any(finite):
-                    la[finite], e[finite] = _eigen(Phi[finite], dphi[finite], T)
+                    la[finite], e[finite], ve[finite] = _eigen(Phi[finite], dphi[finite], T)
                 accept = finite & (slope <= _TAIL_SLOPE) & (e <= target)
                 done = group[accept]
                 phi[done], lam[done], err[done], terms[done] = Phi[accept], la[accept], e[accept], q
+                vec[done] = ve[accept]
                 ok[done] = True
                 for j in np.flatnonzero(~accept):
                     new = _next_rung(r, q, e[j], target, slope[j])
@@ -285,7 +297,7 @@ def direct_fourier_batch(
             pending = np.array(next_pending, dtype=np.intp)
             rung = np.array(next_rung, dtype=np.intp)
 
-    return _analyse(phi, lam, err, terms, ok, cc, T)
+    return _analyse(phi, lam, err, terms, ok, cc, T, vec)
 
 
 def _rung_at_least(q: int) -> int:
@@ -313,6 +325,7 @@ def _analyse(
     ok: NDArray[np.bool_],
     damping_cos: Array,
     T: float,
+    vectors: NDArray[np.complex128],
 ) -> BatchFloquet:
     """Exponents, sorting and the Liouville check (as :func:`floquet.base.analyse`)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -324,6 +337,7 @@ def _analyse(
     real = np.take_along_axis(real, order, axis=1)
     imag = np.take_along_axis(imag, order, axis=1)
     lam = np.take_along_axis(lam, order, axis=1)
+    vectors = np.take_along_axis(vectors, order[:, None, :], axis=2)
     exponents = real + 1j * imag
     expected = -T * np.trace(damping_cos[:, 0], axis1=1, axis2=2)
     liouville = np.full(len(phi), np.nan)
@@ -341,4 +355,5 @@ def _analyse(
         error_estimate=err,
         liouville=liouville,
         ok=ok,
+        vectors=vectors,
     )

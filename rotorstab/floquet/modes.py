@@ -1,0 +1,431 @@
+r"""Floquet modes: resolved frequencies, damping ratios, mode shapes, tracking by MAC.
+
+A Floquet exponent :math:`s = \ln(\lambda)/T` is unique only up to multiples of
+:math:`i\Omega`, :math:`\Omega = 2\pi/T`: the principal branch puts its imaginary part
+in :math:`(-\Omega/2, \Omega/2]`. Each branch belongs to a different split of the
+Floquet solution :math:`x(t) = e^{st} p(t)` into exponential and periodic part
+:math:`p(t) = \Phi(t) v e^{-st}` (v the eigenvector of Φ(T)); moving s by
+:math:`ik\Omega` moves the harmonics of p by −k. The **resolved** frequency is the
+branch whose periodic part has its largest harmonic at zero — the choice of Peters &
+Hammond (1974), which in a constant-coefficient system (p constant, one harmonic) is
+exactly the imaginary part of the eigenvalue of A.
+
+p(t) is computed over the period from Φ(t) at ``samples`` equally spaced times (a
+fixed-step classical Runge–Kutta integration of Φ' = AΦ: a few digits are all the
+choice of harmonic and the energy fractions need; the exponents themselves keep the
+accuracy of the Floquet method) and the eigenvectors of Φ(T). Multipliers repeated
+within rounding (identical blades in multi-blade coordinates) have no unique
+eigenvectors: within such a cluster a basis is chosen whose periodic parts are each
+concentrated on one harmonic and one coordinate group (:func:`_separate`).
+
+Everything here is generic: the rotor's names for the modes are in
+:mod:`rotorstab.model.modes`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotorstab.floquet.base import FloquetResult
+from rotorstab.floquet.system import PeriodicSystem
+
+__all__ = [
+    "SAMPLES",
+    "FloquetModes",
+    "assign",
+    "floquet_modes",
+    "fourier_modes",
+    "mac",
+    "modes_from_samples",
+    "sampled_transitions",
+]
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+
+#: Samples of the periodic mode shape over the period (harmonics −16 … 15).
+SAMPLES = 32
+#: Largest h·ρ of a Runge–Kutta step, ρ a bound of the state matrix's eigenvalues
+#: (local error ~ (hρ)⁵/120 ≈ 3e-4: the harmonic choice and the energy fractions need
+#: two or three digits, not the exponents' accuracy).
+_STEP = 0.5
+#: Multipliers closer than this (relative to the largest) form one cluster.
+_CLUSTER = 1e-7
+
+
+@dataclass(frozen=True)
+class FloquetModes:
+    r"""The Floquet modes of P systems, in the order of their exponents.
+
+    Attributes
+    ----------
+    exponents : ndarray of complex, shape (P, N)
+        The exponents as given (principal branch), unchanged.
+    frequency : ndarray, shape (P, N)
+        Resolved frequency ω = Im s + kΩ (rad per unit time: per rev for T = 2π).
+    damping_ratio : ndarray, shape (P, N)
+        −ν/|ν + iω| (NaN where ν = ω = 0).
+    harmonic : ndarray of int, shape (P, N)
+        k, the branch shift from the principal exponent.
+    energy : ndarray, shape (P, N, n)
+        Fraction of the periodic part's mean square in each displacement coordinate
+        (rows sum to 1); for first-order systems every state is a coordinate.
+    shape : ndarray of complex, shape (P, N, n)
+        The displacement part of the eigenvector at t = 0 (p(0)), unit 2-norm, its
+        largest entry real positive: the vector compared by :func:`mac`.
+    """
+
+    exponents: CArray
+    frequency: Array
+    damping_ratio: Array
+    harmonic: NDArray[np.int64]
+    energy: Array
+    shape: CArray
+
+
+def sampled_transitions(
+    state_matrix: Callable[[Array], Array], period: float, samples: int, scale: Array
+) -> Array:
+    """Φ(t_k), t_k = kT/samples (k = 0 … samples − 1), of P systems by classical RK4.
+
+    The RK4 step of a linear system is a matrix, S = I + h/6 (K₁ + 2K₂ + 2K₃ + K₄): all
+    steps of all systems are formed at once, multiplied together in pairs down to one
+    matrix per sample interval, and the samples' running product is a prefix scan — a
+    few stacked matrix products instead of a loop over the steps.
+
+    Parameters
+    ----------
+    state_matrix : callable
+        ``state_matrix(t)`` for times t of shape (S,) returns A(t) of shape (P, S, N, N).
+    period : float
+        T.
+    samples : int
+        Number of sample times, a power of two.
+    scale : ndarray, shape (P,)
+        A bound of the eigenvalues of A(t) per system; the step is chosen so that
+        h·scale ≤ 0.5.
+
+    Returns
+    -------
+    ndarray, shape (P, samples, N, N)
+    """
+    top = float(np.max(scale)) if np.size(scale) else 1.0
+    sub = 1 << max(0, math.ceil(math.log2(max(1.0, period / samples * top / _STEP))))
+    steps = samples * sub
+    h = period / steps
+    a = state_matrix(np.arange(2 * steps + 1) * (0.5 * h))  # (P, 2 steps + 1, N, N)
+    P, _, N, _ = a.shape
+    a0, a1, a2 = a[:, 0:-1:2], a[:, 1::2], a[:, 2::2]
+    eye = np.eye(N)
+    m1 = a0
+    m2 = a1 @ (eye + 0.5 * h * m1)
+    m3 = a1 @ (eye + 0.5 * h * m2)
+    m4 = a2 @ (eye + h * m3)
+    step = eye + (h / 6.0) * (m1 + 2.0 * (m2 + m3) + m4)  # (P, steps, N, N)
+    while step.shape[1] > samples:  # later step on the left
+        step = step[:, 1::2] @ step[:, 0::2]
+    # Prefix products: out[k] = step[k-1] ⋯ step[0], out[0] = I (Hillis–Steele scan).
+    scan = step.copy()
+    shift = 1
+    while shift < samples:
+        scan[:, shift:] = scan[:, shift:] @ scan[:, :-shift].copy()
+        shift *= 2
+    out = np.empty((P, samples, N, N))
+    out[:, 0] = eye
+    out[:, 1:] = scan[:, :-1]
+    return out
+
+
+def modes_from_samples(
+    exponents: CArray,
+    vectors: CArray,
+    phis: Array,
+    period: float,
+    n_coordinates: int,
+    groups: Sequence[Sequence[int]] | None = None,
+) -> FloquetModes:
+    """Resolved frequencies, damping ratios, energies and shapes from Φ(t) samples.
+
+    Parameters
+    ----------
+    exponents : ndarray of complex, shape (P, N)
+        Principal exponents s_j.
+    vectors : ndarray of complex, shape (P, N, N)
+        Column j: eigenvector of Φ(T) for exponent j.
+    phis : ndarray, shape (P, K, N, N)
+        Φ(t_k) at t_k = kT/K.
+    period : float
+        T.
+    n_coordinates : int
+        The first n entries of the state are the displacement coordinates.
+    groups : sequence of index sequences, optional
+        A partition of the coordinates used to separate repeated multipliers (default:
+        each coordinate alone).
+
+    Returns
+    -------
+    FloquetModes
+    """
+    exponents = np.asarray(exponents, dtype=complex)
+    N = exponents.shape[1]
+    K = phis.shape[1]
+    n = n_coordinates
+    t = np.arange(K) * (period / K)
+    omega = 2.0 * math.pi / period
+    vectors = np.array(vectors, dtype=complex)
+    groups = [list(g) for g in groups] if groups is not None else [[i] for i in range(n)]
+    finite = np.isfinite(exponents)
+    lam = np.where(finite, np.exp(np.where(finite, exponents, 0.0) * period), np.nan)
+    gap = np.abs(lam[:, :, None] - lam[:, None, :])
+    gap[:, np.arange(N), np.arange(N)] = np.inf
+    top = np.nanmax(np.abs(lam), axis=1, initial=0.0)
+    repeated = np.flatnonzero(np.any(gap <= _CLUSTER * top[:, None, None], axis=(1, 2)))
+    for p in repeated:
+        for cluster in _clusters(exponents[p], period):
+            vectors[p][:, cluster] = _separate(
+                vectors[p][:, cluster], phis[p], exponents[p, cluster[0]], t, n, groups
+            )
+    # p_j(t_k) = Φ(t_k) v_j e^{-s_j t_k}, displacement rows only: (P, K, n, N)
+    shapes = phis[:, :, :n, :] @ vectors[:, None]
+    decay = np.exp(-np.where(finite, exponents, 0.0)[:, None, :] * t[None, :, None])
+    shapes = shapes * decay[:, :, None, :]
+    coef = np.fft.fft(shapes, axis=1) / K  # harmonic m at index m mod K
+    power = (np.abs(coef) ** 2).sum(axis=2)  # (P, K, N)
+    harmonics = np.rint(np.fft.fftfreq(K) * K).astype(np.int64)
+    k = harmonics[np.argmax(power, axis=1)]  # (P, N)
+    frequency = exponents.imag + k * omega
+    nu = exponents.real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = -nu / np.hypot(nu, frequency)
+    mean_square = (np.abs(shapes) ** 2).mean(axis=1)  # (P, n, N)
+    total = mean_square.sum(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        energy = np.transpose(mean_square / total, (0, 2, 1))
+    head = np.transpose(vectors[:, :n, :], (0, 2, 1))  # (P, N, n)
+    norm = np.linalg.norm(head, axis=2, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        head = head / norm
+    biggest = np.take_along_axis(head, np.argmax(np.abs(head), axis=2)[..., None], axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phase = np.where(np.abs(biggest) > 0, np.abs(biggest) / biggest, 1.0)
+    bad = ~finite
+    frequency[bad] = np.nan
+    zeta[bad] = np.nan
+    return FloquetModes(
+        exponents=exponents,
+        frequency=frequency,
+        damping_ratio=zeta,
+        harmonic=np.where(bad, 0, k),
+        energy=energy,
+        shape=head * phase,
+    )
+
+
+def _clusters(exponents: CArray, period: float) -> list[list[int]]:
+    """Indices of exponents whose multipliers coincide within rounding (size ≥ 2)."""
+    finite = np.isfinite(exponents)
+    lam = np.where(finite, np.exp(np.where(finite, exponents, 0.0) * period), 0.0)
+    top = float(np.abs(lam).max()) if lam.size else 0.0
+    seen: set[int] = set()
+    out = []
+    for i in range(len(lam)):
+        if i in seen or not finite[i]:
+            continue
+        near = [j for j in range(len(lam)) if finite[j] and abs(lam[j] - lam[i]) <= _CLUSTER * top]
+        seen.update(near)
+        if len(near) > 1:
+            out.append(near)
+    return out
+
+
+def _separate(
+    basis: CArray, phis: Array, s: complex, t: Array, n: int, groups: list[list[int]]
+) -> CArray:
+    """A basis of an eigenspace whose periodic parts each sit on one harmonic and group.
+
+    The eigenspace of a repeated multiplier holds modes of different resolved
+    frequencies (exponents that differ by whole multiples of Ω) and, for identical
+    subsystems, of different coordinate groups; an eigen-solver returns an arbitrary
+    mixture. For each (harmonic, group) cell the energy is a Hermitian form in the
+    basis coefficients; the cell whose form has the largest Rayleigh quotient against
+    the total energy gives the first vector, and so on in the complement (greedy
+    generalized eigenvectors).
+    """
+    K = len(t)
+    d = basis.shape[1]
+    shapes = np.einsum("kab,bj->kaj", phis[:, :n, :], basis) * np.exp(-s * t)[:, None, None]
+    coef = np.fft.fft(shapes, axis=0) / K  # (K, n, d)
+    cells = [coef[:, g, :].reshape(K, len(g), d) for g in groups]
+    forms = np.array([[c[m].conj().T @ c[m] for m in range(K)] for c in cells]).reshape(-1, d, d)
+    total = forms.sum(axis=0)
+    # Whiten by the total energy: the cell forms then sum to the identity.
+    w, u = np.linalg.eigh(0.5 * (total + total.conj().T))
+    if w.min() <= 1e-14 * max(w.max(), 1e-300):
+        return basis
+    white = u / np.sqrt(w)
+    forms = white.conj().T @ forms @ white
+    chosen: list[CArray] = []
+    space = np.eye(d, dtype=complex)
+    for _ in range(d):
+        reduced = space.conj().T @ forms @ space
+        values, vecs = np.linalg.eigh(reduced)
+        cell = int(np.argmax(values[:, -1]))
+        x = space @ vecs[cell][:, -1]
+        chosen.append(x)
+        # The complement of x within the remaining space.
+        rest = space - np.outer(x, x.conj() @ space)
+        if space.shape[1] == 1:
+            break
+        left = np.linalg.svd(rest, full_matrices=False)[0]
+        space = left[:, : space.shape[1] - 1]
+    new = basis @ white @ np.array(chosen).T
+    return new / np.linalg.norm(new, axis=0)
+
+
+def floquet_modes(
+    system: PeriodicSystem,
+    result: FloquetResult,
+    *,
+    groups: Sequence[Sequence[int]] | None = None,
+    samples: int = SAMPLES,
+) -> FloquetModes:
+    """The Floquet modes of one system, in the order of ``result.exponents``.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system ``result`` was computed for.
+    result : FloquetResult
+        Its Floquet analysis (Φ(T) and the exponents).
+    groups : sequence of index sequences, optional
+        Coordinate groups for separating repeated multipliers (see
+        :func:`modes_from_samples`).
+    samples : int
+        Samples of the periodic mode shape over the period.
+
+    Returns
+    -------
+    FloquetModes
+        With P = 1 (index ``[0]`` of each field for this system).
+
+    Examples
+    --------
+    A constant system: the resolved frequency is the eigenvalue's imaginary part,
+    here 1.3 per rev although the principal branch says 0.3.
+
+    >>> import numpy as np
+    >>> from rotorstab import PeriodicSystem, floquet
+    >>> sys = PeriodicSystem.from_second_order(np.eye(1), [[0.2]], [[1.3**2 + 0.01]], 2 * np.pi)
+    >>> r = floquet(sys)
+    >>> round(float(r.exponents.imag[0]), 6), round(float(floquet_modes(sys, r).frequency[0, 0]), 6)
+    (0.3, 1.3)
+    """
+    T = float(result.period)
+    lam, vec = np.linalg.eig(np.asarray(result.ftm, dtype=float))
+    vectors = vec[:, _match(np.asarray(result.multipliers), lam)]
+    n = system.n if system.order == 2 else system.state_dim
+
+    def state_matrix(times: Array) -> Array:
+        return np.asarray(system.state_matrix(times), dtype=float)[None]
+
+    probe = system.state_matrix(np.linspace(0.0, T, 17))
+    scale = np.array([max(1.0, float(np.abs(np.linalg.eigvals(probe)).max()))])
+    phis = sampled_transitions(state_matrix, T, samples, scale)
+    return modes_from_samples(result.exponents[None], vectors[None], phis, T, n, groups)
+
+
+def fourier_modes(
+    damping: tuple[Array, Array],
+    stiffness: tuple[Array, Array],
+    period: float,
+    exponents: CArray,
+    vectors: CArray,
+    *,
+    samples: int = SAMPLES,
+) -> FloquetModes:
+    """The Floquet modes of P unit-mass second-order Fourier systems at once.
+
+    The stacked counterpart of :func:`floquet_modes` for
+    :func:`rotorstab.floquet.batch.direct_fourier_batch` (same arguments for the
+    coefficients; its ``exponents`` and ``vectors``).
+
+    Parameters
+    ----------
+    damping, stiffness : tuple (cos, sin) of ndarray, shape (P, H + 1, n, n)
+    period : float
+    exponents : ndarray of complex, shape (P, 2n)
+    vectors : ndarray of complex, shape (P, 2n, 2n)
+    samples : int
+
+    Returns
+    -------
+    FloquetModes
+    """
+    cc, cs = (np.asarray(a, dtype=float) for a in damping)
+    kc, ks = (np.asarray(a, dtype=float) for a in stiffness)
+    P, H1, n, _ = cc.shape
+    omega = 2.0 * math.pi / period
+    # Coefficient and state-matrix rows [-K, -C] together: one einsum per time grid.
+    rows_c = -np.concatenate([kc, cc], axis=3)  # (P, H+1, n, 2n)
+    rows_s = -np.concatenate([ks, cs], axis=3)
+    rows = np.concatenate([rows_c, rows_s], axis=1).reshape(P, 2 * H1, 2 * n * n)
+
+    def state_matrix(times: Array) -> Array:
+        angle = np.multiply.outer(times, np.arange(H1) * omega)
+        trig = np.concatenate([np.cos(angle), np.sin(angle)], axis=1)  # (S, 2(H+1))
+        lower = trig @ rows  # (P, S, n·2n)
+        a = np.zeros((P, len(times), 2 * n, 2 * n))
+        a[:, :, :n, n:] = np.eye(n)
+        a[:, :, n:, :] = lower.reshape(P, len(times), n, 2 * n)
+        return a
+
+    # |λ| of λ² + cλ + k = 0 is at most |c| + √|k|: bounds of C and K over the period.
+    def bound(cos: Array, sin: Array) -> Array:
+        return (np.abs(cos).sum(axis=1) + np.abs(sin).sum(axis=1)).sum(axis=2).max(axis=1)
+
+    scale = np.maximum(1.0, bound(cc, cs) + np.sqrt(bound(kc, ks)))
+    phis = sampled_transitions(state_matrix, period, samples, scale)
+    return modes_from_samples(exponents, vectors, phis, period, n)
+
+
+def _match(wanted: CArray, found: CArray) -> NDArray[np.intp]:
+    """For each wanted eigenvalue, the index of a distinct nearest found one."""
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.abs(wanted[:, None] - found[None, :])
+    cost = np.where(np.isfinite(cost), cost, 1e300)
+    rows, cols = linear_sum_assignment(cost)
+    out = np.empty(len(wanted), dtype=np.intp)
+    out[rows] = cols
+    return out
+
+
+def mac(a: CArray, b: CArray) -> Array:
+    r"""Modal assurance criterion between the rows of a (I, n) and of b (J, n).
+
+    :math:`\mathrm{MAC}_{ij} = |a_i^H b_j|^2 / (\|a_i\|^2 \|b_j\|^2)`, in [0, 1]: 1 for
+    parallel vectors (any complex scale), 0 for orthogonal ones.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=complex))
+    b = np.atleast_2d(np.asarray(b, dtype=complex))
+    num = np.abs(a.conj() @ b.T) ** 2
+    den = np.outer((np.abs(a) ** 2).sum(axis=1), (np.abs(b) ** 2).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, num / den, 0.0)
+
+
+def assign(cost: Array) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The optimal one-to-one assignment of rows to columns (least total cost).
+
+    Wraps :func:`scipy.optimize.linear_sum_assignment` (rectangular costs allowed:
+    the smaller side is assigned completely).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, 1e6))
+    return rows, cols
