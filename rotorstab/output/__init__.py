@@ -13,7 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
-from rotorstab.output.plots import plot_boundary, plot_exponents
+from rotorstab.output.modeplots import plot_modes
+from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
@@ -46,7 +47,8 @@ def write_outputs(
     list of Path
         The files written, in this order: points.csv, exponents.csv, boundary.csv (only
         when p and ω_ζ are both swept), boundary.png (p–ω_ζ plane) or exponents.png
-        (exponents against the first swept parameter; no figure when nothing is swept),
+        (the tracked modes against the fastest continuous swept parameter,
+        :mod:`rotorstab.output.modeplots`; no figure when nothing is swept),
         run.json (last, so that its presence says the folder is complete).
     """
     out = Path(result.out_dir)
@@ -62,7 +64,7 @@ def write_outputs(
         written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others)))
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
-        written.append(plot_exponents(result, out / "exponents.png"))
+        written.append(plot_modes(result, out / "exponents.png"))
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
     )

@@ -23,8 +23,10 @@ import numpy as np
 
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet.batch import direct_fourier_batch
+from rotorstab.floquet.modes import fourier_modes
 from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
+from rotorstab.model.modes import BLADE_COORDINATES, mode_names
 from rotorstab.model.trim import TrimState
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
@@ -35,6 +37,7 @@ from rotorstab.sweep.point import (
     _finite,
     empty_row,
     evaluate_point_full,
+    exponent_entries,
     liouville_limit,
 )
 
@@ -155,11 +158,25 @@ def _evaluate_group(
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
     )
+    # The mode analysis of the healthy systems, stacked like the Floquet analysis.
+    chosen = np.flatnonzero(healthy)
+    at = {int(j): k for k, j in enumerate(chosen)}
+    if chosen.size:
+        modes = fourier_modes(
+            (series.damping_cos[chosen], series.damping_sin[chosen]),
+            (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
+            2.0 * math.pi,
+            result.exponents[chosen],
+            result.vectors[chosen],
+        )
+        names = mode_names(BLADE_COORDINATES, modes)
     entries: list[dict[str, Any] | None] = []
     for j, (_, (index, point), _) in enumerate(members):
         if not healthy[j]:
             entries.append(None)
             continue
+        k = at[j]
+        frequency, damping = modes.frequency[k], modes.damping_ratio[k]
         row = empty_row(index, point, method)
         x = trim.unknowns[j]
         _fill_trim(
@@ -172,17 +189,19 @@ def _evaluate_group(
         terms = int(result.terms[j])
         row.update(
             max_real_exponent=nu,
-            critical_frequency=_finite(result.critical_frequency[j]),
+            critical_frequency=_finite(abs(frequency[0])),
+            critical_damping_ratio=_finite(damping[0]),
+            critical_mode=names[k][0] or None,
             stable=stable,
             status="ok" if stable else "unstable",
             work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
             error_estimate=_finite(result.error_estimate[j]),
             liouville=_finite(result.liouville[j]),
         )
-        exponents = [
-            [_finite(s.real), _finite(s.imag), _finite(abs(m))]
-            for s, m in zip(result.exponents[j], result.multipliers[j], strict=True)
-        ]
+        exponents = exponent_entries(
+            result.exponents[j], result.multipliers[j], frequency, damping, names[k],
+            modes.shape[k],
+        )  # fmt: skip
         entries.append(_entry(index, row, exponents))
     return entries
 

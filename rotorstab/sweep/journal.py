@@ -4,7 +4,8 @@ Journal format (JSON Lines, UTF-8)::
 
     {"format": "rotorstab-journal", "version": 1, "digest": "<case digest>",
      "build": "<build_identity()>", "points": N, ...}
-    {"index": 17, "row": {...}, "exponents": [[real, imag, modulus], ...]}
+    {"index": 17, "row": {...}, "exponents": [[real, imag, modulus, frequency,
+                                               damping_ratio, mode, shape], ...]}
     ...
 
 The first line is the header; it carries the digest of the results-relevant part of

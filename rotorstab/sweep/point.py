@@ -27,6 +27,7 @@ __all__ = [
     "compute_exponents",
     "empty_row",
     "evaluate_point",
+    "exponent_entries",
     "liouville_limit",
     "max_real_exponent_at",
 ]
@@ -42,7 +43,8 @@ PARAMETER_COLUMNS: list[str] = [
 POINT_COLUMNS: list[str] = [
     "index", *PARAMETER_COLUMNS,
     "theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda",
-    "max_real_exponent", "critical_frequency", "stable", "status", "reason",
+    "max_real_exponent", "critical_frequency", "critical_damping_ratio", "critical_mode",
+    "stable", "status", "reason",
     "method", "work", "error_estimate", "liouville", "trim_residual",
 ]  # fmt: skip
 
@@ -169,9 +171,10 @@ def evaluate_point_full(
     Returns
     -------
     row : dict
-    exponents : list of [real, imag, modulus]
+    exponents : list of [real, imag, modulus, frequency, damping_ratio, mode, shape]
         Every characteristic exponent (sorted by decreasing real part) with the
-        modulus of its multiplier; empty for a failed point.
+        modulus of its multiplier, its resolved frequency, damping ratio and mode name
+        and its mode shape (see :func:`exponent_entries`); empty for a failed point.
     """
     row = empty_row(point.get("index"), point, method)
     trim_state = None
@@ -202,9 +205,12 @@ def evaluate_point_full(
         return _failed(row, f"non-finite max real exponent ({result.max_real_exponent})"), []
 
     stable = bool(result.max_real_exponent < 0.0)
+    frequency, damping, names, shapes = _modes(params, system, result)
     row.update(
         max_real_exponent=float(result.max_real_exponent),
-        critical_frequency=_finite(result.critical_frequency),
+        critical_frequency=_finite(abs(frequency[0])),
+        critical_damping_ratio=_finite(damping[0]),
+        critical_mode=names[0] or None,
         stable=stable,
         status="ok" if stable else "unstable",
         method=result.method,
@@ -215,11 +221,58 @@ def evaluate_point_full(
     if reasons:
         row["status"] = "suspect"
         row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
-    exponents = [
-        [_finite(s.real), _finite(s.imag), _finite(abs(m))]
-        for s, m in zip(result.exponents, result.multipliers, strict=True)
-    ]
+    exponents = exponent_entries(
+        result.exponents, result.multipliers, frequency, damping, names, shapes
+    )
     return row, exponents
+
+
+def _modes(params: Any, system: Any, result: FloquetResult) -> tuple[Any, Any, list[str], Any]:
+    """Resolved frequencies, damping ratios, names and shapes (NaN/"" if they fail)."""
+    from rotorstab.model.modes import rotor_modes
+
+    size = len(result.exponents)
+    try:
+        with np.errstate(all="ignore"):
+            modes = rotor_modes(params, system, result)
+    except _NUMERICAL_FAILURES:
+        nan = np.full(size, np.nan)
+        return nan, nan, [""] * size, np.full((size, 0), np.nan)
+    return modes.frequency, modes.damping_ratio, modes.names, modes.modes.shape[0]
+
+
+#: Significant digits of the mode shapes kept in the journal (for tracking by MAC).
+SHAPE_DIGITS = 6
+
+
+def exponent_entries(
+    exponents: ArrayLike,
+    multipliers: ArrayLike,
+    frequency: ArrayLike,
+    damping_ratio: ArrayLike,
+    names: list[str],
+    shapes: ArrayLike,
+) -> list[list[Any]]:
+    """The journal's exponent rows of one point.
+
+    Each is ``[real, imag, modulus, frequency, damping_ratio, mode, shape]``: the
+    principal exponent, the multiplier's modulus, the resolved frequency (per rev),
+    the damping ratio −ν/|s|, the mode's name and its shape (the displacement part of
+    the eigenvector, unit norm, as ``[re₀, im₀, re₁, im₁, …]`` to SHAPE_DIGITS
+    digits). Missing numbers are None.
+    """
+    out = []
+    shapes = np.asarray(shapes, dtype=complex)
+    for j, (s, m) in enumerate(zip(exponents, multipliers, strict=True)):
+        shape = []
+        if shapes.ndim == 2 and shapes.shape[1] and np.all(np.isfinite(shapes[j])):
+            for z in shapes[j]:
+                shape += [float(f"{z.real:.{SHAPE_DIGITS}g}"), float(f"{z.imag:.{SHAPE_DIGITS}g}")]
+        out.append([
+            _finite(s.real), _finite(s.imag), _finite(abs(m)), _finite(frequency[j]),
+            _finite(damping_ratio[j]), names[j] or None, shape,
+        ])  # fmt: skip
+    return out
 
 
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
@@ -306,6 +359,7 @@ def _trim_angle_reasons(beta0: float, zeta0: float) -> list[str]:
 
 def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
     row.update(
-        status="failed", reason=reason, stable=None, max_real_exponent=None, critical_frequency=None
-    )
+        status="failed", reason=reason, stable=None, max_real_exponent=None,
+        critical_frequency=None, critical_damping_ratio=None, critical_mode=None,
+    )  # fmt: skip
     return row

@@ -61,7 +61,9 @@ __all__ = [
 
 #: Fixed columns of ``exponents``; the swept keys of the case go between ``index`` and
 #: ``real`` (see :func:`exponent_columns`).
-EXPONENT_COLUMNS: list[str] = ["index", "real", "imag", "modulus"]
+EXPONENT_COLUMNS: list[str] = [
+    "index", "real", "imag", "modulus", "frequency", "damping_ratio", "mode",
+]  # fmt: skip
 #: Every status a point can have.
 STATUSES = ("ok", "unstable", "failed", "suspect")
 #: Swept parameters that split the plots into panels.
@@ -150,8 +152,8 @@ class SweepResult:
 
 
 def exponent_columns(case: Case) -> list[str]:
-    """Columns of ``exponents`` for a case: index, the swept keys, real, imag, modulus."""
-    return ["index", *case.swept(), "real", "imag", "modulus"]
+    """Columns of ``exponents``: index, the swept keys, real … mode (EXPONENT_COLUMNS)."""
+    return ["index", *case.swept(), *EXPONENT_COLUMNS[1:]]
 
 
 def run_sweep(

@@ -230,7 +230,8 @@ class PointRows(_LazyRows):
 class ExponentRows(_LazyRows):
     """Every exponent of every point, in grid order.
 
-    Keys ``index``, the swept keys, ``real``, ``imag``, ``modulus``.
+    Keys ``index``, the swept keys, ``real``, ``imag``, ``modulus``, ``frequency``
+    (resolved, per rev), ``damping_ratio``, ``mode``.
     """
 
     def __len__(self) -> int:
@@ -239,8 +240,11 @@ class ExponentRows(_LazyRows):
     def _rows(self, entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
         row = entry["row"]
         fixed = {k: row[k] for k in self._store.swept}
-        for real, imag, modulus in entry["exponents"]:
-            yield {"index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus}
+        for real, imag, modulus, frequency, damping_ratio, mode, _shape in entry["exponents"]:
+            yield {
+                "index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus,
+                "frequency": frequency, "damping_ratio": damping_ratio, "mode": mode,
+            }  # fmt: skip
 
     @overload
     def __getitem__(self, index: int) -> dict[str, Any]: ...
