@@ -657,3 +657,82 @@ def _terminate(signum: int, frame: Any) -> None:
     # must not kill the process with 143 halfway through it.
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+# ----------------------------------------------------------------------------- onset
+# `rotorstab onset`: where max ν crosses 0 as one parameter varies (rotorstab.sweep.onset).
+
+
+def _range_option(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    parts = _split(text, "--range")
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = []
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"--range {text!r} is not allowed; allowed: two numbers LO,HI")
+    return values[0], values[1]
+
+
+@app.command(add_help_option=False)
+@_errors_at_the_edge
+def onset(
+    case_file: Annotated[
+        Path, typer.Argument(metavar="CASE.yaml", help="Case file (YAML): the rotor and solver.")
+    ],
+    vary: Annotated[
+        str, typer.Option("--vary", help="The continuous parameter to vary (e.g. mu, ct_sigma).")
+    ],
+    value_range: Annotated[
+        str | None,
+        typer.Option(
+            "--range",
+            metavar="LO,HI",
+            help="Range of the parameter (default: its values in the case file).",
+            show_default=False,
+        ),
+    ] = None,
+    num: Annotated[
+        int | None,
+        typer.Option(
+            help="Points of the coarse scan over --range (default 41).", show_default=False
+        ),
+    ] = None,
+    out: Annotated[
+        str | None,
+        typer.Option("--out", "-o", help="Output folder (default: the case's sweep folder)."),
+    ] = None,
+    help_: HelpFlag = False,
+) -> None:
+    """Find every crossing of max ν = 0 as --vary changes, for every other combination.
+
+    Each crossing is bracketed on a coarse scan and refined by Brent's method on the
+    model to 1e-9 of the range; writes onset.csv and onset.png and prints the table.
+    """
+    from rotorstab.output.csvfiles import format_value
+    from rotorstab.output.onsetplot import write_onsets
+    from rotorstab.sweep.case import default_output_dir, load_case
+    from rotorstab.sweep.onset import find_onsets, onset_columns, onset_rows
+
+    bounds = _range_option(value_range)
+    case = load_case(case_file)
+    out_dir = Path(out) if out is not None else Path(default_output_dir(case))
+    result = find_onsets(case, vary, bounds, num=num)
+    files = write_onsets(result, out_dir)
+    columns = onset_columns(result.others, result.key)
+    rows = [[format_value(row[c]) for c in columns] for row in onset_rows(result)]
+    widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(columns)]
+    for line in [columns, *rows]:
+        typer.echo("  ".join(v.ljust(w) for v, w in zip(line, widths, strict=True)).rstrip())
+    combos = len(result.scans)
+    quiet = sum(
+        1 for fixed, _, _ in result.scans if not any(o.fixed == fixed for o in result.onsets)
+    )
+    typer.echo(
+        f"rotorstab onset: {len(result.onsets)} crossings of max nu = 0 in {vary} over "
+        f"[{result.low:g}, {result.high:g}] ({combos} combinations, {quiet} without one); "
+        f"wrote {out_dir}/: {', '.join(f.name for f in files)}",
+        err=True,
+    )
