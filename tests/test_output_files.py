@@ -75,11 +75,15 @@ def synthetic_result(text: str, out_dir: Path, *, fail_every: int = 0) -> SweepR
             row.update(max_real_exponent=nu, stable=nu < 0, liouville=1e-14, trim_residual=0.0)
             row["status"] = "ok" if nu < 0 else "unstable"
             row["critical_frequency"] = 0.4 + point["mu"] / 3.0
-            for real, imag in ((nu, 0.4), (nu, -0.4), (-0.3, 0.1), (-0.3, -0.1)):
+            row["critical_mode"] = "lag"
+            modes = ((nu, 0.4, 1.4, "lag"), (nu, -0.4, -1.4, "lag"),
+                     (-0.3, 0.1, 1.1, "flap"), (-0.3, -0.1, -1.1, "flap"))  # fmt: skip
+            for real, imag, frequency, mode in modes:
                 modulus = math.exp(2 * math.pi * real)
                 exponents.append(
                     {"index": index, **{k: point[k] for k in swept}, "real": real,
-                     "imag": imag, "modulus": modulus}
+                     "imag": imag, "modulus": modulus, "frequency": frequency,
+                     "damping_ratio": -real / math.hypot(real, frequency), "mode": mode}
                 )  # fmt: skip
         counts[row["status"]] += 1
         points.append(row)
@@ -260,7 +264,8 @@ def test_plane_sweep_writes_every_file(tmp_path):
         assert row["theta0"] == ""  # None in the synthetic rows
 
     header, rows = _read_csv(tmp_path / "out" / "exponents.csv")
-    assert header == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
+    assert header == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus",
+                      "frequency", "damping_ratio", "mode"]  # fmt: skip
     assert header == exponent_columns(result.case)
     assert len(rows) == len(result.exponents)
     assert float(rows[5]["modulus"]) == result.exponents[5]["modulus"]
@@ -320,7 +325,8 @@ def test_parameter_line_writes_exponents_png_and_no_boundary(tmp_path):
     assert not (tmp_path / "boundary.csv").exists()
     assert (tmp_path / "exponents.png").read_bytes().startswith(PNG_MAGIC)
     header, _rows = _read_csv(tmp_path / "exponents.csv")
-    assert header == ["index", "mu", "real", "imag", "modulus"]
+    assert header == ["index", "mu", "real", "imag", "modulus", "frequency",
+                      "damping_ratio", "mode"]  # fmt: skip
 
 
 def test_nothing_swept_writes_no_figure(tmp_path):

@@ -58,7 +58,10 @@ def test_result_shape(case, reference):
     assert r.plane_axes == ("p", "omega_zeta") and r.panels == [] and r.resumed == 0
     assert len(r.exponents) == 4 * 40
     assert all(list(e) == exponent_columns(case) for e in r.exponents)
-    assert exponent_columns(case) == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
+    assert exponent_columns(case) == [
+        "index", "p", "omega_zeta", "mu", "real", "imag", "modulus", "frequency",
+        "damping_ratio", "mode",
+    ]  # fmt: skip
     assert set(r.timings) == {"total_s", "points_s", "boundary_s"}
     assert not (r.out_dir / LOCK_NAME).exists()
     lines = journal_lines(r.out_dir)

@@ -88,20 +88,28 @@ def _critical_values(ax: Any, result: Any, x_key: str) -> list[Line2D]:
     handles.append(
         Line2D([], [], color="0.3", marker="o", mfc="white", ls="", label="unstable → stable")
     )
+    grid_x = sorted({float(fixed[x_key]) for fixed, _, _ in result.scans})
     for n, (values, members) in enumerate(series.items()):
         style = _STYLES[n % len(_STYLES)]
         label = _label_values(dict(zip(series_keys, values, strict=True)))
         if label:
             handles.append(Line2D([], [], color="0.3", ls=style, label=label))
-        # The k-th crossing of each combination, joined across x (one curve per rank).
-        by_x: dict[float, list] = {}
-        for o in members:
-            by_x.setdefault(float(o.fixed[x_key]), []).append(o)
-        ranks = max(len(v) for v in by_x.values())
-        for k in range(ranks):
-            xs = sorted(x for x, v in by_x.items() if len(v) > k)
-            ax.plot(xs, [sorted(by_x[x], key=lambda o: o.value)[k].value for x in xs],
-                    color="0.5", ls=style, lw=1.0)  # fmt: skip
+        # The k-th crossing of one direction at each x, joined across x (a curve per
+        # direction and rank): the onset curve and the curve of restabilization.
+        for direction in sorted({o.direction for o in members}):
+            by_x: dict[float, list] = {}
+            for o in members:
+                if o.direction == direction:
+                    by_x.setdefault(float(o.fixed[x_key]), []).append(o)
+            for k in range(max(len(v) for v in by_x.values())):
+                # NaN at grid values without such a crossing: the curve breaks there.
+                ys = [
+                    sorted(by_x[x], key=lambda o: o.value)[k].value
+                    if len(by_x.get(x, ())) > k
+                    else math.nan
+                    for x in grid_x
+                ]
+                ax.plot(grid_x, ys, color="0.5", ls=style, lw=1.0)
         for o in members:
             filled = o.direction.startswith("stable")
             color = colors[o.mode or "?"]
