@@ -42,18 +42,22 @@ __all__ = [
     "fourier_modes",
     "mac",
     "modes_from_samples",
+    "sample_count",
     "sampled_transitions",
 ]
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 
-#: Samples of the periodic mode shape over the period (harmonics −16 … 15).
-SAMPLES = 32
-#: Largest h·ρ of a Runge–Kutta step, ρ a bound of the state matrix's eigenvalues
-#: (local error ~ (hρ)⁵/120 ≈ 3e-4: the harmonic choice and the energy fractions need
-#: two or three digits, not the exponents' accuracy).
-_STEP = 0.5
+#: Fewest samples of the periodic mode shape over the period (harmonics −8 … 7); more
+#: when the system's frequencies need them (at least 4 per unit of the eigenvalue bound,
+#: so that no harmonic of the mode shape aliases).
+SAMPLES = 16
+#: Largest h·ρ of a Runge–Kutta step, ρ a bound of the state matrix's eigenvalues. The
+#: harmonic choice and the energy fractions need two or three digits, not the exponents'
+#: accuracy: on single-blade points at μ = 0.2–0.8 this step moves the energy fractions
+#: by at most 1.2e-4 from those of steps 8 times smaller, and no harmonic choice.
+_STEP = 1.0
 #: Multipliers closer than this (relative to the largest) form one cluster.
 _CLUSTER = 1e-7
 
@@ -89,7 +93,7 @@ class FloquetModes:
 
 
 def sampled_transitions(
-    state_matrix: Callable[[Array], Array], period: float, samples: int, scale: Array
+    state_matrix: Callable[[Array], Array], period: float, samples: int | None, scale: Array
 ) -> Array:
     """Φ(t_k), t_k = kT/samples (k = 0 … samples − 1), of P systems by classical RK4.
 
@@ -104,17 +108,19 @@ def sampled_transitions(
         ``state_matrix(t)`` for times t of shape (S,) returns A(t) of shape (P, S, N, N).
     period : float
         T.
-    samples : int
-        Number of sample times, a power of two.
+    samples : int or None
+        Number of sample times, a power of two; None: :func:`sample_count`.
     scale : ndarray, shape (P,)
         A bound of the eigenvalues of A(t) per system; the step is chosen so that
-        h·scale ≤ 0.5.
+        h·scale ≤ 1.
 
     Returns
     -------
     ndarray, shape (P, samples, N, N)
     """
     top = float(np.max(scale)) if np.size(scale) else 1.0
+    if samples is None:
+        samples = sample_count(period, top)
     sub = 1 << max(0, math.ceil(math.log2(max(1.0, period / samples * top / _STEP))))
     steps = samples * sub
     h = period / steps
@@ -139,6 +145,16 @@ def sampled_transitions(
     out[:, 0] = eye
     out[:, 1:] = scan[:, :-1]
     return out
+
+
+def sample_count(period: float, scale: float) -> int:
+    """Samples over the period for eigenvalues up to ``scale``: a power of two ≥ SAMPLES.
+
+    The periodic part of a mode of frequency ω has its harmonics near ω/Ω (Ω = 2π/T);
+    sampling at 4 × scale/Ω keeps them below the Nyquist harmonic with room to spare.
+    """
+    wanted = 4.0 * scale * period / (2.0 * math.pi)
+    return max(SAMPLES, 1 << max(0, math.ceil(math.log2(max(wanted, 1.0)))))
 
 
 def modes_from_samples(
@@ -197,7 +213,14 @@ def modes_from_samples(
     coef = np.fft.fft(shapes, axis=1) / K  # harmonic m at index m mod K
     power = (np.abs(coef) ** 2).sum(axis=2)  # (P, K, N)
     harmonics = np.rint(np.fft.fftfreq(K) * K).astype(np.int64)
-    k = harmonics[np.argmax(power, axis=1)]  # (P, N)
+    # The largest harmonic; harmonics within 1e-6 of it tie (a real negative multiplier's
+    # mode has equal energy at ω = ±Ω/2 by symmetry): the tie goes to the smallest |ω|,
+    # then to ω ≥ 0, so that the choice does not follow rounding.
+    candidate = exponents.imag[:, None, :] + harmonics[None, :, None] * omega  # (P, K, N)
+    top = power.max(axis=1, keepdims=True)
+    tied = power >= (1.0 - 1e-6) * top
+    rank = np.where(tied, np.abs(candidate) - 1e-9 * omega * (candidate >= 0), np.inf)
+    k = harmonics[np.argmin(rank, axis=1)]  # (P, N)
     frequency = exponents.imag + k * omega
     nu = exponents.real
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -292,7 +315,7 @@ def floquet_modes(
     result: FloquetResult,
     *,
     groups: Sequence[Sequence[int]] | None = None,
-    samples: int = SAMPLES,
+    samples: int | None = None,
 ) -> FloquetModes:
     """The Floquet modes of one system, in the order of ``result.exponents``.
 
@@ -305,8 +328,9 @@ def floquet_modes(
     groups : sequence of index sequences, optional
         Coordinate groups for separating repeated multipliers (see
         :func:`modes_from_samples`).
-    samples : int
-        Samples of the periodic mode shape over the period.
+    samples : int, optional
+        Samples of the periodic mode shape over the period (a power of two; default
+        :func:`sample_count`).
 
     Returns
     -------
@@ -346,7 +370,7 @@ def fourier_modes(
     exponents: CArray,
     vectors: CArray,
     *,
-    samples: int = SAMPLES,
+    samples: int | None = None,
 ) -> FloquetModes:
     """The Floquet modes of P unit-mass second-order Fourier systems at once.
 
@@ -360,7 +384,7 @@ def fourier_modes(
     period : float
     exponents : ndarray of complex, shape (P, 2n)
     vectors : ndarray of complex, shape (P, 2n, 2n)
-    samples : int
+    samples : int, optional
 
     Returns
     -------
@@ -384,11 +408,14 @@ def fourier_modes(
         a[:, :, n:, :] = lower.reshape(P, len(times), n, 2 * n)
         return a
 
-    # |λ| of λ² + cλ + k = 0 is at most |c| + √|k|: bounds of C and K over the period.
-    def bound(cos: Array, sin: Array) -> Array:
-        return (np.abs(cos).sum(axis=1) + np.abs(sin).sum(axis=1)).sum(axis=2).max(axis=1)
-
-    scale = np.maximum(1.0, bound(cc, cs) + np.sqrt(bound(kc, ks)))
+    # Eigenvalues of A(t) lie within ‖A(t) − A₀‖ of those of the mean A₀ (up to its
+    # conditioning): the spectral radius of A₀ plus the harmonics' size.
+    mean = np.zeros((P, 2 * n, 2 * n))
+    mean[:, :n, n:] = np.eye(n)
+    mean[:, n:, :] = rows_c[:, 0]
+    harmonics = np.abs(rows_c[:, 1:]).sum(axis=(1, 3)) + np.abs(rows_s[:, 1:]).sum(axis=(1, 3))
+    radius = np.abs(np.linalg.eigvals(mean)).max(axis=1)
+    scale = np.maximum(1.0, radius + harmonics.max(axis=1))
     phis = sampled_transitions(state_matrix, period, samples, scale)
     return modes_from_samples(exponents, vectors, phis, period, n)
 

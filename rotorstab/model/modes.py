@@ -135,28 +135,36 @@ def mode_names(coordinates: list[str], modes: FloquetModes) -> list[list[str]]:
     lag = np.array([d == "lag" for _, d, _ in info])
     cells = coordinate_groups(coordinates)
     energy = np.asarray(modes.energy)
-    shape = np.asarray(modes.shape)
-    P, N, _ = energy.shape
+    P, N, n = energy.shape
+    # Energy per family and per degree of freedom, all modes at once: (P, N, cells).
+    member = np.zeros((n, len(cells)))
+    for c, cell in enumerate(cells):
+        member[cell, c] = 1.0
+    with np.errstate(invalid="ignore"):
+        family_energy = energy @ member
+        is_flap = energy[..., flap].sum(axis=-1) >= energy[..., lag].sum(axis=-1)
+    finite = np.all(np.isfinite(energy), axis=-1)
+    best = np.argmax(np.nan_to_num(family_energy, nan=-1.0), axis=-1)
     out: list[list[str]] = []
     for p in range(P):
         row = []
         for j in range(N):
-            e = energy[p, j]
-            if not np.all(np.isfinite(e)):
+            if not finite[p, j]:
                 row.append("")
                 continue
-            weights = [float(e[c].sum()) for c in cells]
-            cell = cells[int(np.argmax(weights))]
-            family, dof, n = info[cell[0]]
+            cell = cells[best[p, j]]
+            family, dof, order = info[cell[0]]
             if dof is None:  # a coordinate the rotor does not name (e.g. an inflow state)
                 row.append(family)
                 continue
-            dof = "flap" if e[flap].sum() >= e[lag].sum() else "lag"
+            dof = "flap" if is_flap[p, j] else "lag"
             if family == "blade":
                 row.append(dof)
                 continue
             if family == "cyclic":
-                family = _whirl(coordinates, cell, shape[p, j], float(modes.frequency[p, j]), n)
+                family = _whirl(
+                    coordinates, cell, modes.shape[p, j], float(modes.frequency[p, j]), order
+                )
             row.append(f"{family} {dof}")
         out.append(row)
     return out

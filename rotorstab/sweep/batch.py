@@ -39,6 +39,7 @@ from rotorstab.sweep.point import (
     evaluate_point_full,
     exponent_entries,
     liouville_limit,
+    shape_rows,
 )
 
 __all__ = [
@@ -170,6 +171,7 @@ def _evaluate_group(
             result.vectors[chosen],
         )
         names = mode_names(BLADE_COORDINATES, modes)
+        shapes = shape_rows(modes.shape)
     entries: list[dict[str, Any] | None] = []
     for j, (_, (index, point), _) in enumerate(members):
         if not healthy[j]:
@@ -199,8 +201,7 @@ def _evaluate_group(
             liouville=_finite(result.liouville[j]),
         )
         exponents = exponent_entries(
-            result.exponents[j], result.multipliers[j], frequency, damping, names[k],
-            modes.shape[k],
+            result.exponents[j], result.multipliers[j], frequency, damping, names[k], shapes[k],
         )  # fmt: skip
         entries.append(_entry(index, row, exponents))
     return entries

@@ -30,6 +30,7 @@ __all__ = [
     "exponent_entries",
     "liouville_limit",
     "max_real_exponent_at",
+    "shape_rows",
 ]
 
 #: The rotor parameters, in :data:`rotorstab.model.PARAMETERS` order (also the row's
@@ -237,12 +238,29 @@ def _modes(params: Any, system: Any, result: FloquetResult) -> tuple[Any, Any, l
             modes = rotor_modes(params, system, result)
     except _NUMERICAL_FAILURES:
         nan = np.full(size, np.nan)
-        return nan, nan, [""] * size, np.full((size, 0), np.nan)
-    return modes.frequency, modes.damping_ratio, modes.names, modes.modes.shape[0]
+        return nan, nan, [""] * size, [[] for _ in range(size)]
+    return modes.frequency, modes.damping_ratio, modes.names, shape_rows(modes.modes.shape)[0]
 
 
-#: Significant digits of the mode shapes kept in the journal (for tracking by MAC).
-SHAPE_DIGITS = 6
+#: Decimals of the mode shapes kept in the journal (for tracking by MAC; the shapes have
+#: unit norm, so this is their absolute accuracy).
+SHAPE_DECIMALS = 6
+
+
+def shape_rows(shapes: ArrayLike) -> list[list[list[float]]]:
+    """Mode shapes (P, N, n) complex → per point, per mode ``[re₀, im₀, re₁, …]``.
+
+    Rounded to SHAPE_DECIMALS; an empty list for a shape that is not finite.
+    """
+    shapes = np.asarray(shapes, dtype=complex)
+    points, count = shapes.shape[:2]
+    pairs = np.stack([shapes.real, shapes.imag], axis=-1).reshape(points, count, -1)
+    good = np.all(np.isfinite(pairs), axis=2) & (pairs.shape[2] > 0)
+    rounded = np.round(np.where(good[..., None], pairs, 0.0), SHAPE_DECIMALS).tolist()
+    return [
+        [r if g else [] for r, g in zip(rows, flags, strict=True)]
+        for rows, flags in zip(rounded, good.tolist(), strict=True)
+    ]
 
 
 def exponent_entries(
@@ -251,28 +269,26 @@ def exponent_entries(
     frequency: ArrayLike,
     damping_ratio: ArrayLike,
     names: list[str],
-    shapes: ArrayLike,
+    shapes: list[list[float]],
 ) -> list[list[Any]]:
     """The journal's exponent rows of one point.
 
     Each is ``[real, imag, modulus, frequency, damping_ratio, mode, shape]``: the
     principal exponent, the multiplier's modulus, the resolved frequency (per rev),
     the damping ratio −ν/|s|, the mode's name and its shape (the displacement part of
-    the eigenvector, unit norm, as ``[re₀, im₀, re₁, im₁, …]`` to SHAPE_DIGITS
-    digits). Missing numbers are None.
+    the eigenvector, unit norm, as ``[re₀, im₀, re₁, im₁, …]`` rounded to
+    SHAPE_DECIMALS: one item of :func:`shape_rows`). Missing numbers are None.
     """
-    out = []
-    shapes = np.asarray(shapes, dtype=complex)
-    for j, (s, m) in enumerate(zip(exponents, multipliers, strict=True)):
-        shape = []
-        if shapes.ndim == 2 and shapes.shape[1] and np.all(np.isfinite(shapes[j])):
-            for z in shapes[j]:
-                shape += [float(f"{z.real:.{SHAPE_DIGITS}g}"), float(f"{z.imag:.{SHAPE_DIGITS}g}")]
-        out.append([
-            _finite(s.real), _finite(s.imag), _finite(abs(m)), _finite(frequency[j]),
-            _finite(damping_ratio[j]), names[j] or None, shape,
-        ])  # fmt: skip
-    return out
+    s = np.asarray(exponents, dtype=complex)
+    columns = zip(
+        s.real.tolist(), s.imag.tolist(), np.abs(np.asarray(multipliers)).tolist(),
+        np.asarray(frequency, dtype=float).tolist(),
+        np.asarray(damping_ratio, dtype=float).tolist(), strict=True,
+    )  # fmt: skip
+    return [
+        [*(v if math.isfinite(v) else None for v in values), name or None, shape]
+        for values, name, shape in zip(columns, names, shapes, strict=True)
+    ]
 
 
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
