@@ -47,6 +47,8 @@ examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minut
 	    if [ -f results/$$c/$$f.png ]; then cp results/$$c/$$f.png examples/$$c.png; fi; \
 	  done; \
 	done
+	$(BIN)/rotorstab onset configs/critical-mu.yaml --vary mu --out results/critical-mu > /dev/null
+	cp results/critical-mu/onset.png examples/critical-mu.png
 
 clean:  ## remove the virtual environment and results
 	rm -rf $(VENV) results .pytest_cache .ruff_cache
