@@ -183,3 +183,58 @@ def test_tracking_follows_two_modes_through_a_frequency_crossing():
         assert set(track.names) == {track.label}
     lag = next(t for t in tracks if t.label == "lag")
     assert np.all(np.diff(lag.frequency) > 0)  # the lag frequency rises through the flap's
+
+
+SWEEP_CASE = """\
+name: modes-sweep
+parameters:
+  p: 1.15
+  omega_zeta: [0.7, 1.4]
+  mu: [0.0, 0.1, 0.2, 0.3]
+  hinge: lag-flap
+solver:
+  tol: 1.0e-10
+"""
+
+
+def test_sweep_rows_carry_the_resolved_critical_mode(tmp_path):
+    """points.csv's critical columns: in hover the eigenvalues of A, in forward flight
+    the one-point path's modes; the batched rows equal the one-point rows."""
+    from rotorstab.sweep.case import parse_case
+    from rotorstab.sweep.point import evaluate_point_full
+    from rotorstab.sweep.runner import run_sweep
+
+    case = parse_case(SWEEP_CASE)
+    result = run_sweep(case, tmp_path / "out", workers=1)
+    rows = list(result.points)
+    assert len(rows) == 8
+    for row in rows:
+        params = RotorParameters(p=1.15, omega_zeta=row["omega_zeta"], mu=row["mu"],
+                                 hinge="lag-flap")  # fmt: skip
+        system = build_system(params, trim(params))
+        result_one = floquet(system, "cheb", tol=1e-10)
+        if row["mu"] == 0.0:
+            lam = _hover_eigenvalues(system)
+            top = lam[np.argmax(lam.real)]
+            assert row["critical_frequency"] == pytest.approx(abs(top.imag), abs=1e-10)
+            assert row["critical_damping_ratio"] == pytest.approx(-top.real / abs(top), abs=1e-10)
+        one_row, _ = evaluate_point_full({**row}, "cheb", 1e-10, {}, False)
+        assert row["critical_mode"] == one_row["critical_mode"] == "lag"
+        assert row["critical_frequency"] == pytest.approx(one_row["critical_frequency"], abs=1e-8)
+        modes = rotor_modes(params, system, result_one)
+        j = int(np.argmax(result_one.exponents.real))
+        assert row["critical_frequency"] == pytest.approx(abs(modes.frequency[j]), abs=1e-8)
+    exponents = list(result.exponents)
+    assert {e["mode"] for e in exponents} == {"flap", "lag"}
+    for e in exponents:
+        s = complex(e["real"], e["frequency"])
+        assert e["damping_ratio"] == pytest.approx(-s.real / abs(s), rel=1e-12)
+        assert (e["frequency"] - e["imag"]) == pytest.approx(round(e["frequency"] - e["imag"]))
+
+    from rotorstab.sweep.tracking import line_tracks
+
+    lines = line_tracks(result)
+    assert [line.fixed for line in lines] == [{"omega_zeta": 0.7}, {"omega_zeta": 1.4}]
+    for line in lines:
+        assert sorted(t.label for t in line.tracks) == ["flap", "lag"]
+        assert all(t.x == [0.0, 0.1, 0.2, 0.3] for t in line.tracks)
