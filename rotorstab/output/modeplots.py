@@ -35,6 +35,7 @@ from rotorstab.sweep.tracking import LineTracks, line_tracks
 __all__ = ["plot_modes", "zero_crossings"]
 
 _STYLES = ("-", "--", ":", "-.")
+_MAX_SERIES = 8
 
 
 def zero_crossings(x: np.ndarray, y: np.ndarray) -> list[float]:
@@ -133,6 +134,9 @@ def plot_modes(result: Any, path: str | os.PathLike[str]) -> Path:
 
     mode_handles = [Line2D([], [], color=colors[label], lw=2, label=label) for label in labels]
     boundary = Line2D([], [], color="tab:red", ls=(0, (4, 3)), lw=0.9, label="max ν = 0")
+    if len(series_handles) > _MAX_SERIES:  # a legend of 58 line styles says nothing
+        more = Line2D([], [], ls="", label=f"… {len(lines)} lines in all")
+        series_handles = [*series_handles[:_MAX_SERIES], more]
     fig.legend(handles=[*mode_handles, boundary, *series_handles],
                loc="outside right center", fontsize=8)  # fmt: skip
     title, subtitle = title_lines(result.case, result.case.swept())
