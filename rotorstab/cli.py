@@ -732,7 +732,8 @@ def onset(
     )
     typer.echo(
         f"rotorstab onset: {len(result.onsets)} crossings of max nu = 0 in {vary} over "
-        f"[{result.low:g}, {result.high:g}] ({combos} combinations, {quiet} without one); "
+        f"[{result.low:g}, {result.high:g}] ({combos} combinations, {quiet} without one"
+        f"{f', {result.skipped} brackets not refined' if result.skipped else ''}); "
         f"wrote {out_dir}/: {', '.join(f.name for f in files)}",
         err=True,
     )

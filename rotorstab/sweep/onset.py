@@ -11,7 +11,9 @@ crosses (:mod:`rotorstab.model.modes`) and its resolved frequency.
 
 Two crossings closer together than one scan step are not seen (the scan's ``num``
 points decide the resolution); a crossing exactly at a scan point is found from the
-sign change on either side of it.
+sign change on either side of it. A bracket that cannot be refined (its ends disagree
+with the scan at the tighter tolerance, or a point inside fails) is counted in
+``OnsetResult.skipped``, not reported.
 """
 
 from __future__ import annotations
@@ -95,6 +97,8 @@ class OnsetResult:
     scans : list of (dict, ndarray, ndarray)
         Per combination: its fixed values, the scan's key values and max ν (NaN where
         a point failed).
+    skipped : int
+        Brackets of the scan that could not be refined.
     """
 
     case: Case
@@ -104,6 +108,7 @@ class OnsetResult:
     others: list[str]
     onsets: list[Onset]
     scans: list[tuple[dict[str, Any], np.ndarray, np.ndarray]]
+    skipped: int = 0
 
 
 def continuous_keys() -> list[str]:
@@ -206,6 +211,7 @@ def find_onsets(
     tol = min(case.tol, REFINE_TOL)
     onsets: list[Onset] = []
     scans = []
+    skipped = 0
     for c, combo in enumerate(combos):
         base = {**fixed_values, **combo}
         scans.append((combo, scan.copy(), nu[c].copy()))
@@ -213,7 +219,9 @@ def find_onsets(
             onset = _refine(case, base, combo, key, scan[a], scan[b], tol, high - low)
             if onset is not None:
                 onsets.append(onset)
-    return OnsetResult(case, key, low, high, others, onsets, scans)
+            else:
+                skipped += 1
+    return OnsetResult(case, key, low, high, others, onsets, scans, skipped)
 
 
 def _brackets(nu: np.ndarray) -> list[tuple[int, int]]:
