@@ -122,6 +122,8 @@ class FloquetResult:
         (:func:`rotorstab.sweep.point.liouville_limit`).
     period : float
         T.
+    system : PeriodicSystem or None
+        The system analysed (for :attr:`modes`; not compared, not shown).
     """
 
     ftm: NDArray[np.float64]
@@ -135,11 +137,29 @@ class FloquetResult:
     error_estimate: float = math.nan
     liouville: float = math.nan
     period: float = 2.0 * math.pi
+    system: PeriodicSystem | None = field(default=None, compare=False, repr=False)
 
     @property
     def stable(self) -> bool:
         """True when every exponent has a negative real part."""
         return self.max_real_exponent < 0.0
+
+    @property
+    def modes(self) -> Any:
+        """The Floquet modes (:func:`rotorstab.floquet.modes.floquet_modes`), P = 1.
+
+        Resolved frequencies, damping ratios, energy fractions and shapes of every
+        exponent, in their order; computed on first use (about a millisecond).
+        """
+        cached = self.__dict__.get("_modes")
+        if cached is None:
+            if self.system is None:
+                raise ValueError("this result carries no system; use floquet_modes(system, result)")
+            from rotorstab.floquet.modes import floquet_modes
+
+            cached = floquet_modes(self.system, self)
+            object.__setattr__(self, "_modes", cached)
+        return cached
 
 
 def analyse(
@@ -208,6 +228,7 @@ def analyse(
         error_estimate=float(transition.error_estimate),
         liouville=liouville,
         period=T,
+        system=system,
     )
 
 

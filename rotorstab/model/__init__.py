@@ -16,6 +16,7 @@ import numpy as np
 
 from rotorstab.errors import ConfigError
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.model.modes import RotorModes, rotor_modes
 from rotorstab.model.multiblade import mbc_coordinates, mbc_system
 from rotorstab.model.parameters import LIFT_SLOPE, PARAMETERS, ParameterSpec, RotorParameters
 from rotorstab.model.perturbation import blade_matrices, blade_system
@@ -25,6 +26,7 @@ __all__ = [
     "LIFT_SLOPE",
     "PARAMETERS",
     "ParameterSpec",
+    "RotorModes",
     "RotorParameters",
     "TrimState",
     "blade_matrices",
@@ -33,6 +35,7 @@ __all__ = [
     "inflow_ratio",
     "mbc_coordinates",
     "mbc_system",
+    "rotor_modes",
     "trim",
 ]
 
