@@ -18,6 +18,7 @@ import numpy as np
 
 from rotorstab.errors import ConfigError
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.model.modes import RotorModes, rotor_modes
 from rotorstab.model.multiblade import mbc_coordinates, mbc_system
 from rotorstab.model.parameters import (
     CONTROLS,
@@ -35,6 +36,7 @@ __all__ = [
     "LIFT_SLOPE",
     "PARAMETERS",
     "ParameterSpec",
+    "RotorModes",
     "RotorParameters",
     "TrimState",
     "blade_matrices",
@@ -44,6 +46,7 @@ __all__ = [
     "inflow_ratio",
     "mbc_coordinates",
     "mbc_system",
+    "rotor_modes",
     "trim",
 ]
 

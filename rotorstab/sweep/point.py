@@ -29,8 +29,10 @@ __all__ = [
     "compute_exponents",
     "empty_row",
     "evaluate_point",
+    "exponent_entries",
     "liouville_limit",
     "max_real_exponent_at",
+    "shape_rows",
 ]
 
 #: The rotor parameters, in :data:`rotorstab.model.PARAMETERS` order (also the row's
@@ -44,7 +46,8 @@ MODEL_KEYS: list[str] = list(PARAMETERS)
 POINT_COLUMNS: list[str] = [
     "index", *PARAMETER_COLUMNS,
     "theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda",
-    "max_real_exponent", "critical_frequency", "stable", "status", "reason",
+    "max_real_exponent", "critical_frequency", "critical_damping_ratio", "critical_mode",
+    "stable", "status", "reason",
     "method", "work", "error_estimate", "liouville", "trim_residual",
 ]  # fmt: skip
 
@@ -171,9 +174,10 @@ def evaluate_point_full(
     Returns
     -------
     row : dict
-    exponents : list of [real, imag, modulus]
+    exponents : list of [real, imag, modulus, frequency, damping_ratio, mode, shape]
         Every characteristic exponent (sorted by decreasing real part) with the
-        modulus of its multiplier; empty for a failed point.
+        modulus of its multiplier, its resolved frequency, damping ratio and mode name
+        and its mode shape (see :func:`exponent_entries`); empty for a failed point.
     """
     row = empty_row(point.get("index"), point, method)
     trim_state = None
@@ -204,9 +208,12 @@ def evaluate_point_full(
         return _failed(row, f"non-finite max real exponent ({result.max_real_exponent})"), []
 
     stable = bool(result.max_real_exponent < 0.0)
+    frequency, damping, names, shapes = _modes(params, system, result)
     row.update(
         max_real_exponent=float(result.max_real_exponent),
-        critical_frequency=_finite(result.critical_frequency),
+        critical_frequency=_finite(abs(frequency[0])),
+        critical_damping_ratio=_finite(damping[0]),
+        critical_mode=names[0] or None,
         stable=stable,
         status="ok" if stable else "unstable",
         method=result.method,
@@ -220,11 +227,73 @@ def evaluate_point_full(
     if reasons:
         row["status"] = "suspect"
         row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
-    exponents = [
-        [_finite(s.real), _finite(s.imag), _finite(abs(m))]
-        for s, m in zip(result.exponents, result.multipliers, strict=True)
-    ]
+    exponents = exponent_entries(
+        result.exponents, result.multipliers, frequency, damping, names, shapes
+    )
     return row, exponents
+
+
+def _modes(params: Any, system: Any, result: FloquetResult) -> tuple[Any, Any, list[str], Any]:
+    """Resolved frequencies, damping ratios, names and shapes (NaN/"" if they fail)."""
+    from rotorstab.model.modes import rotor_modes
+
+    size = len(result.exponents)
+    try:
+        with np.errstate(all="ignore"):
+            modes = rotor_modes(params, system, result)
+    except _NUMERICAL_FAILURES:
+        nan = np.full(size, np.nan)
+        return nan, nan, [""] * size, [[] for _ in range(size)]
+    return modes.frequency, modes.damping_ratio, modes.names, shape_rows(modes.modes.shape)[0]
+
+
+#: Decimals of the mode shapes kept in the journal (for tracking by MAC; the shapes have
+#: unit norm, so this is their absolute accuracy).
+SHAPE_DECIMALS = 6
+
+
+def shape_rows(shapes: ArrayLike) -> list[list[list[float]]]:
+    """Mode shapes (P, N, n) complex → per point, per mode ``[re₀, im₀, re₁, …]``.
+
+    Rounded to SHAPE_DECIMALS; an empty list for a shape that is not finite.
+    """
+    shapes = np.asarray(shapes, dtype=complex)
+    points, count = shapes.shape[:2]
+    pairs = np.stack([shapes.real, shapes.imag], axis=-1).reshape(points, count, -1)
+    good = np.all(np.isfinite(pairs), axis=2) & (pairs.shape[2] > 0)
+    rounded = np.round(np.where(good[..., None], pairs, 0.0), SHAPE_DECIMALS).tolist()
+    return [
+        [r if g else [] for r, g in zip(rows, flags, strict=True)]
+        for rows, flags in zip(rounded, good.tolist(), strict=True)
+    ]
+
+
+def exponent_entries(
+    exponents: ArrayLike,
+    multipliers: ArrayLike,
+    frequency: ArrayLike,
+    damping_ratio: ArrayLike,
+    names: list[str],
+    shapes: list[list[float]],
+) -> list[list[Any]]:
+    """The journal's exponent rows of one point.
+
+    Each is ``[real, imag, modulus, frequency, damping_ratio, mode, shape]``: the
+    principal exponent, the multiplier's modulus, the resolved frequency (per rev),
+    the damping ratio −ν/|s|, the mode's name and its shape (the displacement part of
+    the eigenvector, unit norm, as ``[re₀, im₀, re₁, im₁, …]`` rounded to
+    SHAPE_DECIMALS: one item of :func:`shape_rows`). Missing numbers are None.
+    """
+    s = np.asarray(exponents, dtype=complex)
+    columns = zip(
+        s.real.tolist(), s.imag.tolist(), np.abs(np.asarray(multipliers)).tolist(),
+        np.asarray(frequency, dtype=float).tolist(),
+        np.asarray(damping_ratio, dtype=float).tolist(), strict=True,
+    )  # fmt: skip
+    return [
+        [*(v if math.isfinite(v) else None for v in values), name or None, shape]
+        for values, name, shape in zip(columns, names, shapes, strict=True)
+    ]
 
 
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
@@ -317,6 +386,7 @@ def _trim_angle_reasons(beta0: float, zeta0: float) -> list[str]:
 
 def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
     row.update(
-        status="failed", reason=reason, stable=None, max_real_exponent=None, critical_frequency=None
-    )
+        status="failed", reason=reason, stable=None, max_real_exponent=None,
+        critical_frequency=None, critical_damping_ratio=None, critical_mode=None,
+    )  # fmt: skip
     return row
