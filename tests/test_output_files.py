@@ -246,7 +246,8 @@ def test_plane_sweep_writes_every_file(tmp_path):
     assert _leftovers(tmp_path / "out") == []
 
     header, rows = _read_csv(tmp_path / "out" / "points.csv")
-    assert header == POINT_COLUMNS
+    assert header == [*POINT_COLUMNS, "refined"]  # no refined rows in a hand-built result
+    assert {r["refined"] for r in rows} == {"false"}
     assert len(rows) == len(result.points)
     for row, point in zip(rows, result.points, strict=True):  # grid order, exact values
         assert int(row["index"]) == point["index"]

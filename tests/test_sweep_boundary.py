@@ -35,6 +35,15 @@ def nu_independent(p: float, oz: float, mu: float) -> float:
     return max_real_exponent_at(point, "dop853", 1e-11, {}, False)
 
 
+def on_lattice(value: float, grid: list[float]) -> bool:
+    """Whether value is a grid value plus k / 2**j of the step to the next one."""
+    i = int(np.searchsorted(grid, value, side="right")) - 1
+    if i >= len(grid) - 1:
+        return value == grid[-1]
+    fraction = (value - grid[i]) / (grid[i + 1] - grid[i]) * 2**20
+    return abs(fraction - round(fraction)) <= 1e-6
+
+
 def test_boundary_points_lie_on_zero_by_an_independent_method(swept):
     case, result = swept
     curves = result.boundaries
@@ -47,8 +56,9 @@ def test_boundary_points_lie_on_zero_by_an_independent_method(swept):
         assert c.p.shape == c.omega_zeta.shape == c.residual.shape
         assert np.all(np.abs(c.residual) <= RESIDUAL_LIMIT)
         for p, oz in zip(c.p, c.omega_zeta, strict=True):
-            # Refined along a grid edge: one coordinate is a grid value.
-            assert p in grid_p or oz in grid_oz
+            # Refined along a side of a (refined) cell: one coordinate is a grid value
+            # or a dyadic subdivision of a grid step.
+            assert on_lattice(p, sorted(grid_p)) or on_lattice(oz, sorted(grid_oz))
             assert abs(nu_independent(p, oz, c.fixed["mu"])) <= 1e-7
             checked += 1
     assert checked >= 10

@@ -15,6 +15,7 @@ from pathlib import Path
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
 from rotorstab.output.plots import plot_boundary, plot_exponents
 from rotorstab.output.provenance import provenance, write_run_json
+from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
 __all__ = ["write_outputs"]
@@ -52,14 +53,20 @@ def write_outputs(
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = [
-        write_csv(out / "points.csv", result.points, POINT_COLUMNS),
-        write_csv(out / "exponents.csv", result.exponents, exponent_columns(result.case)),
+        # points.csv: the grid rows, then the points refinement added (``refined``).
+        write_csv(out / "points.csv", point_rows(result), [*POINT_COLUMNS, "refined"]),
+        write_csv(
+            out / "exponents.csv",
+            exponent_rows(result, list(result.case.swept())),
+            exponent_columns(result.case),
+        ),
     ]
     swept = list(result.case.swept())
     if result.plane_axes is not None:
-        others = [k for k in swept if k not in PLANE]
-        rows = boundary_rows(result.boundaries, others)
-        written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others)))
+        plane = tuple(result.plane_axes)
+        others = [k for k in swept if k not in plane]
+        rows = boundary_rows(result.boundaries, others, plane)
+        written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
         written.append(plot_exponents(result, out / "exponents.png"))

@@ -114,16 +114,26 @@ def write_csv(
     return Path(path)
 
 
-def boundary_columns(other_keys: Sequence[str]) -> list[str]:
-    """Columns of boundary.csv: ``curve``, the other swept keys, ``p``, ``omega_zeta``."""
-    return ["curve", *other_keys, "p", "omega_zeta"]
+def boundary_columns(
+    other_keys: Sequence[str], plane: Sequence[str] = ("p", "omega_zeta")
+) -> list[str]:
+    """Columns of boundary.csv: ``curve``, the other swept keys, the plane's (y, x) keys."""
+    return ["curve", *other_keys, *plane]
 
 
-def boundary_rows(boundaries: Iterable[Any], other_keys: Sequence[str]) -> list[dict[str, Any]]:
-    """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order."""
+def boundary_rows(
+    boundaries: Iterable[Any], other_keys: Sequence[str], plane: Sequence[str] = ("p", "omega_zeta")
+) -> list[dict[str, Any]]:
+    """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order.
+
+    ``plane`` is (y, x): the curve's ``y`` and ``x`` coordinates go to those columns.
+    """
     rows = []
+    y_key, x_key = plane
     for curve in boundaries:
         fixed = {key: curve.fixed.get(key) for key in other_keys}
-        for p, w in zip(np.asarray(curve.p), np.asarray(curve.omega_zeta), strict=True):
-            rows.append({"curve": curve.curve, **fixed, "p": p, "omega_zeta": w})
+        ys = np.asarray(curve.y if curve.y is not None else curve.p)
+        xs = np.asarray(curve.x if curve.x is not None else curve.omega_zeta)
+        for y, x in zip(ys, xs, strict=True):
+            rows.append({"curve": curve.curve, **fixed, y_key: y, x_key: x})
     return rows

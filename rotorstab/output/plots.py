@@ -225,14 +225,21 @@ def _panel_grid(n: int) -> tuple[int, int]:
 
 
 def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
-    """Draw the p–ω_ζ stability map of ``result`` to ``path`` (PNG, written atomically).
+    """Draw the stability map of ``result`` in its boundary plane to ``path`` (PNG).
+
+    The plane is ``result.plane_axes`` = (y, x), default p up and ω_ζ across. The
+    unstable regions are shaded from the refined boundary (``result.regions``: the
+    unstable part of every refined cell), and the refined curves drawn over them; a
+    series without a curve is listed as stable everywhere (or unstable everywhere).
+    With the hinge sequence as the only panel key, both sequences share one panel,
+    flap-lag solid and lag-flap dashed, as in Kaza & Kvaternik (1979).
 
     Parameters
     ----------
     result : SweepResult
-        A sweep with ``plane_axes == ("p", "omega_zeta")``.
+        A sweep with a boundary plane.
     path : str or PathLike
-        Destination.
+        Destination (written atomically).
 
     Returns
     -------
@@ -240,12 +247,18 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
         ``path``.
     """
     case = result.case
+    y_key, x_key = tuple(result.plane_axes or ("p", "omega_zeta"))
     panel_keys = list(result.panels)
-    series_keys = [k for k in case.swept() if k not in ("p", "omega_zeta", *panel_keys)]
-    table = _table(result, ["p", "omega_zeta", *panel_keys, *series_keys])
+    overlay = panel_keys == ["hinge"] and len(case.parameters["hinge"]) == 2
+    if overlay:
+        panel_keys = []
+    series_keys = [k for k in case.swept() if k not in (x_key, y_key, *panel_keys)]
+    table = _table(result, [x_key, y_key, *panel_keys, *series_keys])
     panels = _groups(table, panel_keys)
-    series_values = list(_groups(table, series_keys))
-    colors = dict(zip(series_values, _colors(len(series_values)), strict=True))
+    color_keys = [k for k in series_keys if not (overlay and k == "hinge")]
+    color_values = list(_groups(table, color_keys))
+    colors = dict(zip(color_values, _colors(len(color_values)), strict=True))
+    styles = {v: ("-" if i == 0 else "--") for i, v in enumerate(case.parameters["hinge"])}
 
     nrows, ncols = _panel_grid(len(panels))
     fig = _new_figure(2.2 + 5.2 * ncols, 1.0 + 4.6 * nrows)
@@ -254,79 +267,149 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
         ax.set_visible(False)
 
     legend: dict[str, Any] = {}
+    plane = _Plane(x_key, y_key, series_keys, color_keys, colors, styles if overlay else {})
     for ax, (panel_value, panel_points) in zip(axes.flat, panels.items(), strict=False):
         panel = dict(zip(panel_keys, panel_value, strict=True))
-        curves = [
-            c for c in result.boundaries if all(c.fixed.get(k) == v for k, v in panel.items())
-        ]
-        for handle in _draw_plane(ax, table, panel_points, curves, series_keys, colors):
+        curves = [c for c in result.boundaries if _matches(c.fixed, panel)]
+        regions = [r for r in getattr(result, "regions", []) if _matches(r.fixed, panel)]
+        for handle in plane.draw(ax, table, panel_points, curves, regions):
             legend.setdefault(handle.get_label(), handle)  # the same series in every panel
         if panel:
             ax.set_title(_label_values(panel), fontsize=10)
+        ax.tick_params(labelbottom=True, labelleft=True)  # every panel keeps its numbers
+        limits = getattr(case, "limits", {}) or {}
+        if x_key in limits:
+            ax.set_xlim(*limits[x_key])
+        if y_key in limits:
+            ax.set_ylim(*limits[y_key])
     # One legend for the figure, outside the axes (inside, it hides part of the map),
     # centred beside them: at the top it ran into a long subtitle.
     fig.legend(handles=list(legend.values()), loc="outside right center", fontsize=8)
 
-    for ax in axes[-1, :]:
-        ax.set_xlabel(axis_label("omega_zeta"))
-    for ax in axes[:, 0]:
-        ax.set_ylabel(axis_label("p"))
+    for ax in axes.flat[: len(panels)]:
+        ax.set_xlabel(axis_label(x_key))
+        ax.set_ylabel(axis_label(y_key))
 
-    title, subtitle = title_lines(case, ["p", "omega_zeta", *case.swept()])
+    title, subtitle = title_lines(case, [x_key, y_key, *case.swept()])
     fig.suptitle(f"{title}\n{subtitle}" if subtitle else title, fontsize=11)
     fig.text(0.995, 0.003, _footer(result), ha="right", va="bottom", fontsize=6, color="0.4")
+    note = _refinement_note(result)
+    if note:
+        fig.text(0.005, 0.003, note, ha="left", va="bottom", fontsize=6, color="tab:red")
     return _save(fig, path)
 
 
-def _draw_plane(
-    ax: Axes,
-    table: Table,
-    points: np.ndarray,
-    curves: Sequence[Any],
-    series_keys: Sequence[str],
-    colors: Mapping[Hashable, Any],
-) -> list:
-    """Shade, draw boundaries and failed points of one panel; return the legend handles."""
-    handles: list = []
-    all_ws, all_ps, _ = _plane_grid(table, points)
-    for values, group in _groups(table, series_keys, points).items():
-        color = colors[values]
-        ws, ps, z = _plane_grid(table, group)
-        zmax = np.nanmax(z) if np.isfinite(z).any() else np.nan
-        if ws.size >= 2 and ps.size >= 2 and zmax > 0:
-            # Fill between the 0 level and the top: the interpolated unstable region.
-            ax.contourf(
-                ws, ps, np.ma.masked_invalid(z), levels=[0.0, zmax], colors=[color],
-                alpha=_UNSTABLE_ALPHA, antialiased=True,
-            )  # fmt: skip
-        these = dict(zip(series_keys, values, strict=True))
-        mine = [c for c in curves if all(c.fixed.get(k) == v for k, v in these.items())]
-        for curve in mine:
-            ax.plot(np.asarray(curve.omega_zeta), np.asarray(curve.p), color=color, lw=1.8)
-        if not mine and ws.size >= 2 and ps.size >= 2 and zmax > 0:
-            # No refined boundary (e.g. its refinement failed): the grid's own zero
-            # contour, dashed, so the region still has an edge.
-            ax.contour(ws, ps, np.ma.masked_invalid(z), levels=[0.0], colors=[color],
-                       linewidths=1.2, linestyles="--")  # fmt: skip
-        label = _label_values(these) or "boundary max ν = 0"
-        handles.append(Line2D([], [], color=color, lw=1.8, label=label))
+def _matches(fixed: Mapping[str, Any], values: Mapping[str, Any]) -> bool:
+    return all(fixed.get(k) == v for k, v in values.items())
 
-    handles.append(Patch(facecolor="0.5", alpha=_UNSTABLE_ALPHA * 1.5, label="unstable (shaded)"))
-    failed = points[table["status"][points] == "failed"]
-    if failed.size:
-        ax.plot(table["omega_zeta"][failed].astype(float), table["p"][failed].astype(float),
-                "x", color="0.25", ms=4, mew=0.8)  # fmt: skip
-        handles.append(Line2D([], [], ls="", marker="x", color="0.25", label="failed"))
-    suspect = points[table["status"][points] == "suspect"]
-    if suspect.size:
-        ax.plot(table["omega_zeta"][suspect].astype(float), table["p"][suspect].astype(float),
-                "+", color="0.1", ms=5, mew=0.8)  # fmt: skip
-        handles.append(Line2D([], [], ls="", marker="+", color="0.1", label="suspect"))
 
-    ax.set_xlim(all_ws.min(), all_ws.max())
-    ax.set_ylim(all_ps.min(), all_ps.max())
-    ax.grid(True, lw=0.4, alpha=0.5)
-    return handles
+def _refinement_note(result: Any) -> str:
+    """The PNG's word on a refinement that stopped at its resolution limit or budget."""
+    info = getattr(result, "refinement", {}) or {}
+    if info.get("budget"):
+        return "refinement stopped at its point budget: narrow bands may be missing"
+    if info.get("limited"):
+        return (
+            f"refinement reached its resolution limit ({info.get('resolution', 0):g} of each "
+            f"axis) in {info['limited']} cells: a band narrower could be missing there"
+        )
+    return ""
+
+
+class _Plane:
+    """How one panel of a boundary map is drawn (keys, colours, line styles)."""
+
+    def __init__(
+        self,
+        x_key: str,
+        y_key: str,
+        series_keys: Sequence[str],
+        color_keys: Sequence[str],
+        colors: Mapping[Hashable, Any],
+        styles: Mapping[Any, str],
+    ) -> None:
+        self.x_key, self.y_key = x_key, y_key
+        self.series_keys, self.color_keys = list(series_keys), list(color_keys)
+        self.colors, self.styles = colors, styles
+
+    def draw(
+        self,
+        ax: Axes,
+        table: Table,
+        points: np.ndarray,
+        curves: Sequence[Any],
+        regions: Sequence[Any],
+    ) -> list:
+        """Shade, draw boundaries and marked points of one panel; the legend handles."""
+        handles: list = []
+        all_x = table[self.x_key][points].astype(float)
+        all_y = table[self.y_key][points].astype(float)
+        shaded = False
+        for values, group in _groups(table, self.series_keys, points).items():
+            these = dict(zip(self.series_keys, values, strict=True))
+            color = self.colors[tuple(these[k] for k in self.color_keys)]
+            style = self.styles.get(these.get("hinge"), "-")
+            mine = [c for c in curves if _matches(c.fixed, these)]
+            patches = [r for r in regions if _matches(r.fixed, these)]
+            nu = table["max_real_exponent"][group]
+            if patches:
+                from matplotlib.collections import PolyCollection
+
+                ax.add_collection(PolyCollection(
+                    [np.column_stack([r.x, r.y]) for r in patches], facecolors=[color],
+                    edgecolors="none", alpha=_UNSTABLE_ALPHA, zorder=1,
+                ))  # fmt: skip
+                shaded = True
+            elif not regions and np.nanmax(nu, initial=-np.inf) > 0:
+                shaded |= self._grid_shading(ax, table, group, color)
+            for curve in mine:
+                ax.plot(np.asarray(curve.x), np.asarray(curve.y), color=color, lw=1.8,
+                        ls=style, zorder=3)  # fmt: skip
+            label = _label_values(these) or "boundary max ν = 0"
+            if mine:
+                handles.append(Line2D([], [], color=color, lw=1.8, ls=style, label=label))
+            elif np.isfinite(nu).any():
+                verdict = "unstable" if np.nanmin(nu) >= 0 else "stable"
+                if verdict == "stable" and np.nanmax(nu) >= 0:
+                    verdict = "no refined boundary"
+                text = f"{label}: {verdict}"
+                if verdict != "no refined boundary":
+                    text += " everywhere"
+                handles.append(Line2D([], [], ls="", label=text))
+        if shaded:
+            handles.append(
+                Patch(facecolor="0.5", alpha=_UNSTABLE_ALPHA * 1.5, label="unstable (shaded)")
+            )
+        for status, marker, color, size in (
+            ("failed", "x", "0.15", 5),
+            ("suspect", "D", "tab:orange", 5),
+        ):
+            sel = points[table["status"][points] == status]
+            if sel.size:
+                ax.plot(table[self.x_key][sel].astype(float), table[self.y_key][sel].astype(float),
+                        marker, ls="", mfc="none", mec=color, color=color, ms=size, mew=1.2,
+                        zorder=5)  # fmt: skip
+                handles.append(Line2D([], [], ls="", marker=marker, mfc="none", mec=color,
+                                      color=color, mew=1.2, label=status))  # fmt: skip
+        if all_x.size:
+            ax.set_xlim(all_x.min(), all_x.max())
+            ax.set_ylim(all_y.min(), all_y.max())
+        ax.grid(True, lw=0.4, alpha=0.5)
+        return handles
+
+    def _grid_shading(self, ax: Axes, table: Table, group: np.ndarray, color: Any) -> bool:
+        """Without refined regions (a hand-built result): the grid's interpolated shading."""
+        x = table[self.x_key][group].astype(float)
+        y = table[self.y_key][group].astype(float)
+        xs, ys = np.unique(x), np.unique(y)
+        if xs.size < 2 or ys.size < 2:
+            return False
+        z = np.full((ys.size, xs.size), np.nan)
+        z[np.searchsorted(ys, y), np.searchsorted(xs, x)] = table["max_real_exponent"][group]
+        zmax = np.nanmax(z)
+        ax.contourf(xs, ys, np.ma.masked_invalid(z), levels=[0.0, zmax], colors=[color],
+                    alpha=_UNSTABLE_ALPHA, antialiased=True)  # fmt: skip
+        return True
 
 
 # ----------------------------------------------------------------------------- exponents

@@ -147,6 +147,7 @@ def provenance(
         "backend": getattr(result, "backend", "loky"),
         "timings": dict(result.timings),
         "notes": list(getattr(result, "notes", [])),
+        "refinement": dict(getattr(result, "refinement", {}) or {}),
         "started": _timestamp(started),
         "finished": _timestamp(finished),
         "out_dir": str(result.out_dir),

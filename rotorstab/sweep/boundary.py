@@ -1,37 +1,45 @@
-"""Stability boundaries in the p–ω_ζ plane: contoured on the grid, refined on the model.
+"""Stability boundaries: ν = 0 traced on the (refined) samples, put on the model's zero.
 
-For every *plane* — one combination of the swept parameters other than p and ω_ζ —
-the grid of the largest real exponent ν(p, ω_ζ) is contoured at ν = 0 with contourpy.
-Each contour vertex lies on a grid edge between two nodes of opposite sign (contourpy
-interpolates along edges; ``corner_mask=False`` keeps it off quad diagonals). That
-edge brackets a root of the model's ν along one coordinate, and each vertex is moved
-onto it by a bracketing root-finder (Illinois) that advances all edges together, so
-that each round is one batched evaluation of the model, at a tolerance of at most
-:data:`REFINE_TOL`, until ``|ν| <= RESIDUAL_LIMIT``.
+The samples of every mesh (:mod:`rotorstab.sweep.refine`: the grid nodes of one plane
+and the points refinement added) are contoured cell by cell. A leaf cell is a
+rectangle whose boundary holds its corners and the samples of finer neighbouring
+cells on its sides (so that both cells of a shared side see the same samples);
+between two consecutive samples of opposite verdict (ν ≥ 0 unstable) its side crosses
+ν = 0, and each maximal run of unstable samples around the cell is joined from the
+crossing where it begins to the one where it ends (unstable regions touching at a
+saddle stay apart). The joined crossings chain into curves: a curve that closes is
+drawn closed, so every band enclosed in the plane is its own closed curve. The
+unstable part of each cell (its unstable samples and the crossings) is the shading.
 
-Vertices that cannot be refined (the bracket does not hold at the refinement
-tolerance, an evaluation fails, or ``|ν|`` stays above the limit) are **dropped**:
-every reported point is a refined one. Failed grid points are masked, so the contour
-never crosses their edges.
+Every crossing lies on a side along one axis, which brackets a root of the model's ν;
+it is moved onto it by a bracketing root-finder (Illinois) that advances all sides
+together, each round one batched evaluation of the model, at a tolerance of at most
+:data:`REFINE_TOL`, until ``|ν| <= RESIDUAL_LIMIT``. Crossings that cannot be refined
+(the bracket does not hold at the refinement tolerance, an evaluation fails, or ``|ν|``
+stays above the limit) are **dropped** from the curves (the shading keeps their
+interpolated place): every reported point is a refined one. Cells with a failed
+sample are left out, so no curve crosses a failed point.
+
+On a 1-D mesh (one swept continuous key) the crossings are found the same way and
+reported as :class:`Crossing`.
 """
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import contourpy
 import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.sweep.batch import max_real_exponents_items
 from rotorstab.sweep.case import Case
-from rotorstab.sweep.lazygrid import Grid
-from rotorstab.sweep.point import _NUMERICAL_FAILURES, PARAMETER_COLUMNS, max_real_exponent_at
+from rotorstab.sweep.point import _NUMERICAL_FAILURES, max_real_exponent_at
+from rotorstab.sweep.refine import Mesh, Node
+from rotorstab.sweep.refined import RefinedPoints, boundary_plane, build_meshes
 from rotorstab.sweep.workers import stream
 
 __all__ = [
@@ -39,11 +47,14 @@ __all__ = [
     "REFINE_TOL",
     "RESIDUAL_LIMIT",
     "BoundaryCurve",
+    "Crossing",
+    "Region",
     "find_boundaries",
     "plane_axes",
+    "trace",
 ]
 
-#: The plane in which boundaries are drawn.
+#: The default plane in which boundaries are drawn (y, x): p up, ω_ζ across.
 PLANE_AXES = ("p", "omega_zeta")
 #: Largest tolerance used to evaluate the model during refinement.
 REFINE_TOL = 1e-10
@@ -65,11 +76,16 @@ class BoundaryCurve:
     curve : int
         Id, 0, 1, 2 ... in the order planes and curves are found (deterministic).
     fixed : dict
-        Values of the swept parameters other than p and ω_ζ on this plane.
+        Values of the swept parameters other than the plane's two on this plane.
     p, omega_zeta : ndarray, shape (m,)
-        Points along the curve, in order (a closed curve repeats its first point).
+        Points along the curve, in order (a closed curve repeats its first point);
+        in a plane without p or ω_ζ, that key's value on the plane, repeated.
     residual : ndarray, shape (m,)
         Max real exponent recomputed at each refined point (|.| <= 1e-8).
+    x_key, y_key : str
+        The plane's keys (``output.plane``; default ω_ζ across, p up).
+    x, y : ndarray, shape (m,)
+        The points in the plane's coordinates (default: ``omega_zeta``, ``p``).
     """
 
     curve: int
@@ -77,35 +93,71 @@ class BoundaryCurve:
     p: NDArray[np.float64]
     omega_zeta: NDArray[np.float64]
     residual: NDArray[np.float64]
+    x_key: str = "omega_zeta"
+    y_key: str = "p"
+    x: NDArray[np.float64] | None = None
+    y: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        if self.x is None:
+            self.x = np.asarray(self.omega_zeta if self.x_key == "omega_zeta" else self.p)
+        if self.y is None:
+            self.y = np.asarray(self.p if self.y_key == "p" else self.omega_zeta)
+
+    @property
+    def closed(self) -> bool:
+        """Whether the curve returns to its first point (an enclosed band)."""
+        return len(self.x) > 2 and self.x[0] == self.x[-1] and self.y[0] == self.y[-1]
+
+
+@dataclass
+class Region:
+    """The unstable part of one leaf cell: a polygon in the plane's (x, y)."""
+
+    fixed: dict[str, Any]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+
+
+@dataclass
+class Crossing:
+    """A crossing of max ν = 0 along a 1-D sweep."""
+
+    fixed: dict[str, Any]
+    key: str
+    value: float
+    residual: float
+    direction: str  # "stable->unstable" or "unstable->stable" as the key increases
 
 
 @dataclass
 class _Edge:
-    """A grid edge crossed by the contour: the varying axis, its ends and values."""
+    """A side crossed by ν = 0: the varying axis, its ends and values."""
 
     base: dict[str, Any]  # the full point at the low end
-    axis: str  # "p" or "omega_zeta": the coordinate that varies along the edge
+    axis: str  # the key that varies along the edge
     lo: float
     hi: float
-    zlo: float  # grid value at lo, NaN where its sign is not beyond doubt
+    zlo: float  # value at lo, NaN where its sign is not beyond doubt
     zhi: float
     result: tuple[float, float] | None = field(default=None)  # (root, residual)
 
 
 def plane_axes(case: Case) -> tuple[str, str] | None:
-    """``("p", "omega_zeta")`` when both are swept (≥ 2 values each), else None."""
-    swept = case.swept()
-    return PLANE_AXES if all(a in swept for a in PLANE_AXES) else None
+    """(y, x) of the boundary plane when both are swept (default ``("p", "omega_zeta")``)."""
+    plane = boundary_plane(case)
+    return None if plane is None else (plane[1], plane[0])
 
 
 def find_boundaries(
     case: Case,
-    points: Sequence[dict[str, Any]] | NDArray[np.float64],
+    points: Sequence[dict[str, Any]] | NDArray[np.float64] | None = None,
     *,
     workers: int = 1,
     max_real: Callable[..., float] = max_real_exponent_at,
     backend: str = "loky",
-) -> tuple[list[BoundaryCurve], dict[str, int]]:
+    meshes: list[Mesh] | None = None,
+) -> tuple[list[BoundaryCurve], dict[str, Any]]:
     """Refined stability boundaries of a finished sweep.
 
     Parameters
@@ -113,10 +165,10 @@ def find_boundaries(
     case : Case
         The sweep (its method and options are used for refinement, its tol capped at
         :data:`REFINE_TOL`).
-    points : sequence of dict, or ndarray
-        Rows in grid order (as in :attr:`SweepResult.points`), or just the largest
-        real exponent of each grid point in grid order, NaN where the point failed
-        (what :func:`~rotorstab.sweep.runner.run_sweep` passes: no rows in memory).
+    points : sequence of dict, or ndarray, optional
+        Rows in grid order, or just the largest real exponent of each grid point in
+        grid order, NaN where the point failed; used when ``meshes`` is not given
+        (the grid alone, no adaptive refinement).
     workers : int
         Worker processes for the refinement (1: in this process).
     backend : str
@@ -124,113 +176,136 @@ def find_boundaries(
     max_real : callable
         ``max_real(point, method, tol, options, full_mbc) -> float``, raising on
         failure; a module-level function (it is sent to the workers).
+    meshes : list of Mesh, optional
+        The refined meshes (:func:`~rotorstab.sweep.refined.run_refinement`).
 
     Returns
     -------
     curves : list of BoundaryCurve
-        Empty when p and ω_ζ are not both swept.
+        Empty when the plane's two keys are not both swept.
     stats : dict
-        ``{"vertices": .., "edges": .., "refined": .., "dropped": ..}``.
+        ``{"vertices", "edges", "refined", "dropped"}``, and ``"regions"`` (list of
+        :class:`Region`) and ``"crossings"`` (list of :class:`Crossing`, 1-D sweeps).
     """
-    stats = {"vertices": 0, "edges": 0, "refined": 0, "dropped": 0}
-    if plane_axes(case) is None:
-        return [], stats
-    grid = Grid(case)
-    if isinstance(points, np.ndarray):
-        values = np.asarray(points, dtype=float)
-    else:
-        values = np.array([_value(row) for row in points], dtype=float)
-    if values.shape != (len(grid),):
-        raise ValueError(f"{values.size} values for a grid of {len(grid)} points")
-    nu = values.reshape(grid.shape)
-    p_order = np.argsort(np.asarray(case.parameters["p"], dtype=float), kind="stable")
-    oz_order = np.argsort(np.asarray(case.parameters["omega_zeta"], dtype=float), kind="stable")
-    p_values = np.asarray(case.parameters["p"], dtype=float)[p_order]
-    oz_values = np.asarray(case.parameters["omega_zeta"], dtype=float)[oz_order]
-    others = [k for k in case.swept() if k not in PLANE_AXES]
-
-    # 1. Contour every plane; collect the edges its vertices lie on.
-    planes = []
-    edges: dict[tuple, _Edge] = {}
-    for combo_at in itertools.product(*(range(len(case.parameters[k])) for k in others)):
-        combo = tuple(case.parameters[k][j] for k, j in zip(others, combo_at, strict=True))
-        fixed = dict(zip(others, combo, strict=True))
-        at = dict(zip(others, combo_at, strict=True))
-        # z[i, j] = ν at (p_values[i], oz_values[j]) on this plane.
-        index = tuple(
-            p_order[:, None] if k == "p" else oz_order[None, :] if k == "omega_zeta"
-            else at.get(k, 0)
-            for k in grid.keys
-        )  # fmt: skip
-        z = nu[index]
-        base_at = functools.partial(_base_at, grid, p_order, oz_order, at)
-        lines = _zero_lines(oz_values, p_values, z)
-        plane_lines = []
-        for line in lines:
-            keys = []
-            for oz, p in line:
-                stats["vertices"] += 1
-                key = _edge_of(oz, p, oz_values, p_values, z, base_at, case.tol)
-                if key is None:
-                    keys.append(None)
-                    continue
-                full_key = (combo, *key[:3])
-                if full_key not in edges:
-                    edges[full_key] = key[3]
-                keys.append(full_key)
-            plane_lines.append(keys)
-        planes.append((fixed, plane_lines))
-
-    # 2. Refine every distinct edge once, all edges advancing together.
+    if meshes is None:
+        if points is None:
+            raise ValueError("find_boundaries needs points or meshes")
+        if isinstance(points, np.ndarray):
+            values = np.asarray(points, dtype=float)
+        else:
+            values = np.array([_value(row) for row in points], dtype=float)
+        if values.shape != (case.num_points(),):
+            raise ValueError(f"{values.size} values for a grid of {case.num_points()} points")
+        meshes = build_meshes(case, values, RefinedPoints(values.size).grid_dist, 1e-3)
     tol = min(case.tol, REFINE_TOL)
-    order = list(edges)
     args = (case.method, tol, dict(case.options), case.full_mbc)
     evaluate = _scalar_evaluator(max_real) if max_real is not max_real_exponent_at else None
+    return trace(meshes, args, case.tol, workers=workers, evaluate=evaluate, backend=backend)
+
+
+def trace(
+    meshes: Sequence[Mesh],
+    args: tuple,
+    grid_tol: float,
+    *,
+    workers: int = 1,
+    evaluate: Callable[..., list[float | None]] | None = None,
+    backend: str = "loky",
+) -> tuple[list[BoundaryCurve], dict[str, Any]]:
+    """Curves, unstable regions and 1-D crossings of refined meshes (see the module doc).
+
+    ``evaluate(points, *args) -> [ν or None]`` replaces the batched rotor evaluation
+    (for tests and other systems); ``grid_tol`` is the tolerance the samples were
+    computed at (a sample with |ν| ≤ 100·grid_tol is recomputed as a bracket end).
+    """
+    stats: dict[str, Any] = {"vertices": 0, "edges": 0, "refined": 0, "dropped": 0}
+    edges: dict[tuple[int, Node, Node], _Edge] = {}
+    planes = []
+    for m, mesh in enumerate(meshes):
+        segments, pieces = _cells(mesh)
+        for a, b in sorted({e for seg in segments for e in seg}):
+            if (m, a, b) not in edges:
+                edges[(m, a, b)] = _edge(mesh, a, b, grid_tol)
+        planes.append((mesh, segments, pieces))
+    order = list(edges)
     results = _refine_edges([edges[k] for k in order], args, workers, evaluate, backend)
     for key, result in zip(order, results, strict=True):
         edges[key].result = result
     stats["edges"] = len(edges)
 
-    # 3. Assemble the curves from refined vertices only.
     curves: list[BoundaryCurve] = []
-    for fixed, plane_lines in planes:
-        for keys in plane_lines:
-            ps, ozs, res = [], [], []
-            for key in keys:
-                edge = edges.get(key) if key is not None else None
-                if edge is None or edge.result is None:
+    regions: list[Region] = []
+    crossings: list[Crossing] = []
+    for m, (mesh, segments, pieces) in enumerate(planes):
+        keys = [a.key for a in mesh.axes]
+        if len(keys) == 1:
+            for a, b in sorted({e for seg in segments for e in seg}):
+                stats["vertices"] += 1
+                edge = edges[(m, a, b)]
+                if edge.result is None:
                     stats["dropped"] += 1
                     continue
                 stats["refined"] += 1
-                root, residual = edge.result
-                p_here = root if edge.axis == "p" else edge.base["p"]
-                oz_here = root if edge.axis == "omega_zeta" else edge.base["omega_zeta"]
-                ps.append(p_here)
-                ozs.append(oz_here)
-                res.append(residual)
-            if ps:
-                curves.append(
-                    BoundaryCurve(
-                        curve=len(curves),
-                        fixed=dict(fixed),
-                        p=np.array(ps, dtype=float),
-                        omega_zeta=np.array(ozs, dtype=float),
-                        residual=np.array(res, dtype=float),
-                    )
-                )
+                rising = mesh.nu[a] < 0 <= mesh.nu[b]
+                crossings.append(
+                    Crossing(dict(mesh.fixed), keys[0], edge.result[0], edge.result[1],
+                             "stable->unstable" if rising else "unstable->stable")
+                )  # fmt: skip
+            continue
+        for line in _chain(segments):
+            xs, ys, res = [], [], []
+            for crossing in line:
+                stats["vertices"] += 1
+                edge = edges[(m, *crossing)]
+                if edge.result is None:
+                    stats["dropped"] += 1
+                    continue
+                stats["refined"] += 1
+                x, y = _at(mesh, crossing, edge.result[0])
+                xs.append(x)
+                ys.append(y)
+                res.append(edge.result[1])
+            if line[0] == line[-1] and xs and (xs[0], ys[0]) != (xs[-1], ys[-1]):
+                xs.append(xs[0])  # a closed curve whose first crossing was dropped
+                ys.append(ys[0])
+                res.append(res[0])
+            if xs:
+                curves.append(_curve(len(curves), mesh, keys, xs, ys, res))
+        for polygon, _ in pieces:
+            px, py = [], []
+            for item in polygon:
+                if isinstance(item[0], tuple):  # a crossing (a, b)
+                    edge = edges[(m, *item)]
+                    root = edge.result[0] if edge.result is not None else _linear(mesh, *item)
+                    x, y = _at(mesh, item, root)
+                else:
+                    x, y = mesh.coordinates(item)
+                px.append(x)
+                py.append(y)
+            regions.append(Region(dict(mesh.fixed), np.array(px), np.array(py)))
+    stats["regions"] = regions
+    stats["crossings"] = crossings
     return curves, stats
 
 
-def _base_at(
-    grid: Grid, p_order: NDArray, oz_order: NDArray, at: dict[str, int], i: int, j: int
-) -> dict[str, Any]:
-    """The parameters of plane node (p_values[i], oz_values[j])."""
-    positions = [
-        p_order[i] if k == "p" else oz_order[j] if k == "omega_zeta" else at.get(k, 0)
-        for k in grid.keys
-    ]
-    point = grid[grid.flat_index(positions)]
-    return {k: point[k] for k in PARAMETER_COLUMNS}
+def _curve(
+    number: int, mesh: Mesh, keys: list[str], xs: list, ys: list, res: list
+) -> BoundaryCurve:
+    x, y = np.array(xs, dtype=float), np.array(ys, dtype=float)
+    n = x.size
+
+    def column(key: str) -> NDArray:
+        if key == keys[0]:
+            return x
+        if key == keys[1]:
+            return y
+        value = mesh.fixed.get(key, mesh.base.get(key))
+        return np.full(n, np.nan if value is None else float(value))
+
+    return BoundaryCurve(
+        curve=number, fixed=dict(mesh.fixed), p=column("p"), omega_zeta=column("omega_zeta"),
+        residual=np.array(res, dtype=float), x_key=keys[0], y_key=keys[1], x=x, y=y,
+    )  # fmt: skip
 
 
 def _value(row: dict[str, Any]) -> float:
@@ -238,61 +313,126 @@ def _value(row: dict[str, Any]) -> float:
     return math.nan if v is None or row.get("status") == "failed" else float(v)
 
 
-def _zero_lines(x: NDArray, y: NDArray, z: NDArray) -> list[NDArray]:
-    """The ν = 0 lines of z[y_i, x_j], failed (NaN) nodes masked."""
-    zm = np.ma.masked_invalid(z)
-    if zm.count() < 4:
-        return []
-    gen = contourpy.contour_generator(
-        x=x, y=y, z=zm, name="serial", corner_mask=False, line_type="Separate"
-    )
-    return [np.asarray(line, dtype=float) for line in gen.lines(0.0) if len(line)]
+def _unstable(value: float) -> bool:
+    return value >= 0
 
 
-def _edge_of(
-    oz: float,
-    p: float,
-    oz_values: NDArray,
-    p_values: NDArray,
-    z: NDArray,
-    base_at: Callable[[int, int], dict[str, Any]],
-    grid_tol: float,
-) -> tuple | None:
-    """The grid edge a contour vertex lies on, if its ends bracket a sign change."""
+def _cells(mesh: Mesh) -> tuple[list[tuple], list[tuple]]:
+    """Segments (pairs of crossings) and unstable pieces of every leaf cell.
 
-    def at(values: NDArray, v: float) -> int | None:
-        scale = max(1.0, float(np.max(np.abs(values))))
-        i = int(np.argmin(np.abs(values - v)))
-        return i if abs(values[i] - v) <= 1e-12 * scale else None
+    A crossing is a side ``(a, b)`` between consecutive samples of opposite verdict, a
+    before b along the axis. A piece is ``(polygon, crossings)``, the polygon a list of
+    nodes and crossings in order around the cell.
+    """
+    segments: list[tuple] = []
+    pieces: list[tuple] = []
+    if len(mesh.axes) == 1:
+        line = mesh.side(0, 0, min(mesh.rows[0]), max(mesh.rows[0]))
+        for a, b in itertools.pairwise(line):
+            va, vb = mesh.nu[a], mesh.nu[b]
+            if math.isfinite(va) and math.isfinite(vb) and _unstable(va) != _unstable(vb):
+                segments.append(((a, b),))
+        return segments, pieces
+    for cell in mesh.cells:
+        ring = mesh.boundary(cell)
+        values = [mesh.nu[n] for n in ring]
+        if not all(math.isfinite(v) for v in values):
+            continue
+        signs = [_unstable(v) for v in values]
+        if all(signs):
+            pieces.append((list(ring), []))
+            continue
+        if not any(signs):
+            continue
+        n = len(ring)
+        start = next(k for k in range(n) if not signs[k])  # begin on a stable sample
+        k = start
+        for _ in range(n):
+            k1 = (k + 1) % n
+            if not signs[k] and signs[k1]:  # a run of unstable samples begins at k1
+                enter = _side(ring[k], ring[k1])
+                polygon: list[Any] = [enter]
+                j = k1
+                while signs[j]:
+                    polygon.append(ring[j])
+                    j = (j + 1) % n
+                leave = _side(ring[(j - 1) % n], ring[j])
+                polygon.append(leave)
+                segments.append((enter, leave))
+                pieces.append((polygon, [enter, leave]))
+            k = k1
+    return segments, pieces
 
-    i = at(p_values, p)
-    j = at(oz_values, oz)
-    if i is not None and (j is None or j + 1 < len(oz_values)):
-        # Along a row: ω_ζ varies between oz_values[j] and oz_values[j + 1].
-        j0 = min(int(np.searchsorted(oz_values, oz, side="right")) - 1, len(oz_values) - 2)
-        if j0 < 0:
-            return None
-        a, b = (i, j0), (i, j0 + 1)
-        axis, lo, hi = "omega_zeta", oz_values[j0], oz_values[j0 + 1]
-    elif j is not None:
-        i0 = min(int(np.searchsorted(p_values, p, side="right")) - 1, len(p_values) - 2)
-        if i0 < 0:
-            return None
-        a, b = (i0, j), (i0 + 1, j)
-        axis, lo, hi = "p", p_values[i0], p_values[i0 + 1]
-    else:
-        return None
-    za, zb = z[a], z[b]
-    if not (np.isfinite(za) and np.isfinite(zb)) or za * zb > 0 or za == zb:
-        return None
-    base = base_at(*a)
+
+def _side(a: Node, b: Node) -> tuple[Node, Node]:
+    """The side between two samples, ordered along its axis."""
+    return (a, b) if a < b else (b, a)
+
+
+def _chain(segments: list[tuple]) -> list[list[tuple]]:
+    """Join segments sharing a crossing into lines (a closed line repeats its start)."""
+    links: dict[tuple, list[tuple]] = {}
+    for a, b in segments:
+        links.setdefault(a, []).append(b)
+        links.setdefault(b, []).append(a)
+    used: set[frozenset] = set()
+    lines = []
+
+    def walk(start: tuple) -> list[tuple]:
+        line = [start]
+        here = start
+        while True:
+            step = next((n for n in links[here] if frozenset((here, n)) not in used), None)
+            if step is None:
+                return line
+            used.add(frozenset((here, step)))
+            line.append(step)
+            here = step
+            if here == start:
+                return line
+
+    # Open lines first (from their ends), then what is left: closed loops.
+    for node in sorted(links):
+        if len(links[node]) == 1 and any(frozenset((node, n)) not in used for n in links[node]):
+            lines.append(walk(node))
+    for node in sorted(links):
+        if any(frozenset((node, n)) not in used for n in links[node]):
+            lines.append(walk(node))
+    return lines
+
+
+def _axis_of(a: Node, b: Node) -> int:
+    return 0 if a[1] == b[1] else 1
+
+
+def _at(mesh: Mesh, crossing: tuple[Node, Node], root: float) -> tuple[float, float]:
+    """Plane coordinates of a crossing whose varying coordinate is ``root``."""
+    a, b = crossing
+    axis = _axis_of(a, b)
+    x, y = mesh.coordinates(a)
+    return (root, y) if axis == 0 else (x, root)
+
+
+def _linear(mesh: Mesh, a: Node, b: Node) -> float:
+    """The linear interpolate of ν = 0 between two samples (along their axis)."""
+    axis = _axis_of(a, b)
+    ua, ub = mesh.coordinates(a)[axis], mesh.coordinates(b)[axis]
+    va, vb = mesh.nu[a], mesh.nu[b]
+    return ua + (ub - ua) * va / (va - vb) if va != vb else 0.5 * (ua + ub)
+
+
+def _edge(mesh: Mesh, a: Node, b: Node, grid_tol: float) -> _Edge:
+    axis = _axis_of(a, b) if len(mesh.axes) == 2 else 0
 
     def trusted(v: float) -> float:
-        # The grid value may stand in for an end of the bracket only where its sign is
+        # A sample may stand in for an end of the bracket only where its sign is
         # beyond doubt at the grid's tolerance; nearer zero the end is recomputed.
         return float(v) if abs(v) > 100.0 * grid_tol else math.nan
 
-    return (axis, a, b, _Edge(base, axis, float(lo), float(hi), trusted(za), trusted(zb)))
+    return _Edge(
+        mesh.point(a), mesh.axes[axis].key, mesh.coordinates(a)[axis],
+        mesh.coordinates(b)[axis], trusted(mesh.nu[a]), trusted(mesh.nu[b]),
+    )  # fmt: skip
 
 
 #: Iterations of the edge root-finder before an edge is given up.

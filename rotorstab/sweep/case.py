@@ -73,7 +73,7 @@ _MAX_VALUES = 10_000
 
 _TOP_KEYS = ("name", "parameters", "solver", "output")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
-_OUTPUT_KEYS = ("dir",)
+_OUTPUT_KEYS = ("dir", "refine", "resolution", "plane", "limits")
 _RANGE_KEYS = ("start", "stop", "num")
 _YAML_TAG = "tag:yaml.org,2002:"
 _MAP_TAG = _YAML_TAG + "map"
@@ -164,6 +164,13 @@ class Case:
     options: dict[str, Any] = field(default_factory=dict)
     output_dir: str | None = None
     full_mbc: bool = False
+    #: ``output.refine`` (``"auto"`` or ``"off"``), ``output.resolution`` (finest cell
+    #: relative to each axis range), ``output.plane`` (x, y) and ``output.limits``
+    #: (key → (low, high) axis limits of the figures): see :mod:`rotorstab.sweep.refine`.
+    refine: str = "auto"
+    resolution: float = 1e-3
+    plane: tuple[str, str] | None = None
+    limits: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -185,7 +192,13 @@ class Case:
                 "options": dict(self.options),
                 "full_mbc": self.full_mbc,
             },
-            "output": {"dir": self.output_dir},
+            "output": {
+                "dir": self.output_dir,
+                "refine": self.refine,
+                "resolution": self.resolution,
+                "plane": list(self.plane) if self.plane else None,
+                "limits": {k: list(v) for k, v in self.limits.items()},
+            },
         }
 
     def digest(self) -> str:
@@ -678,6 +691,9 @@ class _Parser:
                         vnode, "output.dir", f"{value!r} is not a folder path", "a folder path"
                     )
                 output_dir = str(vnode.value)
+            extra = self.output_options(out, parameters)
+        else:
+            extra = {}
 
         return Case(
             name=sanitize_name(name),
@@ -688,7 +704,59 @@ class _Parser:
             options=options,
             output_dir=output_dir,
             full_mbc=full_mbc,
+            **extra,
         )
+
+    def output_options(self, out: dict, parameters: dict[str, tuple]) -> dict[str, Any]:
+        """``output.refine``, ``resolution``, ``plane`` and ``limits``, checked."""
+        extra: dict[str, Any] = {}
+        if "refine" in out:
+            vnode = out["refine"][1]
+            value = self.scalar(vnode, "output.refine")
+            # YAML 1.1 reads a bare off/on as a boolean.
+            value = (
+                {False: "off", True: "auto"}.get(value, value) if isinstance(value, bool) else value
+            )
+            if value not in ("auto", "off"):
+                self.fail(
+                    vnode, "output.refine", f"{value!r} is not a refinement mode", "auto, off"
+                )
+            extra["refine"] = value
+        if "resolution" in out:
+            vnode = out["resolution"][1]
+            value = _number(self.scalar(vnode, "output.resolution"))
+            if value is None or not 1e-6 <= value <= 0.5:
+                self.fail(vnode, "output.resolution", f"{vnode.value!r} is not a resolution",
+                          "a number from 1e-6 to 0.5 (a fraction of each axis range)")  # fmt: skip
+            extra["resolution"] = float(value)
+        swept = [k for k, v in parameters.items() if len(v) > 1]
+        continuous = [k for k in parameters if k not in ("blades", "hinge")]
+        if "plane" in out:
+            vnode = out["plane"][1]
+            value = self.construct(vnode, "output.plane")
+            if not (isinstance(value, list) and len(value) == 2 and len(set(map(str, value))) == 2):
+                self.fail(vnode, "output.plane", f"{value!r} is not two keys",
+                          "[x, y], two different swept continuous keys")  # fmt: skip
+            for key in value:
+                if key not in continuous:
+                    self.fail(vnode, "output.plane", f"{key!r} is not a continuous parameter",
+                              ", ".join(continuous))  # fmt: skip
+                if key not in swept:
+                    allowed = "keys with two or more values: " + (", ".join(swept) or "none")
+                    self.fail(vnode, "output.plane", f"{key!r} is not swept", allowed)
+            extra["plane"] = (str(value[0]), str(value[1]))
+        if "limits" in out:
+            vnode = out["limits"][1]
+            limits = {}
+            for name, (_, lnode) in self.mapping(vnode, "output.limits", tuple(continuous)).items():
+                value = self.construct(lnode, f"output.limits.{name}")
+                pair = [_number(v) for v in value] if isinstance(value, list) else []
+                if len(pair) != 2 or None in pair or not pair[0] < pair[1]:
+                    self.fail(lnode, f"output.limits.{name}", f"{value!r} is not an axis range",
+                              "[low, high] with low < high")  # fmt: skip
+                limits[name] = (float(pair[0]), float(pair[1]))
+            extra["limits"] = limits
+        return extra
 
     def solver(self, entry: tuple[Node, Node] | None) -> tuple[str, float, dict, bool]:
         method, tol, options, full_mbc = DEFAULT_METHOD, DEFAULT_TOL, {}, False

@@ -44,6 +44,7 @@ from rotorstab.sweep.point import (
     empty_row,
     evaluate_point,
 )
+from rotorstab.sweep.refined import RefinedPoints, refinement_notes, run_refinement
 from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore
 from rotorstab.sweep.workers import backend_session, check_backend, check_workers, stream
 
@@ -119,6 +120,13 @@ class SweepResult:
     notes: list[str] = field(default_factory=list)
     store: ResultStore | None = None
     backend: str = "loky"
+    #: Adaptive refinement (:mod:`rotorstab.sweep.refine`): its summary for run.json,
+    #: the refined points (journal entries beyond the grid), the unstable regions of
+    #: the boundary planes and the crossings of 1-D sweeps.
+    refinement: dict[str, Any] = field(default_factory=dict)
+    refined: RefinedPoints | None = None
+    regions: list[Any] = field(default_factory=list)
+    crossings: list[Any] = field(default_factory=list)
 
     def columns(self, keys: Sequence[str]) -> dict[str, np.ndarray]:
         """Per-point arrays for plotting, without a list of rows.
@@ -215,10 +223,15 @@ def run_sweep(
     total = len(grid)
     swept = case.swept()
     store = ResultStore(out_dir / JOURNAL_NAME, grid, swept)
+    refined = RefinedPoints(total)
 
     def on_entry(entry: dict[str, Any], offset: int) -> None:
+        if refined.is_refined(entry):
+            refined.record(entry, offset)
+            return
         _check_entry(entry, grid, store.path)
-        store.record(entry, offset)
+        if store.record(entry, offset):
+            refined.note(entry)
 
     if lock is not None and not (lock.held and lock.path.parent.resolve() == out_dir.resolve()):
         raise ValueError(f"lock must be a held RunLock of {out_dir}")
@@ -241,17 +254,25 @@ def run_sweep(
                 offsets = journal.append(batch)
                 journal.sync()
                 for entry, offset in zip(batch, offsets, strict=True):
-                    store.record(entry, offset)
+                    if store.record(entry, offset):
+                        refined.note(entry)
                 if progress is not None:
                     progress(store.done, total)
+            points_done = time.perf_counter()
+            values = np.where(store.status == STATUS_CODES["failed"], np.nan, store.max_real)
+            compute = functools.partial(
+                _compute_refined, journal=journal, refined=refined, args=args,
+                workers=workers, backend=backend, dead=dead,
+            )  # fmt: skip
+            meshes, refinement = run_refinement(case, values, refined, compute)
         finally:
             # Also on KeyboardInterrupt: what arrived is on disk, the lock is released
             # by the enclosing block, and the exception goes on to the caller.
             journal.close()
-        points_done = time.perf_counter()
-
-        values = np.where(store.status == STATUS_CODES["failed"], np.nan, store.max_real)
-        boundaries, stats = find_boundaries(case, values, workers=workers, backend=backend)
+        refined_done = time.perf_counter()
+        boundaries, stats = find_boundaries(
+            case, values, workers=workers, backend=backend, meshes=meshes
+        )
         finished = time.perf_counter()
 
     return SweepResult(
@@ -266,14 +287,44 @@ def run_sweep(
         timings={
             "total_s": finished - started,
             "points_s": points_done - started,
-            "boundary_s": finished - points_done,
+            "refine_s": refined_done - points_done,
+            "boundary_s": finished - refined_done,
         },
         resumed=resumed,
         workers=workers,
-        notes=_notes(case, stats),
+        notes=_notes(case, stats) + refinement_notes(refinement, stats),
         store=store,
         backend=backend,
+        refinement=refinement,
+        refined=refined,
+        regions=stats.get("regions", []),
+        crossings=stats.get("crossings", []),
     )
+
+
+def _compute_refined(
+    items: list[tuple[int, dict[str, Any]]],
+    *,
+    journal: Journal,
+    refined: RefinedPoints,
+    args: tuple,
+    workers: int,
+    backend: str,
+    dead: Callable[..., dict[str, Any]],
+) -> list[dict[str, Any]]:
+    """Compute refinement points like grid points, journaled as they arrive."""
+    out = []
+    for batch in stream(
+        evaluate_items, items, args, workers=workers, vectorized=True, backend=backend, dead=dead
+    ):
+        for entry in batch:
+            entry["refined"] = True
+        offsets = journal.append(batch)
+        journal.sync()
+        for entry, offset in zip(batch, offsets, strict=True):
+            refined.record(entry, offset)
+        out += batch
+    return out
 
 
 class _Items(Sequence[tuple[int, dict[str, Any]]]):

@@ -1,0 +1,330 @@
+"""Refinement inside a sweep: meshes from the grid, refined points journaled like grid points.
+
+:func:`build_meshes` cuts a finished grid into the meshes that
+:func:`~rotorstab.sweep.refine.refine_meshes` refines: every plane of the boundary
+axes (``output.plane``, default ω_ζ across and p up) when both are swept, else every
+line of the last swept continuous key. :class:`RefinedPoints` keeps what refinement
+needs of every point — the lock-in distance of the grid points (from their exponents,
+as they arrive) and, for the refined points, where their journal entries are.
+
+A refined point is computed by the same batch evaluator as a grid point and appended
+to the same journal, as ``{"index": N + k, "row": ..., "exponents": ..., "refined":
+true}`` with N the grid size and k its place in the refinement's (deterministic)
+sequence of requests. A resumed run repeats the sequence and finds the points by
+their parameters, so it computes only what is missing, mid-refinement too.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+from rotorstab.sweep.case import Case
+from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.point import PARAMETER_COLUMNS
+from rotorstab.sweep.refine import Axis, Mesh, Node, lockin_distance, refine_meshes
+
+__all__ = [
+    "DISCRETE_KEYS",
+    "RefinedPoints",
+    "build_meshes",
+    "entry_distance",
+    "mesh_axes",
+    "run_refinement",
+]
+
+#: Swept keys that cannot be refined (no values between two of theirs).
+DISCRETE_KEYS = ("blades", "hinge")
+#: Refined points allowed, per grid point of the refined meshes (and at least 10⁴).
+BUDGET_PER_POINT = 4
+
+
+def boundary_plane(case: Case) -> tuple[str, str] | None:
+    """(x, y) of the boundary plane when both are swept: ``output.plane`` or (ω_ζ, p)."""
+    x, y = getattr(case, "plane", None) or ("omega_zeta", "p")
+    swept = case.swept()
+    return (x, y) if x in swept and y in swept else None
+
+
+def mesh_axes(case: Case) -> list[str]:
+    """The keys refined: the boundary plane (x, y), else the last swept continuous key."""
+    plane = boundary_plane(case)
+    if plane is not None:
+        return list(plane)
+    continuous = [k for k in case.swept() if k not in DISCRETE_KEYS]
+    return continuous[-1:]
+
+
+def entry_distance(entry: dict[str, Any]) -> float:
+    """The lock-in distance of a journal entry (NaN in hover: no lock-in at μ = 0).
+
+    In hover the rotor's equations have constant coefficients, and a multiplier pair
+    passes ±1 without meeting; the single-blade exponents are per rev on the
+    principal branch (fundamental 1 per rev), as are those of the multi-blade system
+    over its 2π period.
+    """
+    row = entry["row"]
+    if row.get("mu") == 0 or row.get("status") == "failed":
+        return math.nan
+    return lockin_distance(entry["exponents"])
+
+
+class RefinedPoints:
+    """The refinement's view of a sweep's journal.
+
+    Parameters
+    ----------
+    total : int
+        Grid points N; refined entries have indices ≥ N.
+
+    Attributes
+    ----------
+    grid_dist : ndarray, shape (N,)
+        Lock-in distance of each grid point (NaN: none, or not computed).
+    known : dict
+        Parameters of a refined point (tuple in :data:`PARAMETER_COLUMNS` order) →
+        ``(index, offset, nu, dist)`` of its journal entry.
+    used : list of int
+        Indices of the refined points this run's refinement asked for, in order.
+    """
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.grid_dist = np.full(total, np.nan)
+        self.known: dict[tuple, tuple[int, int, float, float]] = {}
+        self.taken: set[int] = set()
+        self.used: list[int] = []
+        self._offsets: dict[int, int] = {}
+        self._sequence = 0
+
+    @staticmethod
+    def is_refined(entry: dict[str, Any]) -> bool:
+        """Whether a journal entry is a refined point's."""
+        return entry.get("refined") is True
+
+    def note(self, entry: dict[str, Any]) -> None:
+        """Record a grid entry's lock-in distance."""
+        self.grid_dist[entry["index"]] = entry_distance(entry)
+
+    def record(self, entry: dict[str, Any], offset: int) -> None:
+        """Record a refined entry (the first one of a point wins)."""
+        index, row = entry.get("index"), entry.get("row")
+        if not (isinstance(index, int) and index >= self.total and isinstance(row, dict)):
+            raise ValueError(f"refined entry {index!r} does not fit a grid of {self.total}")
+        key = tuple(row.get(k) for k in PARAMETER_COLUMNS)
+        if key in self.known:
+            return
+        value = row.get("max_real_exponent")
+        nu = math.nan if value is None or row.get("status") == "failed" else float(value)
+        self.known[key] = (index, offset, nu, entry_distance(entry))
+        self.taken.add(index)
+        self._offsets[index] = offset
+
+    def next_index(self) -> int:
+        """The index of the next refinement request (N + its place in the sequence)."""
+        index = self.total + self._sequence
+        self._sequence += 1
+        if index in self.taken:  # another refinement (other settings) used it
+            index = max(self.taken) + 1
+        self.taken.add(index)
+        return index
+
+    def skip(self) -> None:
+        """A request found in the journal: its place in the sequence is used."""
+        self._sequence += 1
+
+    def entries(self, path: Any) -> Iterator[dict[str, Any]]:
+        """The journal entries of the refined points used, by index (read from disk)."""
+        if not self.used:
+            return
+        with open(path, "rb") as fh:
+            for index in sorted(self.used):
+                fh.seek(self._offsets[index])
+                yield json.loads(fh.readline())
+
+
+def _grid_axes(case: Case, keys: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(order, sorted values) of each key's value list."""
+    out = []
+    for key in keys:
+        values = np.asarray(case.parameters[key], dtype=float)
+        order = np.argsort(values, kind="stable")
+        out.append((order, values[order]))
+    return out
+
+
+def build_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float) -> list[Mesh]:
+    """One mesh per combination of the other swept keys, over the grid's ν and distance.
+
+    Parameters
+    ----------
+    case : Case
+    nu, dist : ndarray, shape (N,)
+        ν (NaN where failed) and lock-in distance of every grid point, grid order.
+    resolution : float
+        Finest cell relative to each axis range (sets the lattice depth).
+    """
+    keys = mesh_axes(case)
+    if not keys:
+        return []
+    grid = Grid(case)
+    index_all = np.arange(len(grid)).reshape(grid.shape)
+    nu_all = np.asarray(nu, dtype=float).reshape(grid.shape)
+    dist_all = np.asarray(dist, dtype=float).reshape(grid.shape)
+    sorted_axes = _grid_axes(case, keys)
+    axes = [Axis.over(k, v, resolution) for k, (_, v) in zip(keys, sorted_axes, strict=True)]
+    others = [k for k in case.swept() if k not in keys]
+    meshes = []
+    for combo_at in itertools.product(*(range(len(case.parameters[k])) for k in others)):
+        at = dict(zip(others, combo_at, strict=True))
+        fixed = {k: case.parameters[k][j] for k, j in at.items()}
+        # Axis 0 (x) last, so that the slice is (ny, nx).
+        index = []
+        for k in grid.keys:
+            if k == keys[0]:
+                index.append(sorted_axes[0][0][None, :] if len(keys) == 2 else sorted_axes[0][0])
+            elif len(keys) == 2 and k == keys[1]:
+                index.append(sorted_axes[1][0][:, None])
+            else:
+                index.append(at.get(k, 0))
+        sel = tuple(index)
+        base = {k: case.parameters[k][at.get(k, 0)] for k in PARAMETER_COLUMNS if k not in keys}
+        meshes.append(
+            Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base, grid_index=index_all[sel])
+        )
+    return meshes
+
+
+def run_refinement(
+    case: Case,
+    nu: np.ndarray,
+    refined: RefinedPoints,
+    compute: Callable[[list[tuple[int, dict[str, Any]]]], list[dict[str, Any]]],
+) -> tuple[list[Mesh], dict[str, Any]]:
+    """Refine a finished grid; new points through ``compute`` (which journals them).
+
+    Parameters
+    ----------
+    case : Case
+        With ``refine`` (``"auto"`` or ``"off"``) and ``resolution``.
+    nu : ndarray, shape (N,)
+        ν of every grid point, NaN where failed.
+    refined : RefinedPoints
+        Distances of the grid points and the refined points already journaled.
+    compute : callable
+        ``compute([(index, point), ...]) -> entries`` (in any order) for the points
+        not in the journal yet.
+
+    Returns
+    -------
+    meshes : list of Mesh
+        Refined in place (``refine: off``: just the grid).
+    summary : dict
+        For run.json: ``mode``, ``resolution``, ``added``, ``computed``, ``levels``,
+        ``limited`` (flagged cells left at the resolution limit), ``budget`` (stopped
+        by the point budget), ``finest`` (smallest cell width per axis key).
+    """
+    mode = getattr(case, "refine", "auto")
+    resolution = float(getattr(case, "resolution", None) or 1e-3)
+    meshes = build_meshes(case, nu, refined.grid_dist, resolution)
+    summary: dict[str, Any] = {"mode": mode, "resolution": resolution, "added": 0, "computed": 0}
+    if mode == "off" or not meshes:
+        return meshes, summary
+    computed = 0
+
+    def evaluate(requests: list[tuple[Mesh, Node]]) -> list[tuple[float, float]]:
+        nonlocal computed
+        out: list[tuple[float, float] | None] = [None] * len(requests)
+        todo: list[tuple[int, dict[str, Any]]] = []
+        where: dict[int, int] = {}
+        for position, (mesh, node) in enumerate(requests):
+            point = mesh.point(node)
+            key = tuple(point.get(k) for k in PARAMETER_COLUMNS)
+            if key in refined.known:
+                refined.skip()
+                index, _, value, dist = refined.known[key]
+                out[position] = (value, dist)
+            else:
+                index = refined.next_index()
+                todo.append((index, point))
+                where[index] = position
+            mesh.index[node] = index
+            refined.used.append(index)
+        for entry in compute(todo) if todo else []:
+            row = entry["row"]
+            value = row.get("max_real_exponent")
+            bad = value is None or row.get("status") == "failed"
+            out[where[entry["index"]]] = (math.nan if bad else float(value), entry_distance(entry))
+        computed += len(todo)
+        return [v if v is not None else (math.nan, math.nan) for v in out]
+
+    budget = max(10_000, BUDGET_PER_POINT * len(nu))
+    added = refine_meshes(meshes, evaluate, resolution=resolution, budget=budget)
+    keys = [a.key for a in meshes[0].axes]
+    finest = {k: min(m.stats.finest[a] for m in meshes) for a, k in enumerate(keys)}
+    summary.update(
+        added=added,
+        computed=computed,
+        levels=max(m.stats.levels for m in meshes),
+        limited=sum(m.stats.limited for m in meshes),
+        budget=any(m.stats.budget for m in meshes),
+        finest=finest,
+        finest_relative={
+            k: (finest[k] / meshes[0].axes[a].span if meshes[0].axes[a].span else None)
+            for a, k in enumerate(keys)
+        },
+    )
+    return meshes, summary
+
+
+def refinement_notes(summary: dict[str, Any], stats: dict[str, Any]) -> list[str]:
+    """What a reader of the results should know about the refinement."""
+    notes = []
+    if summary.get("added"):
+        finest = ", ".join(f"{k} {v:.3g}" for k, v in summary.get("finest", {}).items())
+        notes.append(
+            f"refinement added {summary['added']} points between grid points "
+            f"({summary['computed']} computed now); finest cell {finest}"
+        )
+    if summary.get("limited"):
+        notes.append(
+            f"refinement stopped at the resolution limit ({summary['resolution']:g} of each "
+            f"axis range) in {summary['limited']} cells: a band narrower than that may be missed"
+        )
+    if summary.get("budget"):
+        notes.append("refinement stopped at its point budget: the map may miss narrow bands")
+    for crossing in stats.get("crossings", []):
+        where = ", ".join(f"{k} = {v:g}" for k, v in crossing.fixed.items())
+        notes.append(
+            f"max real exponent crosses 0 at {crossing.key} = {crossing.value:.10g} "
+            f"({crossing.direction}{'; ' + where if where else ''})"
+        )
+    return notes
+
+
+def point_rows(result: Any) -> Iterator[dict[str, Any]]:
+    """Rows of points.csv: the grid rows (``refined`` false), then the refined points."""
+    for row in result.points:
+        yield {**row, "refined": False}
+    refined = getattr(result, "refined", None)
+    if refined is not None:
+        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+            yield {**entry["row"], "refined": True}
+
+
+def exponent_rows(result: Any, swept: list[str]) -> Iterator[dict[str, Any]]:
+    """Rows of exponents.csv: the grid points', then the refined points' (by index)."""
+    yield from result.exponents
+    refined = getattr(result, "refined", None)
+    if refined is not None:
+        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+            row = entry["row"]
+            fixed = {k: row[k] for k in swept}
+            for real, imag, modulus in entry["exponents"]:
+                yield {"index": entry["index"], **fixed, "real": real, "imag": imag,
+                       "modulus": modulus}  # fmt: skip
