@@ -59,10 +59,10 @@ def test_result_shape(case, reference):
     assert len(r.exponents) == 4 * 40
     assert all(list(e) == exponent_columns(case) for e in r.exponents)
     assert exponent_columns(case) == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
-    assert set(r.timings) == {"total_s", "points_s", "boundary_s"}
+    assert set(r.timings) == {"total_s", "points_s", "refine_s", "boundary_s"}
     assert not (r.out_dir / LOCK_NAME).exists()
     lines = journal_lines(r.out_dir)
-    assert lines[0]["digest"] == case.digest() and len(lines) == 41
+    assert lines[0]["digest"] == case.digest() and len(lines) == 41 + r.refinement["added"]
 
 
 def test_two_workers_give_exactly_the_same_rows(case, reference, tmp_path, monkeypatch):
@@ -94,13 +94,14 @@ def test_resume_after_a_kill_computes_only_the_missing_points(case, reference, t
     assert result.resumed == 20 and progress[0] == 20 and progress[-1] == 40
     assert result.points == reference.points and result.exponents == reference.exponents
     after = journal_lines(out)  # every line parses: the torn one is gone
-    assert len(after) == 41
-    appended = sorted(e["index"] for e in after[21:])
+    added = reference.refinement["added"]  # refined points follow the grid's
+    assert len(after) == 41 + added and result.refinement["computed"] == added
+    appended = sorted(e["index"] for e in after[21:] if not e.get("refined"))
     assert appended == sorted(set(range(40)) - {e["index"] for e in after[1:21]})
 
     again = run_sweep(case, out, workers=1)  # nothing left to do
     assert again.resumed == 40 and again.points == reference.points
-    assert len(journal_lines(out)) == 41
+    assert len(journal_lines(out)) == 41 + added and again.refinement["computed"] == 0
 
 
 def test_keyboard_interrupt_flushes_and_unlocks(case, reference, tmp_path):

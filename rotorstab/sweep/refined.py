@@ -299,7 +299,7 @@ def refinement_notes(summary: dict[str, Any], stats: dict[str, Any]) -> list[str
     if summary.get("budget"):
         notes.append("refinement stopped at its point budget: the map may miss narrow bands")
     for crossing in stats.get("crossings", []):
-        where = ", ".join(f"{k} = {v:g}" for k, v in crossing.fixed.items())
+        where = ", ".join(f"{k} = {v}" for k, v in crossing.fixed.items())
         notes.append(
             f"max real exponent crosses 0 at {crossing.key} = {crossing.value:.10g} "
             f"({crossing.direction}{'; ' + where if where else ''})"
