@@ -249,6 +249,8 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
     if counts.get("suspect", 0):
         parts.append(f"{counts['suspect']} suspect")
     resumed = f" ({result.resumed} resumed)" if result.resumed else ""
+    added = (getattr(result, "refinement", None) or {}).get("added", 0)
+    resumed += f" + {added} refined" if added else ""
     names = ", ".join(f.name for f in files)
     return (
         f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"

@@ -295,7 +295,8 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
     fig.text(0.995, 0.003, _footer(result), ha="right", va="bottom", fontsize=6, color="0.4")
     note = _refinement_note(result)
     if note:
-        fig.text(0.005, 0.003, note, ha="left", va="bottom", fontsize=6, color="tab:red")
+        # Above the footer, in the strip kept free at the bottom.
+        fig.text(0.995, 0.017, note, ha="right", va="bottom", fontsize=6, color="tab:red")
     return _save(fig, path)
 
 
