@@ -333,7 +333,23 @@ def _cells(mesh: Mesh) -> tuple[list[tuple], list[tuple]]:
             if math.isfinite(va) and math.isfinite(vb) and _unstable(va) != _unstable(vb):
                 segments.append(((a, b),))
         return segments, pieces
+    sx, sy = mesh.axes[0].scale, mesh.axes[1].scale
+    touched = {
+        (cx, cy)
+        for x, y in mesh.refined
+        for cx in {x // sx, (x - 1) // sx}
+        for cy in {y // sy, (y - 1) // sy}
+    }
+    # A grid cell no refined sample touches is decided by its corners (the grid arrays).
+    nu = mesh._coarse_nu
+    with np.errstate(invalid="ignore"):
+        calm = np.isfinite(nu) & (nu < 0)
+    calm = calm[:-1, :-1] & calm[:-1, 1:] & calm[1:, :-1] & calm[1:, 1:]
     for cell in mesh.cells:
+        i0, i1, j0, j1 = cell
+        coarse = (i0 // sx, j0 // sy)
+        if i1 - i0 == sx and j1 - j0 == sy and coarse not in touched and calm[coarse[1], coarse[0]]:
+            continue  # stable at every sample: nothing to trace or shade
         ring = mesh.boundary(cell)
         values = [mesh.nu[n] for n in ring]
         if not all(math.isfinite(v) for v in values):

@@ -187,7 +187,6 @@ class Mesh:
         nu: NDArray,
         dist: NDArray,
         base: dict[str, Any] | None = None,
-        grid_index: NDArray | None = None,
     ) -> None:
         self.axes = axes
         self.fixed = dict(fixed)
@@ -198,20 +197,19 @@ class Mesh:
             nu, dist = nu[None, :], dist[None, :]
         self.nu: dict[Node, float] = {}
         self.dist: dict[Node, float] = {}
-        #: Grid index of each grid node (refined nodes: their journal index, if any).
-        self.index: dict[Node, int] = {}
         self.refined: set[Node] = set()
         sx = axes[0].scale
         sy = axes[1].scale if len(axes) == 2 else 1
         ny, nx = nu.shape
         self.rows: dict[int, list[int]] = {}
         self.cols: dict[int, list[int]] = {}
-        for j in range(ny):
-            for i in range(nx):
-                node = (i * sx, j * sy if len(axes) == 2 else 0)
-                self._add(node, float(nu[j, i]), float(dist[j, i]))
-                if grid_index is not None:
-                    self.index[node] = int(np.asarray(grid_index).reshape(ny, nx)[j, i])
+        xs = [i * sx for i in range(nx)]
+        ys = [j * sy for j in range(ny)] if len(axes) == 2 else [0]
+        nodes = [(x, y) for y in ys for x in xs]
+        self.nu.update(zip(nodes, nu.ravel().tolist(), strict=True))
+        self.dist.update(zip(nodes, dist.ravel().tolist(), strict=True))
+        self.rows = {y: list(xs) for y in ys}
+        self.cols = {x: list(ys) for x in xs}
         self.cells: list[Cell] = [
             (i * sx, (i + 1) * sx, *((j * sy, (j + 1) * sy) if len(axes) == 2 else (0, 0)))
             for j in range(max(ny - 1, 1) if len(axes) == 2 else 1)
@@ -346,6 +344,23 @@ class Mesh:
             out = max(out, abs(2.0 * (d2 - d1) / (u[2] - u[0])))
         return out
 
+    def candidates(self) -> list[Cell]:
+        """The grid cells with a side that may be flagged, or a saddle (vectorized)."""
+        nu, dist = self._coarse_nu, self._coarse_dist
+        x = self.axes[0].values
+        along_x = _side_flags(nu, dist, x, self._slope[0])  # (ny, nx - 1)
+        if len(self.axes) == 1:
+            return [c for c, f in zip(self.cells, along_x[0], strict=True) if f]
+        y = self.axes[1].values
+        along_y = _side_flags(nu.T, dist.T, y, self._slope[1]).T  # (ny - 1, nx)
+        cell_x = along_x[:-1, :] | along_x[1:, :]
+        cell_y = along_y[:, :-1] | along_y[:, 1:]
+        s = nu >= 0
+        c00, c10, c11, c01 = s[:-1, :-1], s[:-1, 1:], s[1:, 1:], s[1:, :-1]
+        saddle = (c00 == c11) & (c10 == c01) & (c00 != c10)
+        flagged = (cell_x | cell_y | saddle).ravel()  # cells are in row order (j, i)
+        return [c for c, f in zip(self.cells, flagged.tolist(), strict=True) if f]
+
     def splits(self, cell: Cell) -> tuple[bool, bool]:
         """Whether to split a cell along x and along y (before the resolution limit)."""
         i0, i1, j0, j1 = cell
@@ -362,6 +377,40 @@ class Mesh:
             if signs[0] == signs[2] and signs[1] == signs[3] and signs[0] != signs[1]:
                 along = [True, True]  # a saddle
         return along[0], along[1]
+
+
+def _side_flags(nu: NDArray, dist: NDArray, u: NDArray, slope: float) -> NDArray:
+    """Rules 1 and 2 on every grid side along the last axis (a superset, for speed).
+
+    Thresholds are loosened by 1e-9 relative, so that no side the exact test
+    (:meth:`Mesh.flagged`) would flag is missed; that test then decides.
+    """
+    loose = 1.0 + 1e-9
+    h = np.diff(u)
+    d_a, d_b = dist[:, :-1], dist[:, 1:]
+    inf = np.full((dist.shape[0], 1), np.inf)
+    cleaned = np.where(np.isfinite(dist), dist, np.inf)
+    before = np.hstack([inf, cleaned[:, :-2]]) if dist.shape[1] > 1 else inf
+    after = np.hstack([cleaned[:, 2:], inf])
+    with np.errstate(invalid="ignore"):
+        lockin = (
+            np.isfinite(d_a) & np.isfinite(d_b) & (d_a > 0) & (d_b > 0)
+            & (d_a + d_b <= loose * SLOPE_FACTOR * slope * h)
+            & (before >= d_a) & (after >= d_b)
+        )  # fmt: skip
+        curvature = np.zeros_like(d_a)
+        if u.size >= 3:
+            d1 = np.diff(nu, axis=1) / h
+            c = np.abs(2.0 * np.diff(d1, axis=1) / (h[1:] + h[:-1]))
+            stable = (nu < 0) & np.isfinite(nu)
+            ok = stable[:, :-2] & stable[:, 1:-1] & stable[:, 2:]
+            c = np.where(ok & np.isfinite(c), c, 0.0)
+            curvature[:, :-1] = np.maximum(curvature[:, :-1], c)  # triple starting at a
+            curvature[:, 1:] = np.maximum(curvature[:, 1:], c)  # triple ending at b
+        top = np.maximum(nu[:, :-1], nu[:, 1:])
+        margin = (top < 0) & (top + loose * curvature * h * h / 8.0 >= -1e-300)
+        finite = np.isfinite(nu[:, :-1]) & np.isfinite(nu[:, 1:])
+    return finite & (lockin | margin)
 
 
 def _step(axis: Axis) -> float:
@@ -396,7 +445,8 @@ def refine_meshes(
     int
         Refined points requested in all.
     """
-    active = {(id(m), c): (m, c) for m in meshes for c in m.cells}
+    # Level 0 on the grid's arrays: only cells with a flagged side are looked at again.
+    active = {(id(m), c): (m, c) for m in meshes for c in m.candidates()}
     leaves = {id(m): _Leaves(m) for m in meshes}
     total = 0
     while active:

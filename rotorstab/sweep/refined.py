@@ -34,8 +34,9 @@ __all__ = [
     "RefinedPoints",
     "build_meshes",
     "entry_distance",
+    "iter_meshes",
     "mesh_axes",
-    "run_refinement",
+    "refine_groups",
 ]
 
 #: Swept keys that cannot be refined (no values between two of theirs).
@@ -159,6 +160,11 @@ def _grid_axes(case: Case, keys: list[str]) -> list[tuple[np.ndarray, np.ndarray
 
 
 def build_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float) -> list[Mesh]:
+    """One mesh per combination of the other swept keys (see :func:`iter_meshes`)."""
+    return list(iter_meshes(case, nu, dist, resolution))
+
+
+def iter_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float) -> Iterator[Mesh]:
     """One mesh per combination of the other swept keys, over the grid's ν and distance.
 
     Parameters
@@ -171,15 +177,13 @@ def build_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float
     """
     keys = mesh_axes(case)
     if not keys:
-        return []
+        return
     grid = Grid(case)
-    index_all = np.arange(len(grid)).reshape(grid.shape)
     nu_all = np.asarray(nu, dtype=float).reshape(grid.shape)
     dist_all = np.asarray(dist, dtype=float).reshape(grid.shape)
     sorted_axes = _grid_axes(case, keys)
     axes = [Axis.over(k, v, resolution) for k, (_, v) in zip(keys, sorted_axes, strict=True)]
     others = [k for k in case.swept() if k not in keys]
-    meshes = []
     for combo_at in itertools.product(*(range(len(case.parameters[k])) for k in others)):
         at = dict(zip(others, combo_at, strict=True))
         fixed = {k: case.parameters[k][j] for k, j in at.items()}
@@ -194,19 +198,22 @@ def build_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float
                 index.append(at.get(k, 0))
         sel = tuple(index)
         base = {k: case.parameters[k][at.get(k, 0)] for k in PARAMETER_COLUMNS if k not in keys}
-        meshes.append(
-            Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base, grid_index=index_all[sel])
-        )
-    return meshes
+        yield Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base)
 
 
-def run_refinement(
+#: Grid nodes refined and traced together (bounds the memory of the meshes: their
+#: samples are Python objects, ~1 kB a node).
+GROUP_NODES = 100_000
+
+
+def refine_groups(
     case: Case,
     nu: np.ndarray,
     refined: RefinedPoints,
     compute: Callable[[list[tuple[int, dict[str, Any]]]], list[dict[str, Any]]],
-) -> tuple[list[Mesh], dict[str, Any]]:
-    """Refine a finished grid; new points through ``compute`` (which journals them).
+    summary: dict[str, Any],
+) -> Iterator[list[Mesh]]:
+    """Refine a finished grid, a group of meshes at a time; yields each refined group.
 
     Parameters
     ----------
@@ -219,26 +226,24 @@ def run_refinement(
     compute : callable
         ``compute([(index, point), ...]) -> entries`` (in any order) for the points
         not in the journal yet.
-
-    Returns
-    -------
-    meshes : list of Mesh
-        Refined in place (``refine: off``: just the grid).
     summary : dict
-        For run.json: ``mode``, ``resolution``, ``added``, ``computed``, ``levels``,
-        ``limited`` (flagged cells left at the resolution limit), ``budget`` (stopped
-        by the point budget), ``finest`` (smallest cell width per axis key).
+        Filled in for run.json: ``mode``, ``resolution``, ``added``, ``computed``,
+        ``levels``, ``limited`` (flagged cells left at the resolution limit),
+        ``budget`` (stopped by the point budget), ``finest`` (smallest cell width per
+        axis key) and ``finest_relative``.
+
+    Yields
+    ------
+    list of Mesh
+        Refined in place (``refine: off``: just the grid), at most about
+        :data:`GROUP_NODES` grid nodes at a time, in mesh order.
     """
     mode = getattr(case, "refine", "auto")
     resolution = float(getattr(case, "resolution", None) or 1e-3)
-    meshes = build_meshes(case, nu, refined.grid_dist, resolution)
-    summary: dict[str, Any] = {"mode": mode, "resolution": resolution, "added": 0, "computed": 0}
-    if mode == "off" or not meshes:
-        return meshes, summary
-    computed = 0
+    summary.update(mode=mode, resolution=resolution, added=0, computed=0)
+    counts = {"computed": 0}
 
     def evaluate(requests: list[tuple[Mesh, Node]]) -> list[tuple[float, float]]:
-        nonlocal computed
         out: list[tuple[float, float] | None] = [None] * len(requests)
         todo: list[tuple[int, dict[str, Any]]] = []
         where: dict[int, int] = {}
@@ -253,33 +258,52 @@ def run_refinement(
                 index = refined.next_index()
                 todo.append((index, point))
                 where[index] = position
-            mesh.index[node] = index
             refined.used.append(index)
         for entry in compute(todo) if todo else []:
             row = entry["row"]
             value = row.get("max_real_exponent")
             bad = value is None or row.get("status") == "failed"
             out[where[entry["index"]]] = (math.nan if bad else float(value), entry_distance(entry))
-        computed += len(todo)
+        counts["computed"] += len(todo)
         return [v if v is not None else (math.nan, math.nan) for v in out]
 
-    budget = max(10_000, BUDGET_PER_POINT * len(nu))
-    added = refine_meshes(meshes, evaluate, resolution=resolution, budget=budget)
-    keys = [a.key for a in meshes[0].axes]
-    finest = {k: min(m.stats.finest[a] for m in meshes) for a, k in enumerate(keys)}
-    summary.update(
-        added=added,
-        computed=computed,
-        levels=max(m.stats.levels for m in meshes),
-        limited=sum(m.stats.limited for m in meshes),
-        budget=any(m.stats.budget for m in meshes),
-        finest=finest,
-        finest_relative={
-            k: (finest[k] / meshes[0].axes[a].span if meshes[0].axes[a].span else None)
-            for a, k in enumerate(keys)
-        },
-    )
-    return meshes, summary
+    finest: dict[str, float] = {}
+    spans: dict[str, float] = {}
+    levels = limited = added = 0
+    budget_hit = False
+    group: list[Mesh] = []
+    nodes = 0
+    meshes = iter_meshes(case, nu, refined.grid_dist, resolution)
+    for mesh in itertools.chain(meshes, [None]):
+        if mesh is not None:
+            group.append(mesh)
+            nodes += len(mesh.nu)
+            if nodes < GROUP_NODES:
+                continue
+        if not group:
+            break
+        if mode != "off":
+            budget = max(10_000, BUDGET_PER_POINT * nodes)
+            added += refine_meshes(group, evaluate, resolution=resolution, budget=budget)
+            for m in group:
+                for a, axis in enumerate(m.axes):
+                    finest[axis.key] = min(finest.get(axis.key, math.inf), m.stats.finest[a])
+                    spans[axis.key] = axis.span
+                levels = max(levels, m.stats.levels)
+                limited += m.stats.limited
+                budget_hit |= m.stats.budget
+        yield group
+        group, nodes = [], 0
+    if mode != "off" and finest:
+        summary.update(
+            added=added,
+            computed=counts["computed"],
+            levels=levels,
+            limited=limited,
+            budget=budget_hit,
+            finest=finest,
+            finest_relative={k: (v / spans[k] if spans[k] else None) for k, v in finest.items()},
+        )
 
 
 def refinement_notes(summary: dict[str, Any], stats: dict[str, Any]) -> list[str]:

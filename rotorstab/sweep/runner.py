@@ -44,7 +44,7 @@ from rotorstab.sweep.point import (
     empty_row,
     evaluate_point,
 )
-from rotorstab.sweep.refined import RefinedPoints, refinement_notes, run_refinement
+from rotorstab.sweep.refined import RefinedPoints, refine_groups, refinement_notes
 from rotorstab.sweep.store import STATUS_CODES, ExponentRows, PointRows, ResultStore
 from rotorstab.sweep.workers import backend_session, check_backend, check_workers, stream
 
@@ -264,16 +264,29 @@ def run_sweep(
                 _compute_refined, journal=journal, refined=refined, args=args,
                 workers=workers, backend=backend, dead=dead,
             )  # fmt: skip
-            meshes, refinement = run_refinement(case, values, refined, compute)
+            # Refined and traced a group of planes at a time (bounded memory); the
+            # boundary's root finding journals nothing.
+            refinement: dict[str, Any] = {}
+            boundaries: list[BoundaryCurve] = []
+            stats: dict[str, Any] = {}
+            trace_s = 0.0
+            for meshes in refine_groups(case, values, refined, compute, refinement):
+                traced = time.perf_counter()
+                curves, found = find_boundaries(
+                    case, workers=workers, backend=backend, meshes=meshes
+                )
+                for curve in curves:
+                    curve.curve += len(boundaries)
+                boundaries += curves
+                for key, value in found.items():
+                    stats[key] = stats.get(key, [] if isinstance(value, list) else 0) + value
+                trace_s += time.perf_counter() - traced
         finally:
             # Also on KeyboardInterrupt: what arrived is on disk, the lock is released
             # by the enclosing block, and the exception goes on to the caller.
             journal.close()
-        refined_done = time.perf_counter()
-        boundaries, stats = find_boundaries(
-            case, values, workers=workers, backend=backend, meshes=meshes
-        )
         finished = time.perf_counter()
+        refined_done = finished - trace_s
 
     return SweepResult(
         case=case,
