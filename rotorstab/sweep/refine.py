@@ -376,6 +376,21 @@ class Mesh:
             signs = [self.nu[n] >= 0 for n in ((i0, j0), (i1, j0), (i1, j1), (i0, j1))]
             if signs[0] == signs[2] and signs[1] == signs[3] and signs[0] != signs[1]:
                 along = [True, True]  # a saddle
+        if len(self.axes) == 2 and not all(along):
+            # More than two crossings around the cell (e.g. a band entering at the
+            # bottom and leaving at the top between stable corners): how they join
+            # inside is unknown; split across the sides that hold them.
+            crossed = [False, False]
+            count = 0
+            for axis, fixed, lo, hi in sides:
+                nodes = self.side(axis, fixed, lo, hi)
+                changes = sum(
+                    (self.nu[p] >= 0) != (self.nu[q] >= 0) for p, q in itertools.pairwise(nodes)
+                )
+                count += changes
+                crossed[axis] |= changes > 0
+            if count > 2:
+                along = [along[0] or crossed[0], along[1] or crossed[1]]
         return along[0], along[1]
 
 
