@@ -24,8 +24,9 @@ new points. A side between two samples a, b of length h along an axis is flagged
 2. **ν could cross 0 unseen**: both stable, and ``max(ν_a, ν_b) + C h²/8 >= 0`` with C
    the typical curvature of ν along the axis (90th percentile of the grid's second
    differences): the largest excess of a parabola of that curvature over its chord; or
-3. the cell is a **saddle** (the verdicts alternate around it), whose contour is
-   ambiguous.
+3. the cell is **ambiguous**: a saddle (the verdicts alternate around its corners), or
+   more than two crossings around its boundary (a band entering at one side and
+   leaving at another between stable corners): split across the sides holding them.
 
 A cell is split along an axis only while its width there is above ``resolution``
 times the axis range (default :data:`DEFAULT_RESOLUTION`); a flagged cell at that limit
