@@ -300,6 +300,9 @@ def test_a_1d_sweep_reports_the_crossings_it_steps_over(tmp_path):
     for c in result.crossings:
         assert c.key == "omega_zeta" and abs(c.residual) <= 1e-8
     assert any("crosses 0 at omega_zeta" in note for note in result.notes)
+    write_outputs(result, command=["test"])
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert sorted(c["value"] for c in record["refinement"]["crossings"]) == values
 
 
 def test_the_explicit_default_plane_writes_the_same_boundary(tmp_path):

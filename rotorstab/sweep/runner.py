@@ -17,6 +17,7 @@ lazy sequences that read the journal back in grid order when iterated.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import time
 from collections.abc import Callable, Sequence
@@ -287,6 +288,8 @@ def run_sweep(
             journal.close()
         finished = time.perf_counter()
         refined_done = finished - trace_s
+        if stats.get("crossings"):
+            refinement["crossings"] = [dataclasses.asdict(c) for c in stats["crossings"]]
 
     return SweepResult(
         case=case,
