@@ -119,9 +119,11 @@ def title_lines(case: Any, shown: Sequence[str]) -> tuple[str, str]:
 def _footer(result: Any) -> str:
     counts = result.counts
     parts = [f"{counts.get(k, 0)} {k}" for k in ("ok", "unstable", "failed", "suspect")]
+    added = (getattr(result, "refinement", None) or {}).get("added", 0)
+    refined = f" + {added} refined" if added else ""
     return (
         f"method {result.case.method}, tol {result.case.tol:g}; "
-        f"{len(result.points)} points: " + ", ".join(parts)
+        f"{len(result.points)} grid points{refined}: " + ", ".join(parts)
     )
 
 
