@@ -17,6 +17,7 @@ from rotorstab.output.modeplots import plot_modes
 from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
 __all__ = ["write_outputs"]
@@ -56,14 +57,20 @@ def write_outputs(
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = [
-        write_csv(out / "points.csv", result.points, POINT_COLUMNS),
-        write_csv(out / "exponents.csv", result.exponents, exponent_columns(result.case)),
+        # points.csv: the grid rows, then the points refinement added (``refined``).
+        write_csv(out / "points.csv", point_rows(result), [*POINT_COLUMNS, "refined"]),
+        write_csv(
+            out / "exponents.csv",
+            exponent_rows(result, list(result.case.swept())),
+            exponent_columns(result.case),
+        ),
     ]
     swept = list(result.case.swept())
     if result.plane_axes is not None:
-        others = [k for k in swept if k not in PLANE]
-        rows = boundary_rows(result.boundaries, others)
-        written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others)))
+        plane = tuple(result.plane_axes)
+        others = [k for k in swept if k not in plane]
+        rows = boundary_rows(result.boundaries, others, plane)
+        written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
         written.append(plot_modes(result, out / "exponents.png"))
