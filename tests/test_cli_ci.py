@@ -187,18 +187,22 @@ def test_identical_folders_are_equal(baseline, tmp_path):
 def test_order_extra_columns_refined_rows_and_float_noise_do_not_matter(baseline, tmp_path):
     new = copy(baseline, tmp_path)
 
+    already = sum(row.get("refined") == "true" for row in diff_rows(baseline / "points.csv"))
+
     def change(header, rows):
         for row in rows:  # 0.30000000000000004-style noise: far below the spacing
             row["omega_zeta"] = repr(float(row["omega_zeta"]) * (1 + 3e-16) + 1e-15)
-            row["critical_mode"], row["refined"] = "flap", "false"
-        refined = dict(rows[0], p="1.1", refined="true", status="failed", max_real_exponent="")
+            row["extra_column"], row["refined"] = "flap", row.get("refined") or "false"
+        grid = [row for row in rows if row["refined"] == "false"]
+        refined = dict(grid[0], p="1.1", refined="true", status="failed", max_real_exponent="")
         random.Random(1).shuffle(rows)
-        return [*header, "critical_mode", "refined"], [*rows, refined]
+        extra = [c for c in ("extra_column", "refined") if c not in header]
+        return [*header, *extra], [*rows, refined]
 
     edit_csv(new / "points.csv", change)
     result = diff(str(baseline), str(new))
     assert result.exit_code == 0, result.output
-    assert "note: 1 refined rows of NEW not compared as points" in result.stdout
+    assert f"note: {already + 1} refined rows of NEW not compared as points" in result.stdout
 
 
 def test_changed_exponent_verdict_and_missing_point_exit_1(baseline, tmp_path):
