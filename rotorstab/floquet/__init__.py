@@ -20,13 +20,16 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from rotorstab.errors import FloquetInputError
+from rotorstab.floquet.averaged import Averaged
 from rotorstab.floquet.base import FloquetMethod, FloquetResult, Transition, analyse
 from rotorstab.floquet.cheb import ChebAuto, ChebDirect, ChebStateSpace
 from rotorstab.floquet.fourier import FourierSeries
+from rotorstab.floquet.hill import Hill
 from rotorstab.floquet.integrators import BDF, DOP853, LSODA, RK45, Radau, tolerances_for
 from rotorstab.floquet.system import PeriodicSystem
 
 __all__ = [
+    "APPROXIMATE_METHODS",
     "METHODS",
     "FloquetMethod",
     "FloquetResult",
@@ -41,8 +44,23 @@ __all__ = [
 
 #: Every Floquet method, by name. ``cheb`` is the default.
 METHODS: dict[str, type[FloquetMethod]] = {
-    cls.name: cls for cls in (ChebAuto, ChebStateSpace, ChebDirect, RK45, DOP853, Radau, BDF, LSODA)
+    cls.name: cls
+    for cls in (
+        ChebAuto,
+        ChebStateSpace,
+        ChebDirect,
+        RK45,
+        DOP853,
+        Radau,
+        BDF,
+        LSODA,
+        Hill,
+        Averaged,
+    )
 }
+#: Methods that approximate the periodic system rather than solve it: their results
+#: carry ``approximate=True`` and no error estimate.
+APPROXIMATE_METHODS: frozenset[str] = frozenset({Averaged.name})
 
 
 def method_names() -> list[str]:

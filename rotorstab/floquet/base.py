@@ -34,12 +34,21 @@ class Transition:
     eigenvalues : ndarray of complex, shape (N,), optional
         Eigenvalues of ``phi`` when the method already computed them (for its error
         estimate); :func:`analyse` then does not decompose Φ again.
+    exponents : ndarray of complex, shape (N,), optional
+        The exponents s_j with ``eigenvalues = exp(s_j t_end)``, when the method knows
+        them without the ambiguity of the logarithm (``hill``, ``averaged``): their
+        imaginary parts become :attr:`FloquetResult.frequencies`.
+    approximate : bool
+        The method is an approximation of the periodic system, not a Floquet solver
+        (``averaged``); its ``error_estimate`` is NaN.
     """
 
     phi: NDArray[np.float64]
     work: dict[str, int]
     error_estimate: float
     eigenvalues: NDArray[np.complex128] | None = None
+    exponents: NDArray[np.complex128] | None = None
+    approximate: bool = False
 
 
 class FloquetMethod(ABC):
@@ -122,6 +131,14 @@ class FloquetResult:
         (:func:`rotorstab.sweep.point.liouville_limit`).
     period : float
         T.
+    frequencies : ndarray of float, shape (N,), or None
+        Imaginary parts of the exponents, in the order of ``exponents``, without the
+        ambiguity modulo 2π/T, when the method determines them (``hill``: the copy
+        whose harmonic content is centred on the zero harmonic; ``averaged``: the
+        eigenvalues of the constant system); None for the others.
+    approximate : bool
+        True when the result is that of an approximation of the periodic system
+        (``averaged``), not a Floquet analysis of it.
     """
 
     ftm: NDArray[np.float64]
@@ -135,6 +152,8 @@ class FloquetResult:
     error_estimate: float = math.nan
     liouville: float = math.nan
     period: float = 2.0 * math.pi
+    frequencies: NDArray[np.float64] | None = None
+    approximate: bool = False
 
     @property
     def stable(self) -> bool:
@@ -194,6 +213,9 @@ def analyse(
     order = np.lexsort((-imag, -real))
     multipliers = multipliers[order]
     exponents = real[order] + 1j * imag[order]
+    frequencies = None
+    if transition.exponents is not None:
+        frequencies = np.asarray(transition.exponents, dtype=complex).imag[order]
     sign, logdet = np.linalg.slogdet(phi_sub)
     liouville = _liouville(float(sign), float(logdet), system.trace_integral() / m)
     return FloquetResult(
@@ -208,6 +230,8 @@ def analyse(
         error_estimate=float(transition.error_estimate),
         liouville=liouville,
         period=T,
+        frequencies=frequencies,
+        approximate=bool(transition.approximate),
     )
 
 
