@@ -18,8 +18,9 @@ period's frequency) substituted into the equations, harmonics balanced for
 Each Floquet exponent appears in the spectrum as a family of copies s + ikω; only the
 copies whose eigenvectors are resolved by the truncation are accurate. The true
 exponents are those whose eigenvectors' harmonic content is centred on the zero
-harmonic (the smallest |n̄|, n̄ = Σ n |c_n|² / Σ |c_n|²); a candidate that is a harmonic
-shift of one already taken (eigenvalue s + ikω, k ≠ 0, with the shifted eigenvector)
+harmonic: the least |n̄| + Σ |n| e_n, with e_n = |c_n|² / Σ |c_n|² and n̄ = Σ n e_n
+(the centroid's offset plus the spread). A candidate that is a harmonic shift of one
+already taken (eigenvalue s + ikω, k ≠ 0, with the shifted eigenvector)
 is a copy and skipped. The chosen imaginary parts are therefore the physical
 frequencies, not their aliases modulo ω: a 5/rev mode of a rotor is reported at
 5/rev (:attr:`FloquetResult.frequencies`).
@@ -54,7 +55,7 @@ from numpy.typing import NDArray
 from rotorstab.errors import ConvergenceError, FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, Transition
 from rotorstab.floquet.cheb_control import exponent_error
-from rotorstab.floquet.estimates import change_of
+from rotorstab.floquet.estimates import change_of, fro_norm
 from rotorstab.floquet.fourier import FourierSeries
 from rotorstab.floquet.system import PeriodicSystem, require_invertible
 
@@ -68,7 +69,7 @@ _EPS = float(np.finfo(float).eps)
 SAFETY = 0.5
 #: Largest Hill matrix (rows) the method builds: one dense eigenproblem of this size
 #: takes seconds.
-MAX_ROWS = 2400
+MAX_ROWS = 1600
 #: Largest N an option may ask for.
 MAX_HARMONICS_OPTION = 400
 #: Chosen exponents closer than CLUSTER·(ω + |s|) are treated as one invariant subspace.
@@ -243,11 +244,16 @@ def _select(values: CArray, blocks: CArray, omega: float, count: int) -> list[in
     energy = np.sum(np.abs(blocks) ** 2, axis=1)  # (P, k)
     total = energy.sum(axis=0)
     energy = energy / np.where(total > 0, total, 1.0)
-    centroid = np.arange(-N, N + 1) @ energy
+    # |n̄| + Σ |n| |c_n|² (energy normalised): the offset of the centroid n̄ = Σ n |c_n|²
+    # from the zero harmonic, plus the spread about it. The centroid alone is also 0
+    # for an eigenvector mixing two copies at harmonics ±k (a double eigenvalue allows
+    # that); the spread alone barely tells apart copies of a content spread over ±1.
+    harmonics = np.arange(-N, N + 1)
+    spread = np.abs(harmonics @ energy) + np.abs(harmonics) @ energy
     flat = blocks.reshape(P, -1, blocks.shape[2])
     norms = np.sqrt(total)
     chosen: list[int] = []
-    for j in np.argsort(np.abs(centroid), kind="stable"):
+    for j in np.argsort(spread, kind="stable"):
         if any(_is_copy(int(j), k, values, flat, norms, omega) for k in chosen):
             continue
         chosen.append(int(j))
@@ -293,8 +299,8 @@ def _independent(x0: CArray) -> bool:
     return bool(np.linalg.cond(unit) < 1e4)
 
 
-def _solve(problem: _Problem, N: int, t_end: float) -> tuple[Array, CArray]:
-    """Φ(t_end) and the chosen exponents for truncation N."""
+def _solve(problem: _Problem, N: int, t_end: float) -> tuple[Array, CArray, float]:
+    """Φ(t_end), the chosen exponents, and Φ's imaginary part in exponent units, for N."""
     from scipy.linalg import expm, schur
 
     L = problem.matrix(N)
@@ -327,13 +333,17 @@ def _solve(problem: _Problem, N: int, t_end: float) -> tuple[Array, CArray]:
         phi_c = x0 @ expm(R * t_end) @ np.linalg.inv(x0)
     if not np.all(np.isfinite(phi_c)):
         raise ConvergenceError("hill: Φ = X₀ exp(R T) X₀⁻¹ is not finite")
-    size = float(np.abs(phi_c).max())
-    if np.abs(phi_c.imag).max() > 1e-6 * size:
-        raise ConvergenceError(
-            "hill: the chosen exponents are not closed under conjugation (Φ has an "
-            "imaginary part); use 'cheb'"
-        )
-    return phi_c.real.copy(), s
+    # Φ of a real system is real; the imaginary part left is the truncation's error in
+    # the eigenvectors (much larger than in the eigenvalues), counted in the estimate.
+    imaginary = fro_norm(phi_c.imag) / (fro_norm(phi_c.real) * t_end)
+    return phi_c.real.copy(), s, imaginary
+
+
+def _change(
+    fine: tuple[Array, CArray, float], coarse: tuple[Array, CArray, float], t_end: float
+) -> float:
+    """The error estimate: Φ's change between two truncations, or its imaginary residue."""
+    return max(change_of(fine[0], coarse[0], t_end), fine[2], coarse[2])
 
 
 class Hill(FloquetMethod):
@@ -383,8 +393,9 @@ class Hill(FloquetMethod):
         coarse = _solve(problem, coarse_N, t_end)
         if fixed is not None:
             fine = _solve(problem, N, t_end)
-            return self._result(problem, fine, change_of(fine[0], coarse[0], t_end), N)
+            return self._result(problem, fine, _change(fine, coarse, t_end), N)
         previous = math.inf
+        stalls = 0
         while True:
             step = max(2, N // 4)
             fine_N = N + step
@@ -394,10 +405,17 @@ class Hill(FloquetMethod):
                     f"{previous:.3g} against tol {tol:.3g}); use 'cheb'"
                 )
             fine = _solve(problem, fine_N, t_end)
-            err = change_of(fine[0], coarse[0], t_end)
+            err = _change(fine, coarse, t_end)
             # Below target, or small and no longer decreasing: the rounding floor.
-            if err <= SAFETY * tol or (err >= 0.5 * previous and err < FLOOR):
+            stalled = err >= 0.5 * previous
+            if err <= SAFETY * tol or (stalled and err < FLOOR):
                 return self._result(problem, fine, err, fine_N)
+            stalls = stalls + 1 if stalled else 0
+            if stalls >= 2:
+                raise ConvergenceError(
+                    f"hill: the change of Φ stays at {err:.3g} (tol {tol:.3g}) as the "
+                    f"truncation grows to N = {fine_N}; use 'cheb'"
+                )
             previous, coarse, N = err, fine, fine_N
 
     @staticmethod
@@ -409,8 +427,10 @@ class Hill(FloquetMethod):
             )
 
     @staticmethod
-    def _result(problem: _Problem, solved: tuple[Array, CArray], err: float, N: int) -> Transition:
-        phi, s = solved
+    def _result(
+        problem: _Problem, solved: tuple[Array, CArray, float], err: float, N: int
+    ) -> Transition:
+        phi, s, _ = solved
         t_end = 2.0 * math.pi / problem.omega
         return Transition(
             phi=phi,
