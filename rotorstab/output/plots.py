@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from rotorstab.floquet import APPROXIMATE_METHODS
 from rotorstab.output.atomic import atomic_write_bytes
 
 __all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
@@ -119,9 +120,11 @@ def title_lines(case: Any, shown: Sequence[str]) -> tuple[str, str]:
 def _footer(result: Any) -> str:
     counts = result.counts
     parts = [f"{counts.get(k, 0)} {k}" for k in ("ok", "unstable", "failed", "suspect")]
-    return (
-        f"method {result.case.method}, tol {result.case.tol:g}; "
-        f"{len(result.points)} points: " + ", ".join(parts)
+    method = result.case.method
+    if method in APPROXIMATE_METHODS:  # boundaries of the averaged system, not Floquet
+        method += " (approximate: constant-coefficient average)"
+    return f"method {method}, tol {result.case.tol:g}; {len(result.points)} points: " + ", ".join(
+        parts
     )
 
 

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet import FloquetResult, floquet
+from rotorstab.sweep.approximate import APPROXIMATE_REASON
 
 __all__ = [
     "LIOUVILLE_LIMIT",
@@ -214,6 +215,9 @@ def evaluate_point_full(
     )
     if reasons:
         row["status"] = "suspect"
+    if result.approximate:
+        reasons.insert(0, APPROXIMATE_REASON)
+    if reasons:
         row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
     exponents = [
         [_finite(s.real), _finite(s.imag), _finite(abs(m))]
@@ -281,7 +285,8 @@ def _health(result: FloquetResult, trim_state: Any, tol: float) -> list[str]:
         reasons.append(f"error estimate {estimate:.2g} > tol {tol:g}")
     liouville = result.liouville
     limit = float(liouville_limit(result.multipliers))
-    if not (math.isfinite(liouville) and liouville <= limit):
+    # An approximation's Φ belongs to another system than the one Liouville is checked on.
+    if not result.approximate and not (math.isfinite(liouville) and liouville <= limit):
         reasons.append(f"Liouville check {liouville:.2g} > {limit:.2g}")
     residual = float(trim_state.residual)
     if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):

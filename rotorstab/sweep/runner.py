@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from rotorstab.sweep.approximate import approximation_notes
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.case import Case
@@ -337,7 +338,7 @@ def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
 
 
 def _notes(case: Case, stats: dict[str, int]) -> list[str]:
-    notes = []
+    notes = approximation_notes(case)
     if not case.full_mbc and any(b >= 2 for b in case.parameters["blades"]):
         notes.append(
             "rotors with b >= 2 blades were computed as a single blade (full_mbc: false): "
