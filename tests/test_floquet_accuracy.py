@@ -17,7 +17,8 @@ from rotorstab.floquet import METHODS, FourierSeries, PeriodicSystem, floquet
 TWO_PI = 2.0 * math.pi
 TOLS = [1e-4, 1e-6, 1e-8, 1e-10]
 CHEB = ["cheb", "cheb-ss", "cheb-direct"]
-INTEGRATORS = [name for name in METHODS if name not in CHEB]
+# hill is checked below on its own counters; averaged is an approximation with no tol.
+INTEGRATORS = [name for name in METHODS if name not in [*CHEB, "hill", "averaged"]]
 
 
 def mathieu(a: float, q: float) -> PeriodicSystem:
@@ -81,6 +82,18 @@ def test_chebyshev_meets_tol(case, method, tol):
     # The estimate is honest: the achieved error does not exceed it (beyond rounding).
     assert _real_error(r, ref) <= 10.0 * r.error_estimate + 1e-13
     assert r.work["terms"] > 0 and r.work["subintervals"] >= 1
+    assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
+
+
+@pytest.mark.parametrize("tol", TOLS)
+def test_hill_meets_tol(case, tol):
+    _, system, ref = case
+    r = floquet(system, "hill", tol=tol)
+    keep = np.abs(ref.multipliers) > 1e-6 * np.abs(ref.multipliers).max()
+    err_all = np.max(np.abs(np.sort(r.exponents.real[keep]) - np.sort(ref.exponents.real[keep])))
+    assert err_all / tol <= 1.0
+    assert err_all <= r.error_estimate + 1e-13
+    assert r.error_estimate <= tol and r.work["harmonics"] > 0
     assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
 
 

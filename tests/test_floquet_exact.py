@@ -22,7 +22,8 @@ from rotorstab.floquet.estimates import pieces_for_decay
 
 TWO_PI = 2.0 * math.pi
 CHEB = ["cheb", "cheb-ss", "cheb-direct"]
-INTEGRATORS = [name for name in METHODS if name not in CHEB]
+# averaged is an approximation (tests/test_averaged.py): no exact solution applies.
+INTEGRATORS = [name for name in METHODS if name not in [*CHEB, "hill", "averaged"]]
 
 
 def scalar_decay() -> PeriodicSystem:
@@ -62,7 +63,7 @@ def _real_parts(result) -> np.ndarray:
     return np.sort(result.exponents.real)[::-1]
 
 
-@pytest.mark.parametrize("method", CHEB[:2])
+@pytest.mark.parametrize("method", [*CHEB[:2], "hill"])
 @pytest.mark.parametrize("tol", [1e-4, 1e-8])
 def test_scalar_decay_chebyshev(method, tol):
     r = floquet(scalar_decay(), method, tol=tol)
@@ -80,10 +81,10 @@ def test_scalar_decay_integrators(method):
     assert abs(r.max_real_exponent + 50.0) <= r.error_estimate + 1e-12
 
 
-@pytest.mark.parametrize("method", [*CHEB, "dop853"])
+@pytest.mark.parametrize("method", [*CHEB, "dop853", "hill"])
 def test_decay_with_periodic_mass(method):
     system, real = massed_decay()
-    tol = 1e-6 if method.startswith("cheb") else 1e-4
+    tol = 1e-4 if method == "dop853" else 1e-6
     r = floquet(system, method, tol=tol)
     assert np.max(np.abs(_real_parts(r) - real)) <= tol
     exact = scipy.linalg.expm(TWO_PI * np.array([[0.0, 1.0], [-2504.0, -100.0]]))
@@ -121,7 +122,7 @@ def test_liouville_check_never_overflows():
     assert _liouville(0.0, -math.inf, 0.0) == math.inf
 
 
-@pytest.mark.parametrize("method", ["cheb", "rk45", "dop853", "radau", "bdf", "lsoda"])
+@pytest.mark.parametrize("method", ["cheb", "rk45", "dop853", "radau", "bdf", "lsoda", "hill"])
 def test_an_unresolved_fast_mode_is_no_crash(method):
     # det Φ ≈ e^{-1256}: beyond float range, once an OverflowError in the check.
     cos = np.zeros((2, 2, 2))
@@ -142,6 +143,8 @@ def test_an_unresolved_fast_mode_is_no_crash(method):
         (0, 5.0, "a", "cheb-ss", 1.7e-6),
         (2, 5.0, "a", "cheb", 9.8e-5),
         (4, 10.0, "b", "cheb", 9.9e-8),
+        (1, 2.0, "b", "hill", 2.8e-7),
+        (2, 5.0, "a", "hill", 2.8e-7),
     ],
 )
 def test_mathieu_transition_curve_real_parts(order, q, kind, method, tol):
@@ -168,7 +171,7 @@ def tiny_phi_system(T: float) -> PeriodicSystem:
     )
 
 
-@pytest.mark.parametrize("method", ["cheb", "cheb-ss", "dop853"])
+@pytest.mark.parametrize("method", ["cheb", "cheb-ss", "dop853", "hill"])
 def test_a_transition_matrix_near_underflow(method):
     # ‖Φ‖ ≈ 1e-217: LAPACK's dgeev (scipy 1.17) gave |λ| ≈ 1e-139 for such a matrix,
     # numpy's norm underflowed to 0 and the Hölder bound √(‖Φ‖δ) to an estimate of 0.

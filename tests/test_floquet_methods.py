@@ -18,9 +18,15 @@ from rotorstab.floquet import METHODS, FourierSeries, PeriodicSystem, floquet
 
 TWO_PI = 2.0 * math.pi
 CHEB = ["cheb", "cheb-ss", "cheb-direct"]
-INTEGRATORS = [name for name in METHODS if name not in CHEB]
-#: (method, options) for every method, integrators in both pass schemes.
-ALL = [(name, {}) for name in CHEB] + [
+#: Hill's method (Fourier systems only; tests/test_hill.py) and the constant-coefficient
+#: approximation, which is no Floquet solver and is tested on its own properties in
+#: tests/test_averaged.py, not against exact Floquet solutions.
+OTHERS = ["hill", "averaged"]
+INTEGRATORS = [name for name in METHODS if name not in CHEB + OTHERS]
+#: Methods whose Φ of a constant system is expm(T A) itself.
+EXPM = [*CHEB, "hill"]
+#: (method, options) for every Floquet method, integrators in both pass schemes.
+ALL = [(name, {}) for name in [*CHEB, "hill"]] + [
     (name, {"passes": passes}) for name in INTEGRATORS for passes in ("single", "n")
 ]
 ALL_IDS = [f"{m}-{o.get('passes', '')}".rstrip("-") for m, o in ALL]
@@ -35,7 +41,7 @@ def mathieu(a: float, q: float) -> PeriodicSystem:
 
 
 def test_every_registered_method_is_covered():
-    assert set(CHEB) | set(INTEGRATORS) == set(METHODS)
+    assert set(CHEB) | set(INTEGRATORS) | set(OTHERS) == set(METHODS)
 
 
 # ------------------------------------------------------------ Mathieu transition curves
@@ -77,7 +83,7 @@ def test_constant_second_order_with_mass_is_expm(method, options):
     r = floquet(system, method, tol=tol, **options)
     expected = scipy.linalg.expm(TWO_PI * A)
     # Chebyshev: the expm short cut; integrators: Φ to tol in exponent units (δΦ/(‖Φ‖T)).
-    scale = 1e-13 if method in CHEB else tol * TWO_PI
+    scale = 1e-13 if method in EXPM else tol * TWO_PI
     assert np.max(np.abs(r.ftm - expected)) <= scale * np.linalg.norm(expected)
 
 
@@ -91,7 +97,7 @@ def test_constant_first_order_is_expm(method, options):
         return
     r = floquet(PeriodicSystem.from_first_order(A, TWO_PI), method, tol=1e-9, **options)
     expected = scipy.linalg.expm(TWO_PI * A)
-    scale = 1e-13 if method in CHEB else 1e-9 * TWO_PI
+    scale = 1e-13 if method in EXPM else 1e-9 * TWO_PI
     assert np.max(np.abs(r.ftm - expected)) <= scale * np.linalg.norm(expected)
 
 

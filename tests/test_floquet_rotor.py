@@ -34,7 +34,8 @@ def rotor(request):
     return system, ref
 
 
-@pytest.mark.parametrize("method", list(METHODS))
+# averaged approximates the system and meets no tol (tests/test_averaged.py).
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "averaged"])
 def test_every_method_meets_tol_on_rotors(rotor, method):
     system, ref = rotor
     tol = 1e-7

@@ -311,6 +311,10 @@ def test_every_method_reports_nan_between_samples(method):
             with pytest.raises(FloquetInputError, match="second-order"):
                 floquet(system, method)
             continue
+        if method == "hill":  # refuses callables before sampling any
+            with pytest.raises(FloquetInputError, match="Fourier-series coefficients"):
+                floquet(system, method)
+            continue
         with pytest.raises(FloquetInputError, match=f"{role} returned non-finite") as info:
             floquet(system, method)
         assert 1.5 < _reported_time(info.value) < 1.6

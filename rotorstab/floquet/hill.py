@@ -39,7 +39,9 @@ margin) and grows by ΔN ≈ N/4 until the change of Φ between N and N + ΔN, i
 exponent units (:func:`rotorstab.floquet.estimates.change_of`), is below tol / 2.
 That change is the error estimate (an estimate of the coarser solution's error; the
 finer one is returned). When the change stops decreasing, the rounding floor is
-reached and the estimate is returned as it is, even above tol.
+reached (below ``FLOOR``, or after two refinements without progress: the √δ of a
+Jordan block, whose eigenvalues rounding splits by √eps) and the estimate is returned
+as it is, even above tol.
 
 Systems with callable coefficients have no finite Fourier series and are refused.
 """
@@ -78,8 +80,9 @@ CLUSTER = 1e-5
 #: COPY_GAP·(ω + |s|) and the shifted eigenvectors overlap by more than COPY_OVERLAP.
 COPY_GAP = 1e-3
 COPY_OVERLAP = 0.9
-#: A change below this that no longer decreases with N is the rounding floor.
-FLOOR = 1e-6
+#: A change below this that no longer decreases with N is the rounding floor (above
+#: it, a change that halves more slowly can still be the eigenvectors' slow start).
+FLOOR = 1e-11
 
 
 def constant_transition(A: Array, t_end: float) -> Transition:
@@ -406,16 +409,12 @@ class Hill(FloquetMethod):
                 )
             fine = _solve(problem, fine_N, t_end)
             err = _change(fine, coarse, t_end)
-            # Below target, or small and no longer decreasing: the rounding floor.
+            # Below target; or no longer decreasing: the rounding floor (small, or
+            # twice in a row: a Jordan block's √δ), returned with its estimate as it is.
             stalled = err >= 0.5 * previous
-            if err <= SAFETY * tol or (stalled and err < FLOOR):
-                return self._result(problem, fine, err, fine_N)
             stalls = stalls + 1 if stalled else 0
-            if stalls >= 2:
-                raise ConvergenceError(
-                    f"hill: the change of Φ stays at {err:.3g} (tol {tol:.3g}) as the "
-                    f"truncation grows to N = {fine_N}; use 'cheb'"
-                )
+            if err <= SAFETY * tol or (stalled and err < FLOOR) or stalls >= 2:
+                return self._result(problem, fine, err, fine_N)
             previous, coarse, N = err, fine, fine_N
 
     @staticmethod
