@@ -35,6 +35,7 @@ from rotorstab.sweep.compare import (
     CompareRow,
     Reference,
     is_chebyshev,
+    is_single_pass,
     row_order,
 )
 
@@ -42,7 +43,7 @@ __all__ = ["baseline", "compare_record", "format_table", "write_compare"]
 
 
 def _label(row: CompareRow) -> str:
-    return row.method if is_chebyshev(row.method) else f"{row.method} {row.passes}"
+    return row.method if is_single_pass(row.method) else f"{row.method} {row.passes}"
 
 
 def baseline(columns: Sequence[str]) -> str:
@@ -90,6 +91,8 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
                 ratio = ""
                 if base_row is not None and base_row.reached and base_row.seconds > 0:
                     ratio = f" ({r.seconds / base_row.seconds:.1f})"
+                if r.setting == "approximate":  # no digits to reach: its error instead
+                    ratio += f" err {r.error:.1e}"
                 line.append(f"{r.seconds * 1e3:.3f}{ratio}")
             body.append(line)
         widths = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
@@ -109,7 +112,7 @@ def _draw(ax: Any, rows: Sequence[CompareRow], columns: Sequence[str], x: str) -
         pts = sorted((getattr(r, x), r.seconds) for r in rows if _label(r) == col and r.reached)
         if not pts:
             continue
-        style = _STYLE["cheb"] if is_chebyshev(col) else _STYLE[col.rsplit(" ", 1)[-1]]
+        style = _STYLE["cheb"] if is_single_pass(col) else _STYLE[col.rsplit(" ", 1)[-1]]
         ax.plot(*zip(*pts, strict=True), marker="o", linestyle=style, color=f"C{k % 10}", label=col)
     ax.set_yscale("log")
     ax.set_ylabel("time per FTM (s)")

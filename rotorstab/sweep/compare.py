@@ -62,7 +62,13 @@ from typing import Any
 import numpy as np
 
 from rotorstab.errors import ConfigError, RotorstabError
-from rotorstab.floquet import METHODS, PeriodicSystem, floquet, single_threaded_blas
+from rotorstab.floquet import (
+    APPROXIMATE_METHODS,
+    METHODS,
+    PeriodicSystem,
+    floquet,
+    single_threaded_blas,
+)
 from rotorstab.model import RotorParameters, build_system, trim
 
 __all__ = [
@@ -79,6 +85,7 @@ __all__ = [
     "cheapest",
     "correct_digits_threshold",
     "is_chebyshev",
+    "is_single_pass",
     "reference_exponent",
     "rotor_from_case",
     "rotor_system",
@@ -121,6 +128,8 @@ CHEB_TERMS = tuple(range(4, 81))
 #: 1e-13, rounded to 3 significant digits so that the label in compare.csv (e.g.
 #: ``rtol=atol=5.62e-07``) is the exact value used.
 INTEGRATOR_RTOLS = tuple(float(f"{10.0 ** (-k / 4):.3g}") for k in range(8, 53))
+#: Hill's method: the truncations N tried (|n| ≤ N harmonics), fewest first.
+HILL_HARMONICS = tuple(range(1, 61))
 #: Timing: at most this many runs of one setting.
 MAX_RUNS = 50
 
@@ -128,6 +137,11 @@ MAX_RUNS = 50
 def is_chebyshev(method: str) -> bool:
     """Whether ``method`` is one of the Chebyshev methods (terms q, no pass scheme)."""
     return method.startswith("cheb")
+
+
+def is_single_pass(method: str) -> bool:
+    """Whether ``method`` has no pass scheme (Chebyshev, hill, averaged: one row each)."""
+    return is_chebyshev(method) or method in ("hill", *APPROXIMATE_METHODS)
 
 
 @dataclass(frozen=True)
@@ -303,6 +317,10 @@ def _settings(method: str, passes: str) -> list[tuple[str, dict[str, Any]]]:
     """Candidate settings of a method, cheapest first: (label, floquet kwargs)."""
     if is_chebyshev(method):
         return [(f"terms={q}", {"tol": 1e-6, "terms": q, "subintervals": 1}) for q in CHEB_TERMS]
+    if method == "hill":
+        return [(f"harmonics={n}", {"tol": 1e-6, "harmonics": n}) for n in HILL_HARMONICS]
+    if method in APPROXIMATE_METHODS:
+        return [("approximate", {"tol": 1e-6})]  # nothing to choose
     return [
         (f"rtol=atol={rtol:.3g}", {"tol": rtol, "rtol": rtol, "atol": rtol, "passes": passes})
         for rtol in INTEGRATOR_RTOLS
@@ -385,7 +403,7 @@ def _best_time(fn: Callable[[], object], min_time: float) -> tuple[float, int]:
 
 def _passes_for(method: str, passes: Iterable[str]) -> list[str]:
     # The Chebyshev methods solve for every initial condition at once: one "pass".
-    return ["single"] if is_chebyshev(method) else list(passes)
+    return ["single"] if is_single_pass(method) else list(passes)
 
 
 def run_compare(
@@ -422,7 +440,7 @@ def run_compare(
                         if progress:
                             progress(
                                 f"[{done}/{total}] b={blades} mu={mu:g} {digits} digits: "
-                                f"{method}{'' if is_chebyshev(method) else ' ' + passes}"
+                                f"{method}{'' if is_single_pass(method) else ' ' + passes}"
                             )
                         start = starts.get(passes, 0)
                         if passes == "n" and single_index is not None:
@@ -460,6 +478,8 @@ def _measure(
         "reference": ref.max_real_exponent,
         "threshold": threshold,
     }
+    if method in APPROXIMATE_METHODS:
+        return _approximate(system, method, common, min_time), None
     found = cheapest(system, method, passes, ref.max_real_exponent, digits, start=start)
     if found is None:
         row = CompareRow(
@@ -479,6 +499,24 @@ def _measure(
         kwargs=dict(found.kwargs),
     )
     return row, found.index
+
+
+def _approximate(
+    system: PeriodicSystem, method: str, common: dict[str, Any], min_time: float
+) -> CompareRow:
+    """An approximation has no setting to search: its error against the reference, timed.
+
+    ``setting`` is ``approximate``; ``error`` may exceed ``threshold`` (the digits are
+    then not there, and no setting could bring them).
+    """
+    kwargs = _settings(method, "single")[0][1]
+    value = _run(system, method, kwargs)
+    seconds, runs = _best_time(lambda: _run(system, method, kwargs), min_time)
+    return CompareRow(
+        **common, setting="approximate", max_real_exponent=value,
+        error=abs(value - common["reference"]), seconds=seconds, repeats=runs, evaluations=1,
+        kwargs=dict(kwargs),
+    )  # fmt: skip
 
 
 # ----------------------------------------------------------------------- case files
@@ -544,7 +582,7 @@ def row_order(rows: Sequence[CompareRow]) -> list[str]:
     """Column labels of the rows in first-seen order (``method`` or ``method passes``)."""
     seen: list[str] = []
     for row in rows:
-        label = row.method if is_chebyshev(row.method) else f"{row.method} {row.passes}"
+        label = row.method if is_single_pass(row.method) else f"{row.method} {row.passes}"
         if label not in seen:
             seen.append(label)
     return seen
