@@ -176,7 +176,7 @@ class _Problem:
         radius = float(np.max(np.abs(np.linalg.eigvals(mean))))
         # Harmonics the solution needs: its own frequency over ω, the coefficients'
         # bandwidth, and a margin for the decay of the eigenvectors' tails.
-        self.start = math.ceil(radius / self.omega) + self.top + 3
+        self.start = math.ceil(radius / self.omega) + self.top + 1
 
     def _mean_state(self) -> CArray:
         if self.order == 1:
@@ -360,7 +360,7 @@ class Hill(FloquetMethod):
     -------
     harmonics : int, optional
         N, fixing the truncation |n| ≤ N (default: chosen to meet tol). The error
-        estimate is then the change from N − max(2, N/4).
+        estimate is then the change from max(0, N − max(2, N//4)).
     """
 
     name = "hill"
@@ -391,7 +391,7 @@ class Hill(FloquetMethod):
         fixed = self.config["harmonics"]
         N = fixed if fixed is not None else problem.start
         step = max(2, N // 4)
-        coarse_N = max(1, N - step) if fixed is not None else N
+        coarse_N = max(0, N - step) if fixed is not None else N
         self._check_size(problem, N if fixed is not None else N + step)
         coarse = _solve(problem, coarse_N, t_end)
         if fixed is not None:
