@@ -100,7 +100,7 @@ class Averaged(FloquetMethod):
         exact = constant_transition(A, t_end)
         return Transition(
             phi=exact.phi,
-            work={"harmonics": 0},
+            work={},
             error_estimate=float("nan"),
             eigenvalues=exact.eigenvalues,
             exponents=exact.exponents,

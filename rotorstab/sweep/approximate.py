@@ -44,7 +44,7 @@ def approximation_notes(case: Any) -> list[str]:
         where = f"b = {', '.join(map(str, few))}" if few else "full_mbc: false"
         notes.append(
             f"warning: {case.method!r} is meaningful only for b >= 3 blades in multi-blade "
-            f"coordinates (full_mbc: true); here {where} averages the rotating-frame "
-            "periodic terms away, a much cruder approximation"
+            f"coordinates (full_mbc: true); with {where} the periodic terms do not shrink "
+            "to higher harmonics, and averaging them away is a much cruder approximation"
         )
     return notes
