@@ -27,16 +27,17 @@ frequencies, not their aliases modulo ω: a 5/rev mode of a rotor is reported at
 
 The transition matrix follows from the chosen solutions at t = 0 and t = t_end, where
 every harmonic e^{inωt} equals 1: Φ = X₀ exp(R t_end) X₀⁻¹ with X₀ = Σ_n x_n the states
-at t = 0 and R = diag(s). A cluster of chosen exponents closer than ``CLUSTER`` (a
-Jordan block on a Mathieu transition curve, where the eigenvectors are parallel) is
+at t = 0 and R = diag(s). A cluster of chosen exponents closer than ``CLUSTER`` whose
+eigenvectors are nearly dependent (a Jordan block on a Mathieu transition curve) is
 replaced by an orthonormal basis of its invariant subspace from an ordered Schur
 form, and its block of R by the triangular Schur block. So ``ftm``, the multipliers
 and the Liouville check mean the same as for every other method.
 
 Accuracy control: N starts from the harmonics the solution needs (the spectral
 radius of the mean system over ω, plus the coefficients' highest harmonic, plus a
-margin) and grows by ΔN ≈ N/4 until the change of Φ between N and N + ΔN, in
-exponent units (:func:`rotorstab.floquet.estimates.change_of`), is below tol / 2.
+margin) and grows by ΔN = max(2, N/4) until the change of Φ between N and N + ΔN, in
+exponent units (:func:`rotorstab.floquet.estimates.change_of`), is below tol / 2; the
+imaginary part left in Φ (zero for exact mode shapes of a real system) counts as well.
 That change is the error estimate (an estimate of the coarser solution's error; the
 finer one is returned). When the change stops decreasing, the rounding floor is
 reached (below ``FLOOR``, or after two refinements without progress: the √δ of a
