@@ -192,3 +192,15 @@ def test_cheb_meets_tol_on_random_systems_that_once_failed(seed, trial, tol):
 def test_cheb_meets_tol_on_random_systems(seed, trial):
     for tol in TOLS:
         assert _random_case_error(seed, trial, tol) <= tol
+
+
+@pytest.mark.parametrize(("seed", "trial"), [(0, 16), (0, 28), (2, 4)])
+def test_hill_meets_tol_on_random_systems_that_once_failed(seed, trial):
+    # Each once stopped with an infinite estimate and errors up to 3e-5: two hopeless
+    # coarse truncations in a row (change inf) were read as a stalled rounding floor.
+    system = random_system(seed, trial)
+    ref = floquet(system, "dop853", tol=1e-12, rtol=1e-13, atol=1e-13)
+    for tol in (1e-6, 1e-10):
+        r = floquet(system, "hill", tol=tol)
+        assert np.max(np.abs(_resolved_real(r) - _resolved_real(ref))) <= tol
+        assert r.error_estimate <= tol

@@ -412,7 +412,7 @@ class Hill(FloquetMethod):
             err = _change(fine, coarse, t_end)
             # Below target; or no longer decreasing: the rounding floor (small, or
             # twice in a row: a Jordan block's √δ), returned with its estimate as it is.
-            stalled = err >= 0.5 * previous
+            stalled = math.isfinite(err) and err >= 0.5 * previous
             stalls = stalls + 1 if stalled else 0
             if err <= SAFETY * tol or (stalled and err < FLOOR) or stalls >= 2:
                 return self._result(problem, fine, err, fine_N)
