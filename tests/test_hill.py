@@ -251,3 +251,20 @@ def test_singular_mass_is_refused():
 def test_bad_harmonics_are_refused(bad):
     with pytest.raises(FloquetInputError, match="harmonics must be"):
         floquet(mathieu(1.0, 1.0), "hill", harmonics=bad)
+
+
+def test_multi_blade_modes_whose_copies_coincide():
+    # b = 4: the multi-blade exponents repeat with frequencies whole harmonics apart, so
+    # the Hill matrix has multiple eigenvalues whose eigenvectors LAPACK mixes across
+    # copies; before they were unmixed, truncations N = 8 … 13 chose a dependent set.
+    params = RotorParameters(blades=4, mu=0.5934, p=0.9507, omega_zeta=0.5403, hinge="lag-flap")
+    system = build_system(params, trim(params), full_mbc=True)
+    ref = floquet(system, "cheb", tol=1e-13)
+    for harmonics in range(8, 14):
+        r = floquet(system, "hill", tol=1e-8, harmonics=harmonics)
+        err = np.max(np.abs(np.sort(r.exponents.real) - np.sort(ref.exponents.real)))
+        assert err <= 1e-10
+    r = floquet(system, "hill", tol=TOL)
+    assert np.max(np.abs(r.ftm - ref.ftm)) <= TOL * system.period * np.linalg.norm(ref.ftm)
+    # Conjugate pairs: the unambiguous frequencies come in ± pairs.
+    np.testing.assert_allclose(np.sort(r.frequencies), -np.sort(r.frequencies)[::-1], atol=1e-9)

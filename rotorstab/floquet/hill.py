@@ -20,8 +20,11 @@ copies whose eigenvectors are resolved by the truncation are accurate. The true
 exponents are those whose eigenvectors' harmonic content is centred on the zero
 harmonic: the least |n̄| + Σ |n| e_n, with e_n = |c_n|² / Σ |c_n|² and n̄ = Σ n e_n
 (the centroid's offset plus the spread). A candidate that is a harmonic shift of one
-already taken (eigenvalue s + ikω, k ≠ 0, with the shifted eigenvector)
-is a copy and skipped. The chosen imaginary parts are therefore the physical
+already taken (eigenvalue s + ikω, k ≠ 0, its vector in the span of the shifted
+chosen ones) is a copy and skipped. Where copies of different solutions coincide (the
+multi-blade modes of a rotor, frequencies whole harmonics apart) the eigenvectors of
+the multiple eigenvalue are first unmixed into the basis of their span that
+diagonalizes Σ n² |c_n|². The chosen imaginary parts are therefore the physical
 frequencies, not their aliases modulo ω: a 5/rev mode of a rotor is reported at
 5/rev (:attr:`FloquetResult.frequencies`).
 
@@ -258,7 +261,7 @@ def _select(values: CArray, blocks: CArray, omega: float, count: int) -> list[in
     norms = np.sqrt(total)
     chosen: list[int] = []
     for j in np.argsort(spread, kind="stable"):
-        if any(_is_copy(int(j), k, values, flat, norms, omega) for k in chosen):
+        if _is_copy(int(j), chosen, values, flat, norms, omega):
             continue
         chosen.append(int(j))
         if len(chosen) == count:
@@ -269,19 +272,33 @@ def _select(values: CArray, blocks: CArray, omega: float, count: int) -> list[in
     )
 
 
-def _is_copy(j: int, k: int, values: CArray, flat: CArray, norms: Array, omega: float) -> bool:
-    gap = values[j] - values[k]
-    shift = round(gap.imag / omega)
-    if shift == 0 or abs(gap - 1j * shift * omega) > COPY_GAP * (omega + abs(values[k])):
-        return False
-    # Copy k shifted by `shift` harmonics: c'_n = c_{n + shift}.
+def _is_copy(
+    j: int, chosen: list[int], values: CArray, flat: CArray, norms: Array, omega: float
+) -> bool:
+    """Whether candidate j is a harmonic shift of the solutions already chosen.
+
+    The chosen solutions whose exponent is s_j − ikω (k ≠ 0) are shifted by k harmonics
+    (c'_n = c_{n + k}) and j is a copy when its vector lies in their span: a multiple
+    exponent's chosen vectors are any basis of its eigenspace, so a single one need
+    not match.
+    """
     P = flat.shape[0]
-    if abs(shift) >= P:
-        return False
-    a = flat[max(shift, 0) : P + min(shift, 0), :, k]
-    b = flat[max(-shift, 0) : P + min(-shift, 0), :, j]
-    overlap = abs(np.vdot(a, b)) / max(norms[j] * norms[k], 1e-300)
-    return bool(overlap > COPY_OVERLAP)
+    by_shift: dict[int, list[int]] = {}
+    for k in chosen:
+        gap = values[j] - values[k]
+        shift = round(gap.imag / omega)
+        if shift == 0 or abs(shift) >= P:
+            continue
+        if abs(gap - 1j * shift * omega) <= COPY_GAP * (omega + abs(values[k])):
+            by_shift.setdefault(shift, []).append(k)
+    for shift, ks in by_shift.items():
+        a = flat[max(shift, 0) : P + min(shift, 0)][:, :, ks].reshape(-1, len(ks)) / norms[ks]
+        b = flat[max(-shift, 0) : P + min(-shift, 0), :, j].ravel() / max(norms[j], 1e-300)
+        u, sv, _ = np.linalg.svd(a, full_matrices=False)
+        q = u[:, sv > 1e-8 * sv[0]] if sv.size and sv[0] > 0 else u[:, :0]
+        if np.linalg.norm(q.conj().T @ b) > COPY_OVERLAP:
+            return True
+    return False
 
 
 def _clusters(values: CArray, omega: float) -> list[list[int]]:
@@ -295,6 +312,39 @@ def _clusters(values: CArray, omega: float) -> list[list[int]]:
         else:
             groups.append([i])
     return groups
+
+
+def _unmix(values: CArray, vectors: CArray, problem: _Problem, N: int) -> None:
+    """Make the eigenvectors of each multiple eigenvalue the most centred basis of it.
+
+    Where copies of different Floquet solutions coincide (the multi-blade modes of a
+    rotor repeat with frequencies whole harmonics apart; a constant system's modes
+    differ by whole harmonics), the Hill matrix has a multiple eigenvalue and LAPACK
+    returns arbitrary mixtures of the copies, which neither the centring nor the copy
+    test can sort. The vectors of every such eigenvalue are replaced, in place, by the
+    orthonormal basis of their span that diagonalizes Σ n² |c_n|²: pure copies, each
+    centred where its solution is. A defective eigenvalue (vectors of lower rank, a
+    Jordan block) is left as it is.
+    """
+    omega = problem.omega
+    gaps = np.abs(values[:, None] - values[None, :])
+    radius = 2.0 * CLUSTER * (omega + np.abs(values))
+    done = np.zeros(values.size, dtype=bool)
+    weights = (np.arange(-N, N + 1) ** 2)[:, None, None]
+    for i in range(values.size):
+        if done[i]:
+            continue
+        group = np.flatnonzero((gaps[i] < radius[i]) & ~done)
+        done[group] = True
+        if group.size < 2:
+            continue
+        u, sv, _ = np.linalg.svd(vectors[:, group], full_matrices=False)
+        if not sv[-1] > 1e-6 * sv[0]:
+            continue  # defective (or nearly): the Schur step deals with it
+        blocks, _ = problem.states(u, N)
+        spread = np.einsum("pik,pil->kl", blocks.conj(), weights * blocks)
+        _, y = np.linalg.eigh(0.5 * (spread + spread.conj().T))
+        vectors[:, group] = u @ y
 
 
 def _independent(x0: CArray) -> bool:
@@ -311,6 +361,7 @@ def _solve(problem: _Problem, N: int, t_end: float) -> tuple[Array, CArray, floa
     values, vectors = np.linalg.eig(L)
     if not np.all(np.isfinite(values)):
         raise ConvergenceError("hill: the Hill matrix has non-finite eigenvalues")
+    _unmix(values, vectors, problem, N)
     blocks, _ = problem.states(vectors, N)
     chosen = _select(values, blocks, problem.omega, problem.state_dim)
     s = values[chosen]
