@@ -1,11 +1,11 @@
-"""Hill's method and the constant-coefficient approximation on the seed rotors.
+"""Hill's method and the constant-coefficient approximation on the Wu & Sinha (1994) rotors.
 
 1. Cost: ``hill`` against ``cheb-direct``, each at its cheapest setting (truncation N,
    Chebyshev terms q) that gets the largest real exponent right to 4 and 7 significant
    digits, b = 1 … 5 (full multi-blade systems), μ = 0.4, p = ω_ζ = 1.2 and the other
-   seed defaults — timed side by side in this one process (rotorstab/sweep/compare.py
-   for the reference, the search and the timing). Also ``hill`` choosing N itself for
-   tol = the error the digits allow.
+   defaults of Wu & Sinha (1994) — timed side by side in this one process
+   (rotorstab/sweep/compare.py for the reference, the search and the timing). Also
+   ``hill`` choosing N itself for tol = the error the digits allow.
 2. Error of ``averaged`` (Kaza & Kvaternik 1979) against μ for b = 3, 4, 5: its largest
    real exponent minus the Floquet one (``cheb`` at tol 1e-11), μ = 0 … 0.5, and the
    same for the averaged rotating single blade (b = 1) for contrast. Written as a
