@@ -17,7 +17,8 @@ from rotorstab.floquet import METHODS, FourierSeries, PeriodicSystem, floquet
 TWO_PI = 2.0 * math.pi
 TOLS = [1e-4, 1e-6, 1e-8, 1e-10]
 CHEB = ["cheb", "cheb-ss", "cheb-direct"]
-INTEGRATORS = [name for name in METHODS if name not in CHEB]
+# hill is checked below on its own counters; averaged is an approximation with no tol.
+INTEGRATORS = [name for name in METHODS if name not in [*CHEB, "hill", "averaged"]]
 
 
 def mathieu(a: float, q: float) -> PeriodicSystem:
@@ -81,6 +82,18 @@ def test_chebyshev_meets_tol(case, method, tol):
     # The estimate is honest: the achieved error does not exceed it (beyond rounding).
     assert _real_error(r, ref) <= 10.0 * r.error_estimate + 1e-13
     assert r.work["terms"] > 0 and r.work["subintervals"] >= 1
+    assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
+
+
+@pytest.mark.parametrize("tol", TOLS)
+def test_hill_meets_tol(case, tol):
+    _, system, ref = case
+    r = floquet(system, "hill", tol=tol)
+    keep = np.abs(ref.multipliers) > 1e-6 * np.abs(ref.multipliers).max()
+    err_all = np.max(np.abs(np.sort(r.exponents.real[keep]) - np.sort(ref.exponents.real[keep])))
+    assert err_all / tol <= 1.0
+    assert err_all <= r.error_estimate + 1e-13
+    assert r.error_estimate <= tol and r.work["harmonics"] > 0
     assert r.liouville < max(1e-8, 4 * system.state_dim * system.period * tol)
 
 
@@ -179,3 +192,15 @@ def test_cheb_meets_tol_on_random_systems_that_once_failed(seed, trial, tol):
 def test_cheb_meets_tol_on_random_systems(seed, trial):
     for tol in TOLS:
         assert _random_case_error(seed, trial, tol) <= tol
+
+
+@pytest.mark.parametrize(("seed", "trial"), [(0, 16), (0, 28), (2, 4)])
+def test_hill_meets_tol_on_random_systems_that_once_failed(seed, trial):
+    # Each once stopped with an infinite estimate and errors up to 3e-5: two hopeless
+    # coarse truncations in a row (change inf) were read as a stalled rounding floor.
+    system = random_system(seed, trial)
+    ref = floquet(system, "dop853", tol=1e-12, rtol=1e-13, atol=1e-13)
+    for tol in (1e-6, 1e-10):
+        r = floquet(system, "hill", tol=tol)
+        assert np.max(np.abs(_resolved_real(r) - _resolved_real(ref))) <= tol
+        assert r.error_estimate <= tol

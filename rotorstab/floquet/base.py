@@ -34,12 +34,21 @@ class Transition:
     eigenvalues : ndarray of complex, shape (N,), optional
         Eigenvalues of ``phi`` when the method already computed them (for its error
         estimate); :func:`analyse` then does not decompose Φ again.
+    exponents : ndarray of complex, shape (N,), optional
+        The exponents s_j with ``eigenvalues = exp(s_j t_end)``, when the method knows
+        them without the ambiguity of the logarithm (``hill``, ``averaged``): their
+        imaginary parts become :attr:`FloquetResult.frequencies`.
+    approximate : bool
+        The method is an approximation of the periodic system, not a Floquet solver
+        (``averaged``); its ``error_estimate`` is NaN.
     """
 
     phi: NDArray[np.float64]
     work: dict[str, int]
     error_estimate: float
     eigenvalues: NDArray[np.complex128] | None = None
+    exponents: NDArray[np.complex128] | None = None
+    approximate: bool = False
 
 
 class FloquetMethod(ABC):
@@ -124,6 +133,14 @@ class FloquetResult:
         T.
     system : PeriodicSystem or None
         The system analysed (for :attr:`modes`; not compared, not shown).
+    frequencies : ndarray of float, shape (N,), or None
+        Imaginary parts of the exponents, in the order of ``exponents``, without the
+        ambiguity modulo 2π/T, when the method determines them (``hill``: the copy
+        whose harmonic content is centred on the zero harmonic; ``averaged``: the
+        eigenvalues of the constant system); None for the others.
+    approximate : bool
+        True when the result is that of an approximation of the periodic system
+        (``averaged``), not a Floquet analysis of it.
     """
 
     ftm: NDArray[np.float64]
@@ -137,6 +154,8 @@ class FloquetResult:
     error_estimate: float = math.nan
     liouville: float = math.nan
     period: float = 2.0 * math.pi
+    frequencies: NDArray[np.float64] | None = None
+    approximate: bool = False
     system: PeriodicSystem | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -214,6 +233,9 @@ def analyse(
     order = np.lexsort((-imag, -real))
     multipliers = multipliers[order]
     exponents = real[order] + 1j * imag[order]
+    frequencies = None
+    if transition.exponents is not None:
+        frequencies = np.asarray(transition.exponents, dtype=complex).imag[order]
     sign, logdet = np.linalg.slogdet(phi_sub)
     liouville = _liouville(float(sign), float(logdet), system.trace_integral() / m)
     return FloquetResult(
@@ -229,6 +251,8 @@ def analyse(
         liouville=liouville,
         period=T,
         system=system,
+        frequencies=frequencies,
+        approximate=bool(transition.approximate),
     )
 
 

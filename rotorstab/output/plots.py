@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from rotorstab.floquet import APPROXIMATE_METHODS
 from rotorstab.model.parameters import PARAMETERS
 from rotorstab.output.atomic import atomic_write_bytes
 
@@ -126,8 +127,11 @@ def _footer(result: Any) -> str:
     parts = [f"{counts.get(k, 0)} {k}" for k in ("ok", "unstable", "failed", "suspect")]
     added = (getattr(result, "refinement", None) or {}).get("added", 0)
     refined = f" + {added} refined" if added else ""
+    method = result.case.method
+    if method in APPROXIMATE_METHODS:  # boundaries of the averaged system, not Floquet
+        method += " (approximate: constant-coefficient average)"
     return (
-        f"method {result.case.method}, tol {result.case.tol:g}; "
+        f"method {method}, tol {result.case.tol:g}; "
         f"{len(result.points)} grid points{refined}: " + ", ".join(parts)
     )
 
