@@ -34,6 +34,8 @@ MODEL_DEFAULTS = {
     "theta0": None,
     "theta1c": None,
     "theta1s": None,
+    # MODEL.md, "Dynamic inflow": default uniform, the baseline.
+    "inflow": "uniform",
 }
 
 

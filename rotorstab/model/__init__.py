@@ -16,6 +16,7 @@ import numpy as np
 
 from rotorstab.errors import ConfigError
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.model.inflow import inflow_system
 from rotorstab.model.multiblade import mbc_coordinates, mbc_system
 from rotorstab.model.parameters import (
     CONTROLS,
@@ -40,6 +41,7 @@ __all__ = [
     "build_system",
     "context_for",
     "inflow_ratio",
+    "inflow_system",
     "mbc_coordinates",
     "mbc_system",
     "trim",
@@ -67,12 +69,17 @@ def build_system(
         view (and the check that the transformation is right); the blade system is
         b-times smaller and cheaper.
 
+        With ``inflow: pitt-peters`` the blades are coupled through the wake and
+        ``full_mbc`` is not read: every b gets the coupled multi-blade system of
+        :func:`~rotorstab.model.inflow.inflow_system`.
+
     Returns
     -------
     PeriodicSystem
         Second order, period 2π (ψ in rad), mass the identity. b = 1 (or
         ``full_mbc=False``): n = 2, state (Δβ, Δζ, Δβ', Δζ'). Otherwise n = 2b, state
-        (Q, Q') in the order of :func:`mbc_coordinates`.
+        (Q, Q') in the order of :func:`mbc_coordinates`. With Pitt–Peters inflow:
+        first order, 4b + 3 states (Q, Q', ν₀, ν_s, ν_c).
     """
     if not isinstance(params, RotorParameters):
         raise ConfigError(f"build_system needs a RotorParameters, got {type(params).__name__}")
@@ -84,6 +91,8 @@ def build_system(
         raise ConfigError(f"full_mbc must be True or False, got {full_mbc!r}")
     if trim_state is None:
         trim_state = trim(params)
+    if params.inflow == "pitt-peters":
+        return inflow_system(params, trim_state)
     if params.blades == 1 or not full_mbc:
         return blade_system(params, trim_state)
     return mbc_system(params, trim_state)

@@ -59,6 +59,7 @@ def velocity_coefficients(
     psi: ArrayLike,
     mu: ArrayLike,
     inflow: ArrayLike,
+    inflow_slope: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array, Array]:
     """Span-linear coefficients of the tangential and normal velocities.
 
@@ -78,6 +79,9 @@ def velocity_coefficients(
         Advance ratio.
     inflow : array_like
         Inflow ratio λ (positive up; negative in normal thrusting flight).
+    inflow_slope : array_like, optional
+        λ₁ of a span-linear inflow λ(r) = λ + λ₁ r (the Pitt–Peters cyclic states,
+        :mod:`rotorstab.model.inflow`); None (the baseline) for a uniform one.
 
     Returns
     -------
@@ -99,6 +103,10 @@ def velocity_coefficients(
         b_p = mu * cp * sb * cz - inflow * cb - mu * sp * sb * sz
     else:  # RotorParameters validates; this guards direct callers
         raise ValueError(f"unknown hinge sequence {hinge!r}")
+    if inflow_slope is not None:  # λ enters b_T, b_P linearly, so λ₁ r enters a_T, a_P
+        if hinge == "flap-lag":
+            a_t = a_t + inflow_slope * sb * sz
+        a_p = a_p - inflow_slope * cb
     return a_t, b_t, a_p, b_p
 
 
@@ -152,6 +160,7 @@ def aerodynamic_moments(
     psi: ArrayLike,
     theta: ArrayLike,
     inflow: ArrayLike,
+    inflow_slope: ArrayLike | None = None,
 ) -> tuple[Array, Array]:
     """Flap and lag aerodynamic moments M_β, M_ζ about the hinges, divided by IΩ².
 
@@ -166,13 +175,17 @@ def aerodynamic_moments(
         Flap, lag, their rates, azimuth and pitch (rad), broadcastable.
     inflow : array_like
         Inflow ratio λ.
+    inflow_slope : array_like, optional
+        Span slope λ₁ of the inflow, λ(r) = λ + λ₁ r (see :func:`velocity_coefficients`).
 
     Returns
     -------
     M_beta, M_zeta : ndarray
         Broadcast shape of the inputs.
     """
-    coeffs = velocity_coefficients(params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow)
+    coeffs = velocity_coefficients(
+        params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow, inflow_slope
+    )
     fz, fy = force_integrals(1, theta, params.drag_ratio, coeffs)
     half_gamma = 0.5 * params.gamma
     if params.hinge == "flap-lag":
@@ -208,6 +221,7 @@ def residual(
     psi: ArrayLike,
     theta: ArrayLike,
     inflow: ArrayLike,
+    inflow_slope: ArrayLike | None = None,
 ) -> tuple[Array, Array]:
     r"""Residual R(q, q', q'', ψ) of the equations of motion (MODEL.md).
 
@@ -234,6 +248,8 @@ def residual(
         couplings are added here, from ``q``.
     inflow : array_like
         Inflow ratio λ.
+    inflow_slope : array_like, optional
+        Span slope λ₁ of the inflow, λ(r) = λ + λ₁ r (dynamic inflow); None: uniform.
 
     Returns
     -------
@@ -244,7 +260,9 @@ def residual(
     dbeta, dzeta = dq
     ddbeta, ddzeta = ddq
     theta = coupled_pitch(params, theta, beta, zeta)
-    m_beta, m_zeta = aerodynamic_moments(params, beta, zeta, dbeta, dzeta, psi, theta, inflow)
+    m_beta, m_zeta = aerodynamic_moments(
+        params, beta, zeta, dbeta, dzeta, psi, theta, inflow, inflow_slope
+    )
     p, wz = params.p, params.omega_zeta
     general = inertia_and_springs(params, q, dq, ddq, theta)
     if general is not None:

@@ -21,6 +21,7 @@ __all__ = [
     "CONTROLS",
     "HINGES",
     "INERTIAS",
+    "INFLOWS",
     "LIFT_SLOPE",
     "PARAMETERS",
     "TRIMS",
@@ -42,6 +43,10 @@ INERTIAS: tuple[str, ...] = ("second-degree", "exact")
 #: Trim kinds: constant-state moment trim (the baseline), the same moment trim on the
 #: periodic orbit with every harmonic, or given (fixed) controls.
 TRIMS: tuple[str, ...] = ("moment", "moment-periodic", "fixed")
+
+#: Inflow models of the perturbations: uniform quasi-steady (the baseline) or the
+#: three-state dynamic inflow of Pitt & Peters (1981) (MODEL.md, "Dynamic inflow").
+INFLOWS: tuple[str, ...] = ("uniform", "pitt-peters")
 
 #: The control keys, given only with ``trim: fixed``.
 CONTROLS: tuple[str, ...] = ("theta0", "theta1c", "theta1s")
@@ -238,6 +243,11 @@ PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
             "longitudinal cyclic pitch (sin psi) for trim: fixed", "rad",
             low=-MAX_CONTROL, high=MAX_CONTROL, symbol="θ₁s",
         ),
+        ParameterSpec(
+            "inflow", "choice", "uniform", "one of 'uniform', 'pitt-peters'",
+            "perturbation inflow: uniform (quasi-steady) or pitt-peters (3 dynamic states)",
+            "-", choices=INFLOWS,
+        ),
     )
 )  # fmt: skip
 
@@ -304,6 +314,9 @@ class RotorParameters:
     theta0, theta1c, theta1s : float or None
         The controls (rad), given only with ``trim="fixed"`` (θ₀ required, the
         cyclics default to 0); None otherwise.
+    inflow : {"uniform", "pitt-peters"}
+        Inflow of the perturbation equations: uniform (the baseline) or the three
+        Pitt–Peters states, which couple the blades (the trim is the same).
 
     Raises
     ------
@@ -331,6 +344,7 @@ class RotorParameters:
     theta0: float | None = None
     theta1c: float | None = None
     theta1s: float | None = None
+    inflow: str = "uniform"
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -373,6 +387,7 @@ class RotorParameters:
             and self.elastic_coupling == 0.0
             and self.inertia == "second-degree"
             and self.trim == "moment"
+            and self.inflow == "uniform"
         )
 
     def replace(self, **changes: Any) -> RotorParameters:

@@ -112,8 +112,9 @@ def evaluate_items(
                 params = RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
             except RotorstabError:
                 params = None
-        if params is None or params.trim != "moment":
-            # A periodic trim orbit (trim: moment-periodic, fixed) is the scalar path's.
+        if params is None or params.trim != "moment" or params.inflow != "uniform":
+            # A periodic trim orbit (trim: moment-periodic, fixed) and the coupled
+            # Pitt-Peters system (4b + 3 first-order states) are the scalar path's.
             out[position] = _scalar(item, method, tol, options, full_mbc)
         else:
             groups.setdefault(_group_key(params), []).append((position, item, params))
