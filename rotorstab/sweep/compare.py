@@ -5,7 +5,9 @@ exponent is computed once; then, for each method, pass scheme and number of corr
 digits, the cheapest setting that reaches those digits is searched for and timed.
 
 Reference
-    ``cheb-direct`` at ``tol=1e-13`` (automatic terms), accepted only when ``dop853``
+    ``cheb-direct`` at ``tol=1e-13`` (automatic terms; ``cheb-ss`` for the first-order
+    system of ``inflow: pitt-peters``, where ``cheb-direct`` is left out of the default
+    methods and refused when asked for), accepted only when ``dop853``
     at ``rtol = atol = 1e-13`` agrees with it to :data:`REFERENCE_AGREEMENT` (1e-11)
     *and* to a tenth of the error allowed for the most digits asked for. The two are
     independent (a spectral expansion and an explicit 8th-order integrator). Measured
@@ -41,7 +43,8 @@ Timing
     BLAS thread, set once around the timed runs of a setting (see
     :func:`rotorstab.floquet.single_threaded_blas`).
 
-The multi-blade systems are the full nonrotating MBC systems (4b states), whose
+The multi-blade systems are the full nonrotating MBC systems (4b states; 4b + 3 with
+``inflow: pitt-peters``, whose blades are coupled through the wake), whose
 coefficients repeat b times per revolution for odd b, b/2 times for even b: every method computes
 the transition matrix over that fundamental period, as :func:`rotorstab.floquet.floquet`
 always does. With ``full_period=True`` the systems are told they repeat once per
@@ -193,6 +196,16 @@ class CompareSpec:
             )
         if not (math.isfinite(self.min_time) and self.min_time >= 0):
             raise ConfigError(f"min_time must be a non-negative number, got {self.min_time!r}")
+        if self.rotor.inflow == "pitt-peters" and "cheb-direct" in self.methods:
+            # The coupled blades-plus-inflow system is first order (4b + 3 states).
+            if self.methods != DEFAULT_METHODS:
+                raise ConfigError(
+                    "cheb-direct needs a second-order system; inflow: pitt-peters gives a "
+                    "first-order one (4b + 3 states): use cheb-ss"
+                )
+            object.__setattr__(
+                self, "methods", tuple(m for m in self.methods if m != "cheb-direct")
+            )
         for b in self.blades:
             self.rotor.replace(blades=b)  # validates the blade count
         for mu in self.mus:
@@ -287,7 +300,8 @@ def reference_exponent(
         When the two differ by more than :data:`REFERENCE_AGREEMENT` or by more than
         a tenth of the error allowed for ``digits`` digits.
     """
-    cheb = floquet(system, "cheb-direct", tol=1e-13).max_real_exponent
+    # "cheb": cheb-direct for the second-order systems, cheb-ss for Pitt-Peters inflow.
+    cheb = floquet(system, "cheb", tol=1e-13).max_real_exponent
     dop = floquet(system, "dop853", tol=1e-11, rtol=1e-13, atol=1e-13).max_real_exponent
     check = abs(cheb - dop)
     limit = min(REFERENCE_AGREEMENT, 0.1 * correct_digits_threshold(cheb, digits))

@@ -340,10 +340,12 @@ def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
 
 def _notes(case: Case, stats: dict[str, int]) -> list[str]:
     notes = []
-    if not case.full_mbc and any(b >= 2 for b in case.parameters["blades"]):
+    uniform = "uniform" in case.parameters.get("inflow", ["uniform"])  # pitt-peters: coupled
+    if not case.full_mbc and uniform and any(b >= 2 for b in case.parameters["blades"]):
         notes.append(
-            "rotors with b >= 2 blades were computed as a single blade (full_mbc: false): "
-            "identical uncoupled blades have the single blade's multipliers, each b times"
+            "rotors with b >= 2 blades and uniform inflow were computed as a single blade "
+            "(full_mbc: false): identical uncoupled blades have the single blade's "
+            "multipliers, each b times"
         )
     if stats.get("dropped"):
         notes.append(
