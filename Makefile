@@ -41,7 +41,7 @@ bench: $(STAMP)  ## Floquet method and sweep benchmarks, write benchmarks/result
 
 examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
 	@mkdir -p examples
-	@for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6 elastic-coupling pitch-lag; do \
+	@for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6 elastic-coupling pitch-lag dynamic-inflow; do \
 	  $(BIN)/rotorstab sweep configs/$$c.yaml --out results/$$c --quiet || exit 1; \
 	  for f in boundary exponents; do \
 	    if [ -f results/$$c/$$f.png ]; then cp results/$$c/$$f.png examples/$$c.png; fi; \
