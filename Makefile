@@ -39,7 +39,7 @@ bench: $(STAMP)  ## Floquet method and sweep benchmarks, write benchmarks/result
 	$(BIN)/python benchmarks/bench_floquet.py
 	$(BIN)/python benchmarks/bench_sweep.py
 
-examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
+examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (a few minutes)
 	@mkdir -p examples
 	@for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6 elastic-coupling pitch-lag dynamic-inflow; do \
 	  $(BIN)/rotorstab sweep configs/$$c.yaml --out results/$$c --quiet || exit 1; \

@@ -232,3 +232,14 @@ def test_periodic_trim_and_exact_inertia_rotating_frame(hinge):
     ).multipliers
     mbc = floquet(inflow_system(params, trim_state), "cheb", 1e-12).multipliers
     assert _matched_gap(rotating, mbc) < 1e-8
+
+
+def test_batch_engine_hands_pitt_peters_points_to_the_coupled_system():
+    from rotorstab.sweep.batch import evaluate_items
+
+    uniform = RotorParameters(mu=0.3).as_dict()
+    coupled = RotorParameters(mu=0.3, inflow="pitt-peters").as_dict()
+    entries = evaluate_items([(0, uniform), (1, coupled), (2, uniform)], "cheb", 1e-9, {}, False)
+    assert [len(e["exponents"]) for e in entries] == [4, 7, 4]
+    direct = floquet(inflow_system(RotorParameters(mu=0.3, inflow="pitt-peters")), "dop853", 1e-11)
+    assert abs(entries[1]["row"]["max_real_exponent"] - direct.max_real_exponent) < 1e-9
