@@ -243,3 +243,14 @@ def test_batch_engine_hands_pitt_peters_points_to_the_coupled_system():
     assert [len(e["exponents"]) for e in entries] == [4, 7, 4]
     direct = floquet(inflow_system(RotorParameters(mu=0.3, inflow="pitt-peters")), "dop853", 1e-11)
     assert abs(entries[1]["row"]["max_real_exponent"] - direct.max_real_exponent) < 1e-9
+
+
+def test_case_key_is_categorical_and_sweepable():
+    from rotorstab.sweep.case import CaseError, parse_case
+
+    text = "name: w\nparameters:\n  blades: [1, 3]\n  inflow: [uniform, pitt-peters]\n"
+    case = parse_case(text, "case.yaml")
+    assert case.parameters["inflow"] == ("uniform", "pitt-peters")
+    assert "inflow" in case.swept()
+    with pytest.raises(CaseError, match=r"case\.yaml.*inflow.*'uniform', 'pitt-peters'"):
+        parse_case("name: w\nparameters:\n  inflow: dynamic\n", "case.yaml")

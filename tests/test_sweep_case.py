@@ -28,6 +28,8 @@ MODEL_MD_DEFAULTS = {
     "precone": 0.0, "kp_beta": 0.0, "kp_zeta": 0.0, "elastic_coupling": 0.0,
     "inertia": "second-degree", "trim": "moment", "theta0": None, "theta1c": None,
     "theta1s": None,
+    # MODEL.md, "Dynamic inflow": uniform by default.
+    "inflow": "uniform",
 }  # fmt: skip
 
 
