@@ -326,7 +326,8 @@ def sweep(
             "--full-mbc/--single-blade",
             metavar=FLAG,
             help="Compute the full nonrotating multi-blade system for b >= 2, or the single"
-            " blade (same multipliers); default: the case file's solver.full_mbc.",
+            " blade (same multipliers); default: the case file's solver.full_mbc."
+            " Not read for inflow: pitt-peters (always the coupled system).",
             show_default=False,
         ),
     ] = None,
@@ -372,7 +373,9 @@ def sweep(
     elastic_coupling [0, 0 ≤ R ≤ 1, R > 0 needs p > 1]; inertia [second-degree |
     exact]; trim [moment | moment-periodic | fixed]; theta0, theta1c, theta1s
     [rad, |θ| ≤ 0.6, only with trim: fixed, which needs theta0 and takes no
-    ct_sigma]. See README.md and docs/model-options.md.
+    ct_sigma]; inflow [uniform | pitt-peters: three dynamic inflow states coupling
+    the blades, 4b + 3 states for every b]. See README.md, docs/model-options.md and
+    docs/dynamic-inflow.md.
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
     from rotorstab.output import write_outputs
