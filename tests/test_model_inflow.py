@@ -254,3 +254,22 @@ def test_case_key_is_categorical_and_sweepable():
     assert "inflow" in case.swept()
     with pytest.raises(CaseError, match=r"case\.yaml.*inflow.*'uniform', 'pitt-peters'"):
         parse_case("name: w\nparameters:\n  inflow: dynamic\n", "case.yaml")
+
+
+@pytest.mark.parametrize("blades", [3, 4, 5])
+def test_hover_inflow_couples_only_collective_and_first_cyclic(blades):
+    # MODEL.md: in multi-blade coordinates ν₀ couples to the collective, ν_s and ν_c to
+    # the first cyclic pair; the differential and higher cyclics stay uncoupled.
+    params = RotorParameters(blades=blades, mu=0.0, inflow="pitt-peters")
+    system = inflow_system(params)
+    a = system.state_matrix(0.0)
+    names = system.state_names
+    nu = list(system.inflow_states)
+    groups = {"nu0": ("0",), "nus": ("1c", "1s"), "nuc": ("1c", "1s")}
+    for i in nu:
+        for j, name in enumerate(names[: 4 * blades]):
+            allowed = name.rstrip("'").endswith(groups[names[i]])
+            if not allowed:
+                assert a[i, j] == 0.0 and a[j, i] == 0.0, (names[i], name)
+    # ... and the coupling is really there.
+    assert abs(a[nu[0], names.index("beta0'")]) > 0 and abs(a[nu[1], names.index("beta1c")]) > 0
