@@ -239,3 +239,17 @@ def test_sweep_rows_carry_the_resolved_critical_mode(tmp_path):
     for line in lines:
         assert sorted(t.label for t in line.tracks) == ["flap", "lag"]
         assert all(t.x == [0.0, 0.1, 0.2, 0.3] for t in line.tracks)
+
+
+@pytest.mark.parametrize("blades", [1, 3, 4])
+def test_dynamic_inflow_modes_are_named_inflow_and_the_blades_as_without_it(blades):
+    # With σ → 0 the wake decouples: three modes live in the inflow states alone, and
+    # the blade modes are the uniform-inflow system's, with the same names.
+    coupled = RotorParameters(blades=blades, mu=0.2, sigma=1e-10, inflow="pitt-peters")
+    system = build_system(coupled, trim(coupled))
+    names = list(rotor_modes(coupled, system, floquet(system, "cheb", tol=1e-10)).names)
+    assert names.count("inflow") == 3
+    uniform = RotorParameters(blades=blades, mu=0.2, sigma=1e-10)
+    plain = build_system(uniform, trim(uniform), full_mbc=True)
+    expected = list(rotor_modes(uniform, plain, floquet(plain, "cheb", tol=1e-10)).names)
+    assert sorted(n for n in names if n != "inflow") == sorted(expected)

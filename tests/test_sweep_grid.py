@@ -27,8 +27,8 @@ def test_grid_order_is_nested_loops_in_table_order():
     assert [(pt["p"], pt["omega_zeta"], pt["hinge"]) for pt in points] == expected
     assert all(list(pt) == list(PARAMETERS) for pt in points)
     assert all(pt["mu"] == 0.1 and pt["blades"] == 1 for pt in points)
-    # ... then the model options (precone … theta1s), one value each.
-    assert grid_shape(case) == (1, 2, 3, 1, 1, 1, 1, 1, 2, 1, 1) + (1,) * 9
+    # ... then the model options (precone … theta1s) and the inflow, one value each.
+    assert grid_shape(case) == (1, 2, 3, 1, 1, 1, 1, 1, 2, 1, 1) + (1,) * 10
 
 
 def test_a_case_without_sweeps_has_one_point():

@@ -73,8 +73,28 @@ class RotorModes:
         return self.modes.damping_ratio[0]
 
 
+#: Share of a mode's energy in the inflow states from which it is named ``inflow``.
+INFLOW_SHARE = 0.2
+
+
 def coordinates_of(params: RotorParameters, system: PeriodicSystem) -> list[str]:
-    """The names of the system's coordinates: the blade's or the multi-blade ones."""
+    """The names of the system's coordinates: the blade's or the multi-blade ones.
+
+    A first-order system that names its states (dynamic inflow: displacements, rates
+    ``beta0'`` …, then ``nu0``, ``nus``, ``nuc``) has a rate counted with its
+    displacement and the three inflow states as one family, ``inflow``.
+    """
+    names = getattr(system, "state_names", None)
+    if names is not None and len(names) == system.n:
+        out = []
+        for name in names:
+            name = name.rstrip("'")
+            if name.startswith("nu"):
+                name = "inflow"
+            elif params.blades == 1 and name in ("beta0", "zeta0"):
+                name = name[:-1]  # a single blade: the blade's own coordinates
+            out.append(name)
+        return out
     if system.n == 2:
         return list(BLADE_COORDINATES)
     names = mbc_coordinates(params.blades)
@@ -145,6 +165,13 @@ def mode_names(coordinates: list[str], modes: FloquetModes) -> list[list[str]]:
         is_flap = energy[..., flap].sum(axis=-1) >= energy[..., lag].sum(axis=-1)
     finite = np.all(np.isfinite(energy), axis=-1)
     best = np.argmax(np.nan_to_num(family_energy, nan=-1.0), axis=-1)
+    # The wake's states are not measured in the blades' units, and an inflow mode drives
+    # the blades (γ/2 times its states) while they drive it only σ-weakly: a mode with
+    # INFLOW_SHARE of its energy in the inflow states is the wake's.
+    for c, cell in enumerate(cells):
+        if info[cell[0]][0] == "inflow":
+            with np.errstate(invalid="ignore"):
+                best = np.where(family_energy[..., c] >= INFLOW_SHARE, c, best)
     out: list[list[str]] = []
     for p in range(P):
         row = []
