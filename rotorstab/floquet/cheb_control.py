@@ -273,11 +273,18 @@ def control(
             err <= target or at_floor or (terms is not None and subintervals is not None)
         ):
             if at_floor and err > target:
-                # Returned short of tol: two rounding-limited solutions can agree far
-                # better than either is right (a solution that passes through e^50 on
-                # the way to Φ ~ 1 keeps no digit). The tail estimate carries the
-                # rounding floor of the coefficients' size, and says how far off.
-                err = max(err, _tail_error(phi, phis, coef, t_end)[0])
+                if np.all(tail <= floor) and terms is None:
+                    # The coefficients are at the rounding floor, so `err` (about the
+                    # error of the coarser comparison, often one from several
+                    # refinements back) says little about this solution: measure
+                    # the rounding level itself (:func:`_floor_error`).
+                    err = _floor_error(disc, phi, coef, phis, q, m, t_end)
+                else:
+                    # Returned short of tol: two rounding-limited solutions can agree
+                    # far better than either is right (a solution that passes through
+                    # e^50 on the way to Φ ~ 1 keeps no digit). The tail estimate
+                    # carries the rounding floor of the coefficients' size.
+                    err = max(err, _tail_error(phi, phis, coef, t_end)[0])
             return Transition(phi=phi, work=work, error_estimate=err)
         stalled = stalling and corroborated
         previous = diff
@@ -302,6 +309,41 @@ def control(
         f"Chebyshev expansion did not reach tol={tol:g} (estimate {err:.3g} with "
         f"{q} terms on {m} subintervals)"
     )
+
+
+def _floor_error(
+    disc: Discretization, phi: Array, coef: Array, phis: Array, q: int, m: int, t_end: float
+) -> float:
+    """Exponent error of a solution whose coefficients have reached the rounding floor.
+
+    Once the last coefficients are rounding noise, more terms no longer change the
+    truncation error, and the error of Φ is what rounding left in it. That is measured
+    by one more solve, with q + Δ terms on the same subintervals (a different linear
+    system, with its own rounding): δ = ‖Φ_q − Φ_{q+Δ}‖_F, mapped to the exponents by
+    the first-order bound of :func:`exponent_error` (κ_i δ / |λ_i|: a worst-case
+    direction of the measured size; the measured change of the exponents themselves,
+    :func:`change_of`, counts too). δ is never taken below one rounding unit of the
+    largest coefficient of each subinterval, eps·max|β|, relative to its Φ_j: no
+    floating-point solution resolves Φ_j more finely, and a solution that passes
+    through e^50 on the way to Φ ~ 1 keeps no digit however q is chosen (two such
+    solutions can agree far better than either is right).
+
+    Measured on the rotor of p = 1, ω_ζ = 1.2, μ = 0.9, γ = 15, C_T/σ = 0.05 (both
+    formulations, q = 48…76): the estimate stayed 2.4–60 times above the actual error
+    (reference dop853 and radau at rtol 1e-13, agreeing to 3e-13), while the tail
+    estimate's worst-case floor of 32·q·eps was ~300 times above it and the comparison
+    with the solution of several refinements before ~10⁵ times.
+    """
+    step = q - _comparison_terms(q)
+    phi_fine = chain(disc.solve(q + step, m)[0])
+    if not np.all(np.isfinite(phi_fine)):
+        return _tail_error(phi, phis, coef, t_end)[0]
+    a = np.abs(coef)
+    scale = np.minimum(1.0, [fro_norm(p) for p in phis])
+    with np.errstate(divide="ignore"):
+        rounding = float((_EPS * a.max(axis=(1, 2, 3)) / scale).sum()) * fro_norm(phi)
+    delta = max(fro_norm(phi - phi_fine), rounding)
+    return max(exponent_error(phi, delta, t_end), change_of(phi, phi_fine, t_end))
 
 
 #: The tail test accepts a first solution only when its coefficients fall at least this

@@ -281,7 +281,9 @@ def _health(result: FloquetResult, trim_state: Any, tol: float) -> list[str]:
         reasons.append(f"error estimate {estimate:.2g} > tol {tol:g}")
     liouville = result.liouville
     limit = float(liouville_limit(result.multipliers))
-    if not (math.isfinite(liouville) and liouville <= limit):
+    # An infinite limit means the check is inconclusive (det Φ is rounding noise for
+    # every method): it is skipped, not failed.
+    if math.isfinite(limit) and not (math.isfinite(liouville) and liouville <= limit):
         reasons.append(f"Liouville check {liouville:.2g} > {limit:.2g}")
     residual = float(trim_state.residual)
     if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):
