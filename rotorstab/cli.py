@@ -313,7 +313,8 @@ def sweep(
     method: Annotated[
         str | None,
         typer.Option(
-            help=f"Floquet method, overriding the case file: one of {', '.join(METHODS)}."
+            help=f"Floquet method, overriding the case file: one of {', '.join(METHODS)}. "
+            "The case's solver.options must all be options of this method (else exit 2)."
         ),
     ] = None,
     tol: Annotated[

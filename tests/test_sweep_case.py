@@ -106,8 +106,11 @@ def test_overrides():
     case = parse("solver: {method: rk45, options: {passes: n}}\n")
     same = case.with_overrides(tol="1e-7")
     assert same.tol == 1e-7 and same.options == {"passes": "n"}
-    other = case.with_overrides(method="cheb", full_mbc=True)
-    assert other.method == "cheb" and other.options == {} and other.full_mbc
+    # passes is no option of cheb: refused, not dropped (tests/test_case_options.py).
+    with pytest.raises(CaseError, match=r"solver\.options\.passes"):
+        case.with_overrides(method="cheb", full_mbc=True)
+    other = case.with_overrides(method="dop853", full_mbc=True)
+    assert other.method == "dop853" and other.options == {"passes": "n"} and other.full_mbc
     with pytest.raises(CaseError, match=r"unknown Floquet method 'nope'.*dop853"):
         case.with_overrides(method="nope")
     with pytest.raises(CaseError, match="tolerance"):

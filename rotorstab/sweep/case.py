@@ -164,6 +164,8 @@ class Case:
     options: dict[str, Any] = field(default_factory=dict)
     output_dir: str | None = None
     full_mbc: bool = False
+    #: Line of each ``solver.options`` key in the file (for errors; not part of the case).
+    option_lines: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -211,8 +213,9 @@ class Case:
         Parameters
         ----------
         method : str, optional
-            New Floquet method. The case's ``options`` belong to its own method and are
-            dropped when the method changes.
+            New Floquet method. The case's ``options`` are kept when the new method
+            has them all; an option it does not have is refused (never dropped
+            silently), naming the option's line in the case file.
         tol : float or str, optional
             New target accuracy, in (0, 1).
         full_mbc : bool, optional
@@ -229,7 +232,7 @@ class Case:
             _check_method(str(method), where, None, "--method")
             if method != self.method:
                 changes["method"] = str(method)
-                changes["options"] = {}
+                self._check_options_apply(str(method))
         if tol is not None:
             changes["tol"] = _tol_value(tol, where, None, "--tol")
         if full_mbc is not None:
@@ -239,6 +242,27 @@ class Case:
                 )
             changes["full_mbc"] = full_mbc
         return dataclasses.replace(self, **changes)
+
+    def _check_options_apply(self, method: str) -> None:
+        """Refuse a case option that ``--method`` would not use."""
+        from rotorstab.floquet import METHODS
+
+        cls = METHODS[method]
+        for key in self.options:
+            if key not in cls.options:
+                valid = ", ".join(sorted(cls.options)) or "none"
+                raise CaseError(
+                    self.source,
+                    self.option_lines.get(key),
+                    f"solver.options.{key}",
+                    f"an option of {self.method!r} that --method {method} does not have",
+                    f"options of {method!r}: {valid}; remove it from the case file or "
+                    "leave out --method",
+                )
+        try:
+            cls(**self.options)
+        except (FloquetInputError, TypeError, ValueError) as exc:
+            raise CaseError(self.source, None, "solver.options", str(exc), None) from None
 
 
 # ----------------------------------------------------------------------------- entry points
@@ -460,6 +484,7 @@ class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
         self.constructor = yaml.constructor.SafeConstructor()
+        self.option_lines: dict[str, int] = {}
 
     def fail(self, node: Node | None, key: str | None, problem: str, allowed: str | None = None):
         raise CaseError(self.source, _line(node), key, problem, allowed)
@@ -688,6 +713,7 @@ class _Parser:
             options=options,
             output_dir=output_dir,
             full_mbc=full_mbc,
+            option_lines=self.option_lines,
         )
 
     def solver(self, entry: tuple[Node, Node] | None) -> tuple[str, float, dict, bool]:
@@ -732,6 +758,11 @@ class _Parser:
                     "numbers, strings, booleans, lists",
                 )
         self.check_options(method, options, onode)
+        self.option_lines = (
+            {str(k.value): k.start_mark.line + 1 for k, _ in onode.value}
+            if isinstance(onode, MappingNode)
+            else {}
+        )
         return method, tol, options, full_mbc
 
     def check_options(self, method: str, options: dict, node: Node | None) -> None:
