@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
 .DEFAULT_GOAL := help
-.PHONY: help demo test test-all lint fmt bench examples clean
+.PHONY: help demo test test-all lint fmt bench bench-update examples clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -35,13 +35,18 @@ fmt: $(STAMP)  ## format the code and apply safe fixes
 	$(BIN)/ruff format rotorstab tests benchmarks
 	$(BIN)/ruff check --fix rotorstab tests benchmarks
 
-bench: $(STAMP)  ## Floquet method and sweep benchmarks, write benchmarks/results.md and sweep_results.md
+bench: $(STAMP)  ## Floquet method and sweep benchmarks (several minutes), tables in benchmarks/out/ (ignored)
 	$(BIN)/python benchmarks/bench_floquet.py
 	$(BIN)/python benchmarks/bench_sweep.py
 
-examples: $(STAMP)  ## regenerate the seed-case PNGs in examples/ (about a minute)
+bench-update:  ## copy benchmarks/out/*.md over the committed benchmarks/results.md, sweep_results.md
+	@test -f benchmarks/out/results.md && test -f benchmarks/out/sweep_results.md \
+	  || { echo "run 'make bench' first"; exit 1; }
+	cp benchmarks/out/results.md benchmarks/out/sweep_results.md benchmarks/
+
+examples: $(STAMP)  ## regenerate the PNGs of the bundled paper cases in examples/ (about a minute)
 	@mkdir -p examples
-	@for c in seed-000-fig1 seed-003-fig4 seed-003-fig5 seed-003-fig6; do \
+	@for c in wu-sinha-fig1 kaza-kvaternik-fig4 kaza-kvaternik-fig5 kaza-kvaternik-fig6; do \
 	  $(BIN)/rotorstab sweep configs/$$c.yaml --out results/$$c --quiet || exit 1; \
 	  for f in boundary exponents; do \
 	    if [ -f results/$$c/$$f.png ]; then cp results/$$c/$$f.png examples/$$c.png; fi; \

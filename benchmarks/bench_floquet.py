@@ -1,14 +1,15 @@
-"""Seed 000 Tables 1-2 re-measured: Floquet transition matrices of 1-5 blade rotors.
+"""Wu & Sinha (1994) Tables 1-2 re-measured: Floquet transition matrices of 1-5 blade rotors.
 
 For b = 1, 3, 4, 5 (full multi-blade systems of 4b states), p = ω_ζ = 1.2, μ = 0.4 and
-the other seed defaults, every method's cheapest setting that gets the largest real
+the other defaults, every method's cheapest setting that gets the largest real
 exponent right to 4 and 7 significant digits is timed (best of several runs), all in
 this one process, so the ratios are side by side (see rotorstab/sweep/compare.py for
-the reference, the search and the timing). Writes benchmarks/results.md.
+the reference, the search and the timing). Writes benchmarks/out/results.md
+(ignored by git; ``make bench-update`` copies it over benchmarks/results.md).
 
     python benchmarks/bench_floquet.py [--quick] [--full-period]
 
-``--full-period`` integrates every system over the whole revolution, as the seed did,
+``--full-period`` integrates every system over the whole revolution, as Wu & Sinha (1994) did,
 instead of the fundamental period of the multi-blade systems.
 """
 
@@ -125,7 +126,7 @@ def main() -> None:
 
     columns = [(m, p) for m in METHODS for p in (("single",) if is_chebyshev(m) else spec.passes)]
     lines = [
-        "# Floquet methods on the seed 000 rotor (cf. Wu & Sinha Tables 1-2)",
+        "# Floquet methods on the Wu & Sinha (1994) rotor (cf. Wu & Sinha Tables 1-2)",
         "",
         f"rotorstab {__version__}, Python {platform.python_version()}, numpy {np.__version__},"
         f" scipy {scipy.__version__}, {platform.machine()}, {os.cpu_count()} CPUs;"
@@ -182,7 +183,10 @@ def main() -> None:
             "",
         ]
     text = "\n".join(lines)
-    (HERE / "results.md").write_text(text)
+    # The committed table is updated deliberately (make bench-update), never by a run.
+    out = HERE / "out"
+    out.mkdir(exist_ok=True)
+    (out / "results.md").write_text(text)
     print(text)
 
 

@@ -11,7 +11,8 @@ then again in the same process ("warm": caches filled, the loky executor reused)
 
 "points/s" is grid points over the wall time of the points stage of
 :func:`~rotorstab.sweep.runner.run_sweep` (journal included; the boundary refinement,
-timed separately, and the output files are not). Writes benchmarks/sweep_results.md.
+timed separately, and the output files are not). Writes benchmarks/out/sweep_results.md
+(ignored by git; ``make bench-update`` copies it over benchmarks/sweep_results.md).
 
     python benchmarks/bench_sweep.py
 """
@@ -105,7 +106,7 @@ def main() -> None:
     text = f"""# Sweep benchmark (benchmarks/bench_sweep.py)
 
 Single-blade 100 × 100 p–ω_ζ map (p 1.0–1.5, ω_ζ 0.6–2.0), μ = 0.4, tol 1e-8, the
-seed-000 rotor defaults. Each configuration runs in a fresh Python process, twice:
+Wu & Sinha (1994) rotor defaults. Each configuration runs in a fresh Python process, twice:
 **cold** (first sweep of the process: imports done, but Chebyshev caches empty and,
 on 2 workers, the loky pool started and each worker importing numpy/scipy/rotorstab)
 and **warm** (a second sweep in the same process: caches filled, executor reused).
@@ -157,7 +158,10 @@ Machine: {platform.platform()}, Python {platform.python_version()}, numpy {np.__
 
 Raw: `{json.dumps({"cheb2": cheb2, "cheb1": cheb1, "rk45": rk2})}`
 """
-    (HERE / "sweep_results.md").write_text(text)
+    # The committed table is updated deliberately (make bench-update), never by a run.
+    out = HERE / "out"
+    out.mkdir(exist_ok=True)
+    (out / "sweep_results.md").write_text(text)
     print(text)
 
 

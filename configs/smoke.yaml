@@ -1,6 +1,6 @@
 # Smoke test: a tiny p-omega_zeta map at two advance ratios that runs in a few seconds.
-# The seed-000 rotor (gamma = 5, C_T/sigma = 0.2, C_d0 = 0.01, sigma = 0.05, flap-lag,
-# one blade); a coarse 6 x 8 grid around the unstable band omega_zeta ~ p (MODEL.md).
+# The Wu & Sinha (1994) rotor (gamma = 5, C_T/sigma = 0.2, C_d0 = 0.01, sigma = 0.05, flap-lag,
+# one blade); a coarse 6 x 8 grid around the unstable band omega_zeta ~ p (docs/model.md).
 name: smoke
 parameters:
   blades: 1

@@ -439,7 +439,7 @@ def sweep(
 
 
 # ----------------------------------------------------------------------------- compare
-# `rotorstab compare`: the method comparison of seed 000 (rotorstab.sweep.compare).
+# `rotorstab compare`: the method comparison of Wu & Sinha (1994) (rotorstab.sweep.compare).
 
 #: Default output folder of `rotorstab compare` (relative to the working directory).
 COMPARE_OUT = Path("results/compare")
@@ -488,7 +488,7 @@ def compare(
         Path | None,
         typer.Argument(
             metavar="CASE.yaml",
-            help="Case file giving the rotor (default: seed 000's rotor). Its fixed"
+            help="Case file giving the rotor (default: Wu & Sinha's (1994) rotor). Its fixed"
             " parameters are used; only blades and mu may be lists; solver/output ignored.",
             show_default=False,
         ),
@@ -529,7 +529,7 @@ def compare(
         typer.Option(
             "--full-period",
             metavar=FLAG,
-            help="Integrate over the whole revolution (as seed 000 did), not the"
+            help="Integrate over the whole revolution (as Wu & Sinha (1994) did), not the"
             " fundamental period of the multi-blade systems (2π/b for odd b, 4π/b for even b).",
         ),
     ] = False,
@@ -538,7 +538,7 @@ def compare(
     ] = False,
     help_: HelpFlag = False,
 ) -> None:
-    """Time the Floquet methods at equal accuracy (seed 000 Tables 1-2, Figs. 2-4).
+    """Time the Floquet methods at equal accuracy (Wu & Sinha (1994) Tables 1-2, Figs. 2-4).
 
     For each blades × mu, a tight reference of the largest real exponent; then for each
     method × pass scheme × digits the cheapest setting that reaches those digits, timed

@@ -32,7 +32,7 @@ def test_integration_matrix_matches_numpy_chebint(q):
     np.testing.assert_allclose(integrate(x), expected @ x, atol=1e-14)
 
 
-def test_integration_matrix_first_rows_as_printed_in_the_seed():
+def test_integration_matrix_first_rows_as_printed_by_wu_and_sinha():
     # Wu & Sinha (1994), Appendix: rows of G^T begin 1/2 1/2 | -1/8 0 1/8 | -1/6 -1/4 0 1/12.
     G = integration_matrix(5).T
     np.testing.assert_allclose(G[0, :2], [0.5, 0.5])
@@ -50,8 +50,8 @@ def test_product_matrix_matches_numpy_chebmul(q):
     np.testing.assert_allclose(product_matrices(d, q) @ a, npcheb.chebmul(d, a)[:q], atol=1e-13)
 
 
-def test_product_matrix_entries_as_in_the_seed():
-    # Seed Appendix: Q(d) = [[d0, d1/2, d2/2, …], [d1, d0 + d2/2, (d1+d3)/2, …], …].
+def test_product_matrix_entries_as_in_wu_and_sinha():
+    # Wu & Sinha (1994), Appendix: Q(d) = [[d0, d1/2, d2/2, …], [d1, d0 + d2/2, (d1+d3)/2, …], …].
     d = np.arange(1.0, 8.0)  # d0 … d6
     Q = product_matrices(d, 4)
     assert Q[0, 0] == 1 and Q[0, 1] == 1.0 and Q[0, 2] == 1.5

@@ -1,9 +1,9 @@
-"""``rotorstab compare``: the method comparison of seed 000 (Tables 1-2, Figs. 2-4).
+"""``rotorstab compare``: the method comparison of Wu & Sinha (1994) (Tables 1-2, Figs. 2-4).
 
 Small comparisons (one or two blade counts, two or three methods) run in-process through
 typer's CliRunner; every row's setting is re-run here and checked against an independent
 reference (dop853 at rtol = atol = 1e-12 on a freshly built system). The default
-comparison's b = 5 rotor with every seed method is marked slow.
+comparison's b = 5 rotor with every method of Wu & Sinha (1994) is marked slow.
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def test_case_file_gives_the_rotor(tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     _, rows = _read(out / "compare.csv")
-    # blades not named in the file: the seed's 1, 3, 4, 5; mu from the file.
+    # blades not named in the file: Wu & Sinha's 1, 3, 4, 5; mu from the file.
     assert [(r["blades"], r["mu"]) for r in rows] == [("1", "0.3"), ("3", "0.3"),
                                                       ("4", "0.3"), ("5", "0.3")]  # fmt: skip
     _check_rows(rows, p=1.1, gamma=6.0)

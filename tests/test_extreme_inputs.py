@@ -97,7 +97,7 @@ def test_extreme_point(mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, e
         return
     if expected == "folded":
         # The trim converges to a blade folded past the hub plane (|β₀| or |ζ₀| > π/2):
-        # the number is still MODEL.md's, but the row must say it is no equilibrium.
+        # the number is still docs/model.md's, but the row must say it is no equilibrium.
         assert row["status"] == "suspect" and "beyond ±π/2" in row["reason"]
     else:
         assert row["status"] in ("ok", "unstable"), row["reason"]

@@ -2,7 +2,7 @@
 
 The reference is DOP853 at rtol = atol = 1e-13 on the same system, cross-checked
 against the Chebyshev direct method at tol 1e-13 (two independent discretizations);
-in hover the system is constant and the reference is expm(2πA) exactly (MODEL.md).
+in hover the system is constant and the reference is expm(2πA) exactly (docs/model.md).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""An independent implementation of MODEL.md, end to end, against the package.
+"""An independent implementation of docs/model.md, end to end, against the package.
 
-Written from MODEL.md alone, sharing no code with rotorstab.model: span integrals by
+Written from docs/model.md alone, sharing no code with rotorstab.model: span integrals by
 Gauss-Legendre quadrature in r, ψ averages by a 64-point rule, the trim by
 scipy.optimize.fsolve, the perturbation matrices by central finite differences of the
 equations of motion, and the Floquet transition matrix by DOP853. The package's trim
@@ -28,7 +28,7 @@ PSI = 2.0 * math.pi * np.arange(64) / 64
 
 
 def _moments(prm, beta, zeta, dbeta, dzeta, psi, theta, lam):
-    """M_beta, M_zeta of MODEL.md (scalars), by quadrature over the span."""
+    """M_beta, M_zeta of docs/model.md (scalars), by quadrature over the span."""
     mu, r = prm.mu, R
     if prm.hinge == "flap-lag":
         ut = (
@@ -137,7 +137,7 @@ def _max_real_exponent(prm):
 
 
 CASES = [
-    RotorParameters(),  # the seed-default point of MODEL.md
+    RotorParameters(),  # the default point of docs/model.md
     RotorParameters(hinge="lag-flap", mu=0.3, p=1.1, omega_zeta=0.7, gamma=8.0),
     RotorParameters(mu=0.2, p=1.3, omega_zeta=1.35, zeta_beta=0.01, zeta_zeta=0.02, cd0=0.0),
     RotorParameters(hinge="lag-flap", mu=0.0, p=1.0, omega_zeta=1.1, ct_sigma=0.1),

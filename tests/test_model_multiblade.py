@@ -1,4 +1,4 @@
-"""Multi-blade coordinates (MODEL.md, "Multi-blade coordinates")."""
+"""Multi-blade coordinates (docs/model.md, "Multi-blade coordinates")."""
 
 from __future__ import annotations
 
@@ -104,7 +104,7 @@ def _check_multipliers(blades, hinge, mu):
     state = trim(params)
     blade = np.linalg.eigvals(_transition(blade_system(params, state)))
     nonrotating = np.linalg.eigvals(_transition(mbc_system(params, state)))
-    # MODEL.md: the single blade's multipliers, each repeated b times.
+    # docs/model.md: the single blade's multipliers, each repeated b times.
     assert _match(np.repeat(blade, blades), nonrotating) < 1e-9
     # The Floquet driver, integrating one sub-period and raising to `repeats`, agrees.
     result = floquet(mbc_system(params, state), "dop853", tol=1e-11)

@@ -1,4 +1,4 @@
-"""Validation and defaults of the rotor parameters (MODEL.md, table "Parameters")."""
+"""Validation and defaults of the rotor parameters (docs/model.md, table "Parameters")."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from rotorstab.errors import ConfigError
 from rotorstab.model import LIFT_SLOPE, PARAMETERS, RotorParameters
 
-# MODEL.md, "Parameters", column "seed default" (a = 2π is fixed, not a key).
+# docs/model.md, "Parameters", column "default" (a = 2π is fixed, not a key).
 MODEL_DEFAULTS = {
     "blades": 1,
     "p": 1.2,
@@ -43,7 +43,7 @@ def test_spec_table_matches_dataclass():
         assert spec.allowed and spec.description and spec.unit
 
 
-# One violation of every bound stated in the brief / MODEL.md.
+# One violation of every bound stated in the brief / docs/model.md.
 BAD = [
     ("blades", 0),
     ("blades", 13),

@@ -1,4 +1,4 @@
-"""Perturbation matrices of one blade (MODEL.md, "Perturbation equations")."""
+"""Perturbation matrices of one blade (docs/model.md, "Perturbation equations")."""
 
 from __future__ import annotations
 
@@ -25,9 +25,9 @@ ARGS = (B, Z, PSI, TH0, TH1C, TH1S, MU, LAM, GAM, D, P, WZ, ZB, ZZ)
 
 
 def _symbolic_jacobian(hinge):
-    """∂R/∂(β, ζ, β', ζ', β'', ζ'') at zero rates, from MODEL.md's formulas by sympy."""
+    """∂R/∂(β, ζ, β', ζ', β'', ζ'') at zero rates, from docs/model.md's formulas by sympy."""
     c, s = sp.cos, sp.sin
-    if hinge == "flap-lag":  # MODEL.md, seed 003 eqs. 21b, 21c
+    if hinge == "flap-lag":  # docs/model.md, Kaza & Kvaternik (1979) eqs. 21b, 21c
         ut = R * DZ + R * c(B) + MU * c(PSI) * c(B) * s(Z) + MU * s(PSI) * c(Z) + LAM * s(B) * s(Z)
         up = R * DB * c(Z) + R * s(B) * s(Z) + MU * c(PSI) * s(B) - LAM * c(B)
     else:  # eqs. 22b, 22c
@@ -42,7 +42,7 @@ def _symbolic_jacobian(hinge):
     else:  # eqs. 30
         mb = GAM / 2 * sp.integrate(sp.expand(R * fz), (R, 0, 1))
         mz = GAM / 2 * sp.integrate(sp.expand(R * c(B) * fy), (R, 0, 1))
-    # Eq. 13 with MODEL.md's −2ββ' sign in the lag equation.
+    # Eq. 13 with docs/model.md's −2ββ' sign in the lag equation.
     rb = DDB + 2 * ZB * P * DB + P**2 * B + 2 * B * DZ - mb
     rz = DDZ + 2 * ZZ * WZ * DZ + WZ**2 * Z - 2 * B * DB - mz
     zero_rates = {DB: 0, DZ: 0, DDB: 0, DDZ: 0}
@@ -117,7 +117,7 @@ def test_complex_step_matches_symbolic_derivation(symbolic):
 
 
 def test_mass_is_identity():
-    # MODEL.md: M = ∂R/∂q'' is the identity.
+    # docs/model.md: M = ∂R/∂q'' is the identity.
     params = RotorParameters()
     m, _, _ = blade_jacobians(params, trim(params), np.linspace(0, 6, 7))
     assert np.array_equal(m, np.broadcast_to(np.eye(2), m.shape))
@@ -157,7 +157,7 @@ def test_blade_system_layout():
 
 @pytest.mark.parametrize(("gamma", "p", "omega_zeta"), [(5.0, 1.0, 1.2), (8.0, 1.15, 0.7)])
 def test_lag_flap_hover_matches_seed_003_eq_45(gamma, p, omega_zeta):
-    # Seed 003 eq. 45 (lag-flap, hover, zero structural damping), with A = 4λ_i/3 and
+    # Kaza & Kvaternik (1979) eq. 45 (lag-flap, hover, zero structural damping), with A = 4λ_i/3 and
     # C = 2λ_i² (eq. 46 for uniform inflow):
     #   C_ββ = γ/8                      C_βζ = 2β₀ − (γ/8)(2θ₀ − A)
     #   C_ζβ = (γ/8)(θ₀ − 2A) − 2β₀     C_ζζ = (γ/8)(2C_d0/a + Aθ₀)

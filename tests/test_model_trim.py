@@ -1,4 +1,4 @@
-"""Inflow and moment trim (MODEL.md, "Inflow and moment trim")."""
+"""Inflow and moment trim (docs/model.md, "Inflow and moment trim")."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ HINGES = ("flap-lag", "lag-flap")
 
 
 def _reference_equations(params: RotorParameters, x, inflow, n_psi=64, n_r=8):
-    """The five trim equations straight from MODEL.md's formulas, by brute quadrature.
+    """The five trim equations straight from docs/model.md's formulas, by brute quadrature.
 
     Independent of the package's closed-form span integrals and 8-point azimuth rule:
     Gauss-Legendre in r (exact for the degree-5 polynomials in r) and a 64-point
@@ -64,7 +64,7 @@ def test_inflow_satisfies_momentum_theory(mu):
     params = RotorParameters(mu=mu)
     lam_i = -inflow_ratio(params)
     ct = params.sigma * params.ct_sigma
-    # λ_i = C_T / (2√(μ² + λ_i²)), MODEL.md.
+    # λ_i = C_T / (2√(μ² + λ_i²)), docs/model.md.
     assert lam_i == pytest.approx(ct / (2 * math.sqrt(mu**2 + lam_i**2)), rel=1e-14)
     if mu == 0.0:
         # Classical hover momentum theory: λ_i = √(C_T/2).
@@ -77,7 +77,7 @@ def test_trim_residual_below_1e12(hinge, mu):
     params = RotorParameters(mu=mu, hinge=hinge)
     state = trim(params)
     assert state.residual < 1e-12
-    # Independent check of the solution with MODEL.md's formulas by brute quadrature.
+    # Independent check of the solution with docs/model.md's formulas by brute quadrature.
     ref = _reference_equations(params, state.unknowns, state.inflow)
     assert np.max(np.abs(ref)) < 1e-12
     assert state.inflow == inflow_ratio(params)
@@ -103,7 +103,7 @@ def test_eight_azimuths_and_closed_form_span_integrals_are_exact(hinge):
 @pytest.mark.parametrize("hinge", HINGES)
 @pytest.mark.parametrize(("gamma", "p"), [(5.0, 1.2), (5.0, 1.0), (10.0, 1.0), (2.0, 1.0)])
 def test_hover_agrees_with_linear_closed_form(hinge, gamma, p):
-    # MODEL.md hover closed form: θ₀ = 6(C_T/σ)/a + 1.5λ_i, β₀ = (γ/8)(θ₀ − 4λ_i/3)/p².
+    # docs/model.md hover closed form: θ₀ = 6(C_T/σ)/a + 1.5λ_i, β₀ = (γ/8)(θ₀ − 4λ_i/3)/p².
     # It replaces cos β₀ by 1 (relative error ~β₀²), drops ζ₀ terms (~β₀ζ₀, smaller) and
     # the drag factor (1 − d) on the inflow term (~d). So the relative error is bounded
     # by β₀² + 2d (the observed coefficient of β₀² is ≤ 0.7).
@@ -123,9 +123,9 @@ def test_hover_agrees_with_linear_closed_form(hinge, gamma, p):
     assert guess[3] == pytest.approx(beta0, rel=1e-14)
 
 
-def test_seed_default_values_of_model_md():
-    # MODEL.md: "For the seed defaults the trim is θ₀ ≈ 0.285, θ₁c ≈ 0.040,
-    # θ₁s ≈ −0.238, β₀ ≈ 0.081, ζ₀ ≈ −0.0021, λ ≈ −0.0125 (flap-lag, μ = 0.4)".
+def test_default_values_of_the_model_doc():
+    # docs/model.md: "At the defaults (flap-lag, μ = 0.4): θ₀ ≈ 0.285, θ₁c ≈ 0.040,
+    # θ₁s ≈ −0.238, β₀ ≈ 0.081, ζ₀ ≈ −0.0021, λ ≈ −0.0125".
     # Agreement to the printed digits: within half a unit of the last digit.
     state = trim(RotorParameters())
     printed = {

@@ -20,7 +20,7 @@ from rotorstab.sweep.case import (
     sanitize_name,
 )
 
-# MODEL.md, table "Parameters": the seed defaults, written out independently of the code.
+# docs/model.md, table "Parameters": the defaults, written out independently of the code.
 MODEL_MD_DEFAULTS = {
     "blades": 1, "p": 1.2, "omega_zeta": 1.2, "mu": 0.4, "gamma": 5.0, "ct_sigma": 0.2,
     "sigma": 0.05, "cd0": 0.01, "hinge": "flap-lag", "zeta_beta": 0.0, "zeta_zeta": 0.0,
@@ -256,7 +256,7 @@ def test_load_case_reads_a_file(tmp_path):
 @pytest.mark.parametrize(
     ("name", "expected"),
     [
-        ("seed-000-fig1", "seed-000-fig1"),
+        ("wu-sinha-fig1", "wu-sinha-fig1"),
         ("../../etc/passwd", "-..-etc-passwd"),
         ("..", "case"),
         ("/abs/path", "-abs-path"),

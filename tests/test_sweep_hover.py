@@ -1,4 +1,4 @@
-"""Seed 003 (Kaza & Kvaternik), Fig. 4 and conclusions 1-2, by a real sweep.
+"""Kaza & Kvaternik (1979), Fig. 4 and conclusions 1-2, by a real sweep.
 
 Hover, p = 1, C_T/σ = 0.2, zero structural damping: the lag-flap sequence is stable
 for every ω_ζ; the flap-lag sequence has an unstable band that starts just above
@@ -15,7 +15,7 @@ from rotorstab.sweep.runner import run_sweep
 OMEGA = [round(float(w), 2) for w in np.arange(0.5, 1.6001, 0.01)]
 
 CASE = f"""
-name: seed-003-hover
+name: kaza-kvaternik-hover
 parameters:
   p: 1.0
   ct_sigma: 0.2

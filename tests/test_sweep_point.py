@@ -40,7 +40,7 @@ def test_row_matches_a_direct_floquet_computation():
 
 
 def test_statuses_in_hover():
-    # Seed 003: flap-lag is unstable just above omega_zeta = 1 in hover, lag-flap is not.
+    # Kaza & Kvaternik 1979: flap-lag is unstable just above omega_zeta = 1 in hover, lag-flap not.
     unstable = evaluate_point(HOVER, "cheb", 1e-9, {}, False)
     stable = evaluate_point({**HOVER, "hinge": "lag-flap"}, "cheb", 1e-9, {}, False)
     assert unstable["status"] == "unstable" and unstable["stable"] is False
@@ -152,7 +152,7 @@ def test_trim_residual_above_limit_is_suspect(monkeypatch):
 
 def test_a_folded_blade_trim_root_is_suspect_not_a_verdict():
     # Hover, very soft flap, high thrust: the trim converges to beta0 ~ 18.8 rad
-    # (found by the extreme-input scan); the numbers are MODEL.md's but no rotor
+    # (found by the extreme-input scan); the numbers are docs/model.md's but no rotor
     # equilibrium, so the row must not read as plainly stable or unstable.
     from rotorstab.model import RotorParameters, trim
     from rotorstab.sweep.batch import evaluate_items

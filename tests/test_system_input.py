@@ -102,7 +102,7 @@ def test_repeats_as_numpy_int_or_integral_float_is_accepted(repeats):
     assert type(system.repeats) is int
 
 
-#: The detected repeats of the rotor's multi-blade systems (MODEL.md).
+#: The detected repeats of the rotor's multi-blade systems (docs/model.md).
 MODEL_REPEATS = {1: 1, 2: 1, 3: 3, 4: 2, 5: 5, 6: 3}
 
 

@@ -4,12 +4,12 @@ Two formulations, both reducing the differential equations over [0, t_end] to on
 linear algebraic system per subinterval whose right-hand sides are all initial
 conditions at once:
 
-* **state space** (``cheb-ss``, seed section 2.2): x(τ) = x0 + h ∫₀^τ A x, with the
+* **state space** (``cheb-ss``, Wu & Sinha 1994, section 2.2): x(τ) = x0 + h ∫₀^τ A x, with the
   entries of A(t) expanded in shifted Chebyshev series; in coefficient space
-  :math:`W\beta = f` with :math:`W = I - h (I_N\otimes G) Q_A` (the seed's eq. 12 for
+  :math:`W\beta = f` with :math:`W = I - h (I_N\otimes G) Q_A` (Wu & Sinha's eq. 12 for
   an identity "A" matrix), and :math:`\Phi = \sum_k \beta_k` because
   :math:`T^*_k(1) = 1` (eq. 13). Needs M(t) invertible.
-* **direct** (``cheb-direct``, seed section 2.1): M y'' + C y' + K y = 0 integrated
+* **direct** (``cheb-direct``, Wu & Sinha 1994, section 2.1): M y'' + C y' + K y = 0 integrated
   twice, with integration by parts so that no derivative of y and no inverse of M
   appears inside the expansion (eqs. 1-5):
 

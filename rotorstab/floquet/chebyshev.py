@@ -11,7 +11,7 @@ with the first coefficient *not* halved. A time interval [t0, t0 + h] is mapped 
 
 The matrices depend only on the number of terms q and are cached:
 
-* :func:`integration_matrix` — G, the integration operational matrix of the seed's
+* :func:`integration_matrix` — G, the integration operational matrix of Wu & Sinha's (1994)
   Appendix: the coefficients of :math:`\int_0^\tau f` are ``G @ c`` (truncated to q).
   G is tridiagonal plus a dense first row (:func:`integration_stencil`).
 * :func:`product_matrices` — Q(d), the product operational matrix of the Appendix:
@@ -96,7 +96,7 @@ def integration_stencil(q: int) -> tuple[Array, Array, Array]:
 
 @lru_cache(maxsize=256)
 def integration_matrix(q: int) -> Array:
-    r"""The integration operational matrix G, shape (q, q) (seed Appendix, transposed).
+    r"""The integration operational matrix G, shape (q, q) (Wu & Sinha 1994, Appendix, transposed).
 
     ``G @ c`` are the first q coefficients of :math:`\int_0^\tau f(s)\,ds` for
     f with coefficients c (the T*_q term of the integral of T*_{q-1} is dropped).
@@ -170,7 +170,7 @@ def product_matrices(d: Array, q: int) -> Array:
     From :math:`T_k T_j = (T_{k+j} + T_{|k-j|})/2`: for f = Σ d_k T*_k and
     y = Σ a_j T*_j the first q coefficients of f·y are ``Q(d) @ a`` with
     ``Q_00 = d_0``, ``Q_0j = d_j/2`` (j ≥ 1), ``Q_i0 = d_i`` and
-    ``Q_ij = (d_|i−j| + d_{i+j})/2 + d_0 δ_ij/2`` (i, j ≥ 1) — the seed's Appendix.
+    ``Q_ij = (d_|i−j| + d_{i+j})/2 + d_0 δ_ij/2`` (i, j ≥ 1) — Wu & Sinha (1994), Appendix.
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ def product_operator(d: Array, q: int) -> Array:
 
     For F(t) with entries f_ij = Σ_k d_ijk T*_k and a vector function y with
     coefficients a (ordered state-major: index j·q + k), the coefficients of F y are
-    ``P @ a``. This is the seed's "assembly of the product operational matrices"
+    ``P @ a``. This is Wu & Sinha's (1994) "assembly of the product operational matrices"
     (A_p, C_p, K_p ...), built directly in its final layout.
 
     Parameters

@@ -1,6 +1,6 @@
 """The rotor model: parameters, trim, perturbation matrices, multi-blade transform.
 
-The physics is ``MODEL.md`` (the baseline "kk" model of Kaza & Kvaternik, seed 003):
+The physics is ``docs/model.md`` (the baseline model of Kaza & Kvaternik 1979):
 an isolated, centrally hinged, spring-restrained rigid blade with flap β and lag ζ,
 quasi-steady strip aerodynamics, uniform momentum inflow and a moment trim.
 

@@ -1,4 +1,4 @@
-r"""Kinematics, section forces, aerodynamic moments and equations of motion (MODEL.md).
+r"""Kinematics, section forces, aerodynamic moments and equations of motion (docs/model.md).
 
 Every function is numpy-vectorized: its array arguments broadcast against each other
 (typically a grid of azimuths ψ against a stack of states), and every operation is
@@ -56,7 +56,7 @@ def velocity_coefficients(
 ) -> tuple[Array, Array, Array, Array]:
     """Span-linear coefficients of the tangential and normal velocities.
 
-    Seed 003 eqs. 21b, 21c (flap-lag) and 22b, 22c (lag-flap), divided by ΩR.
+    Kaza & Kvaternik (1979) eqs. 21b, 21c (flap-lag) and 22b, 22c (lag-flap), divided by ΩR.
 
     Parameters
     ----------
@@ -110,7 +110,7 @@ def force_integrals(
     """Span integrals ∫₀¹ r^k F_z dr and ∫₀¹ r^k F_y dr of the section forces.
 
     F_z = U_T(θ U_T − U_P) + d U_T U_P and F_y = −[U_P(θ U_T − U_P) + d U_T²], per unit
-    span and divided by ½ρac(ΩR)² (MODEL.md, "Aerodynamics").
+    span and divided by ½ρac(ΩR)² (docs/model.md, "Aerodynamics").
 
     Parameters
     ----------
@@ -149,7 +149,7 @@ def aerodynamic_moments(
 ) -> tuple[Array, Array]:
     """Flap and lag aerodynamic moments M_β, M_ζ about the hinges, divided by IΩ².
 
-    Seed 003 eqs. 29 (flap-lag: M_β = (γ/2)∫ r cos ζ F_z, M_ζ = (γ/2)∫ r F_y) and 30
+    Kaza & Kvaternik (1979) eqs. 29 (flap-lag: M_β = (γ/2)∫ r cos ζ F_z, M_ζ = (γ/2)∫ r F_y) and 30
     (lag-flap: M_β = (γ/2)∫ r F_z, M_ζ = (γ/2)∫ r cos β F_y).
 
     Parameters
@@ -197,7 +197,7 @@ def residual(
     theta: ArrayLike,
     inflow: ArrayLike,
 ) -> tuple[Array, Array]:
-    r"""Residual R(q, q', q'', ψ) of the equations of motion (seed 003 eq. 13, MODEL.md).
+    r"""Residual R(q, q', q'', ψ) of the equations of motion (Kaza & Kvaternik 1979, eq. 13).
 
     .. math::
         R_β = β'' + 2ζ_β p β' + p^2 β + 2 β ζ' − M_β, \qquad

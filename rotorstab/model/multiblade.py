@@ -1,4 +1,4 @@
-"""Multi-blade coordinates (MBC) of b identical, uncoupled blades (MODEL.md, seed 000).
+"""Multi-blade coordinates (MBC) of b identical, uncoupled blades (docs/model.md; Wu & Sinha 1994).
 
 Blade k = 1 … b sits at ψ_k = ψ + 2π(k − 1)/b. The rotating coordinates of all blades,
 ordered q_rot = (β⁽¹⁾, ζ⁽¹⁾, β⁽²⁾, ζ⁽²⁾, …, β⁽ᵇ⁾, ζ⁽ᵇ⁾), are q_rot = (L(ψ) ⊗ I₂) Q, where

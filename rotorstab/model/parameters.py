@@ -1,4 +1,4 @@
-"""Rotor parameters of the baseline flap-lag model (``MODEL.md``, table "Parameters").
+"""Rotor parameters of the baseline flap-lag model (``docs/model.md``, table "Parameters").
 
 Every quantity is nondimensional (lengths by R, velocities by ΩR, time by 1/Ω).
 :data:`PARAMETERS` is the one table of keys, kinds, defaults and allowed ranges; the
@@ -19,7 +19,7 @@ from rotorstab.errors import ConfigError
 
 __all__ = ["HINGES", "LIFT_SLOPE", "PARAMETERS", "ParameterSpec", "RotorParameters"]
 
-#: Lift-curve slope a of the blade sections, fixed at 2π per radian (MODEL.md).
+#: Lift-curve slope a of the blade sections, fixed at 2π per radian (docs/model.md).
 LIFT_SLOPE: float = 2.0 * math.pi
 
 #: The two hinge sequences: the lag hinge flaps with the blade, or the flap hinge lags.
@@ -37,7 +37,7 @@ class ParameterSpec:
     kind : {"float", "int", "choice"}
         Type of the value.
     default : float, int or str
-        The seed default of MODEL.md.
+        The default of docs/model.md (Wu & Sinha's 1994 case set).
     allowed : str
         The allowed range as text, e.g. ``"0 <= mu < 1"``.
     description : str
@@ -170,7 +170,7 @@ PARAMETERS: OrderedDict[str, ParameterSpec] = OrderedDict(
 
 @dataclass(frozen=True)
 class RotorParameters:
-    """One operating point of the isolated-blade flap-lag model (MODEL.md).
+    """One operating point of the isolated-blade flap-lag model (docs/model.md).
 
     All fields are validated against :data:`PARAMETERS` on construction.
 

@@ -1,7 +1,7 @@
-"""Uniform momentum inflow and the moment trim of the isolated blade (MODEL.md).
+"""Uniform momentum inflow and the moment trim of the isolated blade (docs/model.md).
 
 The trim is a constant flap β₀ and lag ζ₀ with controls θ₀, θ₁c, θ₁s solving the five
-ψ-averaged equations of MODEL.md ("Inflow and moment trim"). At zero rates and constant
+ψ-averaged equations of docs/model.md ("Inflow and moment trim"). At zero rates and constant
 (β₀, ζ₀) every integrand is a trigonometric polynomial in ψ: U_T, U_P and θ are of
 degree 1, so F_z, M_β, M_ζ are of degree 3 and M_β cos ψ, M_β sin ψ of degree 4. The
 N-point uniform rule is exact for degree ≤ N − 1, so :data:`TRIM_SAMPLES` = 8 points
@@ -82,7 +82,7 @@ def inflow_ratio(params: RotorParameters) -> float:
 
 
 def trim_residual(x: NDArray, params: RotorParameters, inflow: float) -> NDArray:
-    """The five trim equations of MODEL.md at unknowns x = (θ₀, θ₁c, θ₁s, β₀, ζ₀).
+    """The five trim equations of docs/model.md at unknowns x = (θ₀, θ₁c, θ₁s, β₀, ζ₀).
 
     Parameters
     ----------
@@ -121,7 +121,7 @@ def linear_trim(params: RotorParameters, inflow: float) -> NDArray[np.float64]:
     """Linearized closed-form trim, the Newton first guess.
 
     Small angles, U_T = r + μ sin ψ, U_P = λ_i + μβ₀ cos ψ, drag neglected in the flap
-    and thrust equations (MODEL.md's hover form θ₀ = 6(C_T/σ)/a + 1.5λ_i,
+    and thrust equations (docs/model.md's hover form θ₀ = 6(C_T/σ)/a + 1.5λ_i,
     β₀ = (γ/8)(θ₀ − 4λ_i/3)/p² is the μ = 0 case).
 
     Returns

@@ -4,10 +4,10 @@
   :data:`rotorstab.sweep.compare.COMPARE_COLUMNS`; a row whose digits were not reached
   has ``setting = not reached`` and empty value, error and seconds.
 - compare.png: time per transition matrix (log scale) against the blade count, one line
-  per method, one panel per digit count (seed 000 Fig. 4); when several μ are compared,
-  also time against μ for each blade count (seed 000 Figs. 2-3).
+  per method, one panel per digit count (Wu & Sinha (1994) Fig. 4); when several μ are compared,
+  also time against μ for each blade count (Wu & Sinha (1994) Figs. 2-3).
 - run.json: what was compared, the references, versions, machine and command.
-- :func:`format_table`: the stdout table, laid out like seed 000 Tables 1-2.
+- :func:`format_table`: the stdout table, laid out like Wu & Sinha (1994) Tables 1-2.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def baseline(columns: Sequence[str]) -> str:
 
 
 def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) -> str:
-    """Plain-text tables laid out like seed 000 Tables 1-2, one per digit count.
+    """Plain-text tables laid out like Wu & Sinha (1994) Tables 1-2, one per digit count.
 
     One line per rotor (blades, μ), one column per method and pass scheme; each cell
     is the best time in milliseconds and, in brackets, the ratio to the baseline
@@ -132,20 +132,20 @@ def _plot(rows: Sequence[CompareRow]) -> bytes:
     for j, d in enumerate(digits):
         i = 0
         if by_blades:
-            # Fig. 4 of seed 000 is at μ = 0.4: use it when compared, else the largest μ.
+            # Fig. 4 of Wu & Sinha (1994) is at μ = 0.4: use it when compared, else the largest μ.
             mu0 = 0.4 if 0.4 in mus else mus[-1]
             ax = axes[i][j]
             _draw(ax, [r for r in rows if r.digits == d and r.mu == mu0], columns, "blades")
             ax.set_xlabel("number of blades b (FTM dimension 4b)")
             ax.set_xticks(blades)
-            ax.set_title(f"{d} digits, μ = {mu0:g} (cf. seed 000 Fig. 4)")
+            ax.set_title(f"{d} digits, μ = {mu0:g} (cf. Wu & Sinha (1994) Fig. 4)")
             i += 1
         if by_mu:
             for b in blades:
                 ax = axes[i][j]
                 _draw(ax, [r for r in rows if r.digits == d and r.blades == b], columns, "mu")
                 ax.set_xlabel("advance ratio μ")
-                ax.set_title(f"{d} digits, b = {b} (cf. seed 000 Figs. 2-3)")
+                ax.set_title(f"{d} digits, b = {b} (cf. Wu & Sinha (1994) Figs. 2-3)")
                 i += 1
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120)

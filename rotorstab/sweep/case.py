@@ -4,7 +4,7 @@ A case file names the sweep, gives every swept or fixed rotor parameter (any key
 :data:`rotorstab.model.PARAMETERS`; omitted keys take its defaults), the Floquet
 solver and, optionally, the output folder::
 
-    name: seed-000-fig1
+    name: wu-sinha-fig1
     parameters:
       blades: 1
       p: {start: 1.0, stop: 1.5, num: 26}   # a range (both ends included)
@@ -16,7 +16,7 @@ solver and, optionally, the output folder::
       options: {}
       full_mbc: false
     output:
-      dir: results/seed-000-fig1
+      dir: results/wu-sinha-fig1
 
 Parsing is ``yaml.SafeLoader``-only: the file is *composed* into nodes (so every error
 can name its line) and each scalar is constructed by the safe constructor, so a tag that

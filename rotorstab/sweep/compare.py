@@ -1,4 +1,4 @@
-"""Accuracy and speed of the Floquet methods on rotor systems (seed 000, Tables 1-2).
+"""Accuracy and speed of the Floquet methods on rotor systems (Wu & Sinha (1994), Tables 1-2).
 
 For each rotor (blade count × advance ratio) a tight reference of the largest real
 exponent is computed once; then, for each method, pass scheme and number of correct
@@ -9,7 +9,7 @@ Reference
     at ``rtol = atol = 1e-13`` agrees with it to :data:`REFERENCE_AGREEMENT` (1e-11)
     *and* to a tenth of the error allowed for the most digits asked for. The two are
     independent (a spectral expansion and an explicit 8th-order integrator). Measured
-    on the seed rotor (flap-lag, p = ω_ζ = 1.2, γ = 5, C_T/σ = 0.2, C_d0 = 0.01,
+    on Wu & Sinha's (1994) rotor (flap-lag, p = ω_ζ = 1.2, γ = 5, C_T/σ = 0.2, C_d0 = 0.01,
     σ = 0.05): they agree to 1.2e-14 or better for b = 1 ... 5 and μ = 0, 0.1, ... 0.5,
     where ν ≈ 1e-3, so the reference is good to about 11 significant digits.
 
@@ -45,7 +45,7 @@ The multi-blade systems are the full nonrotating MBC systems (4b states), whose
 coefficients repeat b times per revolution for odd b, b/2 times for even b: every method computes
 the transition matrix over that fundamental period, as :func:`rotorstab.floquet.floquet`
 always does. With ``full_period=True`` the systems are told they repeat once per
-revolution, so that every method integrates over the whole revolution 2π, as the seed
+revolution, so that every method integrates over the whole revolution 2π, as Wu & Sinha (1994)
 did (its costs then grow with b as in its Fig. 4; the exponents are the same).
 """
 
@@ -102,7 +102,7 @@ COMPARE_COLUMNS = [
     "evaluations",
 ]
 
-#: The seed's columns: both Chebyshev formulations, Runge-Kutta, Adams (LSODA runs
+#: Wu & Sinha's (1994) columns: both Chebyshev formulations, Runge-Kutta, Adams (LSODA runs
 #: Adams-Moulton on this non-stiff problem) and Gear (BDF), single- and N-pass.
 DEFAULT_METHODS: tuple[str, ...] = ("cheb-direct", "cheb-ss", "rk45", "lsoda", "bdf")
 DEFAULT_BLADES: tuple[int, ...] = (1, 3, 4, 5)

@@ -239,7 +239,7 @@ def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
         theta1s=_finite(trim_state.theta1s),
         beta0=_finite(trim_state.beta0),
         zeta0=_finite(trim_state.zeta0),
-        # The trim's inflow ratio λ (positive up), named as in MODEL.md.
+        # The trim's inflow ratio λ (positive up), named as in docs/model.md.
         **{"lambda": _finite(trim_state.inflow)},
         trim_residual=_finite(trim_state.residual),
     )
@@ -296,7 +296,7 @@ def _trim_angle_reasons(beta0: float, zeta0: float) -> list[str]:
     """A trim root with the blade folded past the hub plane is no equilibrium of a rotor.
 
     The trim equations are periodic in β₀ and ζ₀ and have such roots (β₀ = 18.8 rad was
-    found at p = 0.2, C_T/σ = 0.3, γ = 20 in hover); MODEL.md's numbers there are
+    found at p = 0.2, C_T/σ = 0.3, γ = 20 in hover); docs/model.md's numbers there are
     right but mean nothing, so the row is ``suspect`` rather than ok or unstable.
     """
     out = []
