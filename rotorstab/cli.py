@@ -58,6 +58,18 @@ F = TypeVar("F", bound=Callable[..., Any])
 FLAG = ""
 
 
+def _plain_usage_name(self: Any) -> str:
+    # typer 0.29 writes a required argument as {CASE.yaml} on the usage line, which reads
+    # like a set of choices; the convention is a bare name, [NAME] when optional.
+    name = self.display_name_raw
+    name = name if self.required else f"[{name}]"
+    return name + ("..." if self.nargs != 1 else "")
+
+
+if hasattr(typer.core.TyperArgument, "_usage_display_name"):
+    typer.core.TyperArgument._usage_display_name = _plain_usage_name
+
+
 def _show_help(ctx: typer.Context, value: bool) -> None:
     if value and not ctx.resilient_parsing:
         typer.echo(ctx.get_help())
@@ -250,10 +262,21 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
         parts.append(f"{counts['suspect']} suspect")
     resumed = f" ({result.resumed} resumed)" if result.resumed else ""
     names = ", ".join(f.name for f in files)
-    return (
-        f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"
-        f" in {seconds:.1f} s; wrote {result.out_dir}/: {names}"
+    n = len(result.points)
+    # Wall time of the command, and the sweep's own time (run.json's total_s), labelled.
+    sweep_s = float(getattr(result, "timings", {}).get("total_s", 0.0) or 0.0)
+    text = (
+        f"rotorstab: {n} {'point' if n == 1 else 'points'}{resumed}: {', '.join(parts)}"
+        f" in {seconds:.1f} s (sweep {sweep_s:.1f} s = run.json total_s);"
+        f" wrote {result.out_dir}/: {names}"
     )
+    if n == 1:
+        row = result.points[0]
+        nu = row.get("max_real_exponent")
+        value = "none" if nu is None else repr(float(nu))
+        reason = f" ({row['reason']})" if row.get("reason") else ""
+        text += f"\nrotorstab: max real exponent ν/Ω = {value}, status {row['status']}{reason}"
+    return text
 
 
 def _interactive() -> bool:
@@ -303,6 +326,7 @@ def sweep(
         typer.Option(
             "--out",
             "-o",
+            metavar="<path>",  # a str (an empty one is refused by name), shown as compare's
             help="Output folder (default: output.dir of the case, else results/NAME"
             " for the case's name).",
         ),

@@ -23,6 +23,7 @@ from rotorstab.output.atomic import atomic_open, atomic_write_text
 from rotorstab.output.csvfiles import format_value, write_csv
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.grid import grid_points
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.runner import POINT_COLUMNS, BoundaryCurve, SweepResult, exponent_columns
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -78,7 +79,7 @@ def synthetic_result(text: str, out_dir: Path, *, fail_every: int = 0) -> SweepR
             for real, imag in ((nu, 0.4), (nu, -0.4), (-0.3, 0.1), (-0.3, -0.1)):
                 modulus = math.exp(2 * math.pi * real)
                 exponents.append(
-                    {"index": index, **{k: point[k] for k in swept}, "real": real,
+                    {"index": index, **{k: point[k] for k in PARAMETER_COLUMNS}, "real": real,
                      "imag": imag, "modulus": modulus}
                 )  # fmt: skip
         counts[row["status"]] += 1
@@ -260,17 +261,20 @@ def test_plane_sweep_writes_every_file(tmp_path):
         assert row["theta0"] == ""  # None in the synthetic rows
 
     header, rows = _read_csv(tmp_path / "out" / "exponents.csv")
-    assert header == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
+    # Every parameter, fixed ones too (docs/outputs.md).
+    assert header == ["index", *PARAMETER_COLUMNS, "real", "imag", "modulus"]
     assert header == exponent_columns(result.case)
     assert len(rows) == len(result.exponents)
     assert float(rows[5]["modulus"]) == result.exponents[5]["modulus"]
 
     header, rows = _read_csv(tmp_path / "out" / "boundary.csv")
-    assert header == ["curve", "mu", "p", "omega_zeta"]
+    others = [k for k in PARAMETER_COLUMNS if k not in ("p", "omega_zeta")]
+    assert header == ["curve", *others, "p", "omega_zeta"]
     assert len(rows) == sum(c.p.size for c in result.boundaries)
     first = result.boundaries[0]
     assert [float(r["p"]) for r in rows[: first.p.size]] == first.p.tolist()
     assert {r["mu"] for r in rows} == {"0.0", "0.3"}
+    assert {r["gamma"] for r in rows} == {format_value(result.case.parameters["gamma"][0])}
 
     png = (tmp_path / "out" / "boundary.png").read_bytes()
     assert png.startswith(PNG_MAGIC) and len(png) > 20_000
@@ -310,7 +314,8 @@ def test_panels_per_hinge_sequence(tmp_path):
     names = [f.name for f in write_outputs(result, command=["rotorstab"])]
     assert "boundary.png" in names
     header, _rows = _read_csv(tmp_path / "boundary.csv")
-    assert header == ["curve", "hinge", "p", "omega_zeta"]
+    assert header[:3] == ["curve", "blades", "mu"] and "hinge" in header
+    assert header[-2:] == ["p", "omega_zeta"]
 
 
 def test_parameter_line_writes_exponents_png_and_no_boundary(tmp_path):
@@ -320,7 +325,7 @@ def test_parameter_line_writes_exponents_png_and_no_boundary(tmp_path):
     assert not (tmp_path / "boundary.csv").exists()
     assert (tmp_path / "exponents.png").read_bytes().startswith(PNG_MAGIC)
     header, _rows = _read_csv(tmp_path / "exponents.csv")
-    assert header == ["index", "mu", "real", "imag", "modulus"]
+    assert header == ["index", *PARAMETER_COLUMNS, "real", "imag", "modulus"]
 
 
 def test_nothing_swept_writes_no_figure(tmp_path):

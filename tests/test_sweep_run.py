@@ -20,6 +20,7 @@ from rotorstab.sweep.journal import (
     RunLock,
     build_identity,
 )
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
 
 # 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p; dop853 is quick here.
@@ -58,7 +59,8 @@ def test_result_shape(case, reference):
     assert r.plane_axes == ("p", "omega_zeta") and r.panels == [] and r.resumed == 0
     assert len(r.exponents) == 4 * 40
     assert all(list(e) == exponent_columns(case) for e in r.exponents)
-    assert exponent_columns(case) == ["index", "p", "omega_zeta", "mu", "real", "imag", "modulus"]
+    # Every parameter, fixed ones too (docs/outputs.md).
+    assert exponent_columns(case) == ["index", *PARAMETER_COLUMNS, "real", "imag", "modulus"]
     assert set(r.timings) == {"total_s", "points_s", "boundary_s"}
     assert not (r.out_dir / LOCK_NAME).exists()
     lines = journal_lines(r.out_dir)

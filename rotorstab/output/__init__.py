@@ -57,8 +57,9 @@ def write_outputs(
     ]
     swept = list(result.case.swept())
     if result.plane_axes is not None:
-        others = [k for k in swept if k not in PLANE]
-        rows = boundary_rows(result.boundaries, others)
+        others = [k for k in result.case.parameters if k not in PLANE]
+        constants = {k: v[0] for k, v in result.case.parameters.items() if len(v) == 1}
+        rows = boundary_rows(result.boundaries, others, constants)
         written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others)))
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:

@@ -115,15 +115,28 @@ def write_csv(
 
 
 def boundary_columns(other_keys: Sequence[str]) -> list[str]:
-    """Columns of boundary.csv: ``curve``, the other swept keys, ``p``, ``omega_zeta``."""
+    """Columns of boundary.csv: ``curve``, the other parameters, ``p``, ``omega_zeta``.
+
+    ``other_keys`` are every parameter but p and ω_ζ (swept or fixed: each row carries
+    the whole operating point, so that a file read on its own is complete).
+    """
     return ["curve", *other_keys, "p", "omega_zeta"]
 
 
-def boundary_rows(boundaries: Iterable[Any], other_keys: Sequence[str]) -> list[dict[str, Any]]:
-    """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order."""
+def boundary_rows(
+    boundaries: Iterable[Any],
+    other_keys: Sequence[str],
+    constants: dict[str, Any] | None = None,
+) -> list[dict[str, Any]]:
+    """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order.
+
+    A key of ``other_keys`` is taken from the curve's fixed values (a swept parameter),
+    else from ``constants`` (a parameter the case fixes).
+    """
+    constants = constants or {}
     rows = []
     for curve in boundaries:
-        fixed = {key: curve.fixed.get(key) for key in other_keys}
+        fixed = {key: curve.fixed.get(key, constants.get(key)) for key in other_keys}
         for p, w in zip(np.asarray(curve.p), np.asarray(curve.omega_zeta), strict=True):
             rows.append({"curve": curve.curve, **fixed, "p": p, "omega_zeta": w})
     return rows

@@ -36,6 +36,7 @@ from rotorstab.sweep.point import (
     empty_row,
     evaluate_point_full,
     liouville_limit,
+    method_that_ran,
 )
 
 __all__ = [
@@ -175,6 +176,7 @@ def _evaluate_group(
             critical_frequency=_finite(result.critical_frequency[j]),
             stable=stable,
             status="ok" if stable else "unstable",
+            method=method_that_ran(method, {"terms": terms}),
             work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
             error_estimate=_finite(result.error_estimate[j]),
             liouville=_finite(result.liouville[j]),

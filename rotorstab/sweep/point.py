@@ -29,6 +29,7 @@ __all__ = [
     "evaluate_point",
     "liouville_limit",
     "max_real_exponent_at",
+    "method_that_ran",
 ]
 
 #: The rotor parameters, in :data:`rotorstab.model.PARAMETERS` order (also the row's
@@ -207,7 +208,7 @@ def evaluate_point_full(
         critical_frequency=_finite(result.critical_frequency),
         stable=stable,
         status="ok" if stable else "unstable",
-        method=result.method,
+        method=method_that_ran(result.method, result.work),
         work=_work_text(result.work),
         error_estimate=_finite(result.error_estimate),
         liouville=_finite(result.liouville),
@@ -220,6 +221,17 @@ def evaluate_point_full(
         for s, m in zip(result.exponents, result.multipliers, strict=True)
     ]
     return row, exponents
+
+
+def method_that_ran(method: str, work: dict[str, Any]) -> str:
+    """The ``method`` column: the method, and ``/expm`` when it took the matrix exponential.
+
+    The Chebyshev methods compute a constant system (hover) as Φ = expm(T A) (their
+    ``expm_constant`` option; work ``terms=0``): the row says so.
+    """
+    if method.startswith("cheb") and work.get("terms") == 0:
+        return f"{method}/expm"
+    return method
 
 
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:

@@ -150,8 +150,8 @@ class SweepResult:
 
 
 def exponent_columns(case: Case) -> list[str]:
-    """Columns of ``exponents`` for a case: index, the swept keys, real, imag, modulus."""
-    return ["index", *case.swept(), "real", "imag", "modulus"]
+    """Columns of ``exponents``: index, every parameter (fixed ones too), real, imag, modulus."""
+    return ["index", *PARAMETER_COLUMNS, "real", "imag", "modulus"]
 
 
 def run_sweep(

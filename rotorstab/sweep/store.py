@@ -26,6 +26,7 @@ import numpy as np
 
 from rotorstab.sweep.journal import check_in_place
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 
 __all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "worker_died"]
 
@@ -230,7 +231,8 @@ class PointRows(_LazyRows):
 class ExponentRows(_LazyRows):
     """Every exponent of every point, in grid order.
 
-    Keys ``index``, the swept keys, ``real``, ``imag``, ``modulus``.
+    Keys ``index``, every parameter (fixed ones too: a row stands alone), ``real``,
+    ``imag``, ``modulus``.
     """
 
     def __len__(self) -> int:
@@ -238,7 +240,7 @@ class ExponentRows(_LazyRows):
 
     def _rows(self, entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
         row = entry["row"]
-        fixed = {k: row[k] for k in self._store.swept}
+        fixed = {k: row.get(k) for k in PARAMETER_COLUMNS}
         for real, imag, modulus in entry["exponents"]:
             yield {"index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus}
 
