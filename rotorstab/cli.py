@@ -520,7 +520,8 @@ def compare(
     methods: Annotated[
         str | None,
         typer.Option(
-            help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,lsoda,bdf);"
+            help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,dop853,"
+            "lsoda,bdf);"
             f" any of {', '.join(METHODS)}.",
             show_default=False,
         ),
@@ -566,14 +567,16 @@ def compare(
 
     For each blades × mu, a tight reference of the largest real exponent; then for each
     method × pass scheme × digits the cheapest setting that reaches those digits, timed
-    (best of several runs). Writes compare.csv, compare.png and run.json; prints the table.
+    (median of interleaved rounds). Writes compare.csv, compare.png and run.json; prints the table.
     """
     from rotorstab.output.compare_report import format_table, write_compare
     from rotorstab.sweep.compare import (
         DEFAULT_BLADES,
         DEFAULT_MUS,
         MAX_DIGITS,
+        CompareInterrupted,
         CompareSpec,
+        count_rows,
         describe,
         rotor_from_case,
         run_compare,
@@ -611,7 +614,26 @@ def compare(
         if not quiet:
             typer.echo(f"rotorstab compare: {message}", err=True)
 
-    rows, references = run_compare(spec, progress=progress)
+    progress(
+        f"{count_rows(spec)} rows on {len(spec.blades) * len(spec.mus)} rotors; each found"
+        f" setting timed for at least {spec.min_time:g} s: at least"
+        f" {count_rows(spec) * spec.min_time:.0f} s (more for many blades and N-pass rows)"
+    )
+    try:
+        rows, references = run_compare(spec, progress=progress)
+    except CompareInterrupted as stop:
+        # Ctrl-C: the rotors finished are written, then the usual exit 130.
+        if stop.rows:
+            write_compare(
+                stop.rows, stop.references, out_dir, spec=describe(spec), command=command,
+                started=started,
+            )  # fmt: skip
+            typer.echo(
+                f"rotorstab compare: interrupted; {len(stop.rows)} rows of "
+                f"{len(stop.references)} rotors written to {out_dir}/",
+                err=True,
+            )
+        raise KeyboardInterrupt from None
     files = write_compare(
         rows, references, out_dir, spec=describe(spec), command=command, started=started
     )

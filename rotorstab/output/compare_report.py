@@ -1,8 +1,10 @@
 """Files and tables of ``rotorstab compare``: compare.csv, compare.png, run.json, the table.
 
 - compare.csv: one row per method × pass scheme × blades × μ × digits, columns
-  :data:`rotorstab.sweep.compare.COMPARE_COLUMNS`; a row whose digits were not reached
-  has ``setting = not reached`` and empty value, error and seconds.
+  :data:`rotorstab.sweep.compare.COMPARE_COLUMNS` (``seconds`` the median of the
+  interleaved rounds, ``seconds_min``/``seconds_max`` the fastest and slowest); a row
+  whose digits were not reached has ``setting = not reached`` and empty value, error
+  and seconds.
 - compare.png: time per transition matrix (log scale) against the blade count, one line
   per method, one panel per digit count (Wu & Sinha (1994) Fig. 4); when several μ are compared,
   also time against μ for each blade count (Wu & Sinha (1994) Figs. 2-3).
@@ -38,7 +40,14 @@ from rotorstab.sweep.compare import (
     row_order,
 )
 
-__all__ = ["baseline", "compare_record", "format_table", "write_compare"]
+__all__ = [
+    "baseline",
+    "compare_record",
+    "format_table",
+    "noise_line",
+    "speedups",
+    "write_compare",
+]
 
 
 def _label(row: CompareRow) -> str:
@@ -59,8 +68,10 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
     """Plain-text tables laid out like Wu & Sinha (1994) Tables 1-2, one per digit count.
 
     One line per rotor (blades, μ), one column per method and pass scheme; each cell
-    is the best time in milliseconds and, in brackets, the ratio to the baseline
-    column (:func:`baseline`). "n/r": the digits were not reached.
+    is the median time in milliseconds and, in brackets, the ratio to the baseline
+    column (:func:`baseline`). "n/r": the digits were not reached. Under each table,
+    per rotor, the fastest Chebyshev method against the fastest integrator and against
+    rk45 (:func:`speedups`), and a line saying how noisy the timings were.
     """
     columns = row_order(rows)
     base = baseline(columns)
@@ -68,7 +79,7 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
     out = []
     for digits in sorted({r.digits for r in rows}):
         out.append(
-            f"{digits} correct digits in the largest real exponent: best time in ms"
+            f"{digits} correct digits in the largest real exponent: median time in ms"
             f" (ratio to {base})"
         )
         head = ["blades", *(["mu"] if several_mu else []), "FTM", "reference nu", *columns]
@@ -97,8 +108,58 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
         out.extend(
             "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in body
         )
+        same = [r for r in rows if r.digits == digits]
+        out.extend(speedups(same, references))
+        out.append(noise_line(same))
         out.append("")
     return "\n".join(out).rstrip() + "\n"
+
+
+def speedups(rows: Sequence[CompareRow], references: Sequence[Reference]) -> list[str]:
+    """Per rotor: the fastest Chebyshev time against the fastest integrator and rk45.
+
+    The integrators are every non-Chebyshev method present (whatever the registry
+    holds: the list is read from the rows), each pass scheme a candidate.
+    """
+    lines = []
+    for ref in references:
+        mine = [r for r in rows if r.blades == ref.blades and r.mu == ref.mu and r.reached]
+        cheb = min((r for r in mine if is_chebyshev(r.method)), key=_seconds, default=None)
+        others = [r for r in mine if not is_chebyshev(r.method)]
+        fastest = min(others, key=_seconds, default=None)
+        if cheb is None or fastest is None or cheb.seconds <= 0:
+            continue
+        text = (
+            f"  b={ref.blades} mu={ref.mu:g}: {_label(cheb)} is "
+            f"{fastest.seconds / cheb.seconds:.1f}x faster than the fastest integrator "
+            f"({_label(fastest)})"
+        )
+        rk45 = min((r for r in others if r.method == "rk45"), key=_seconds, default=None)
+        if rk45 is not None:
+            text += f", {rk45.seconds / cheb.seconds:.1f}x than {_label(rk45)}"
+        lines.append(text)
+    return lines
+
+
+def _seconds(row: CompareRow) -> float:
+    return row.seconds
+
+
+def noise_line(rows: Sequence[CompareRow]) -> str:
+    """How noisy the machine was: the spread of the interleaved rounds."""
+    spreads = sorted(
+        (r.seconds_max - r.seconds_min) / r.seconds
+        for r in rows
+        if r.reached and r.seconds > 0 and math.isfinite(r.seconds_min)
+    )
+    if not spreads:
+        return "  timing: no row was timed"
+    median = spreads[len(spreads) // 2]
+    return (
+        f"  timing: median of interleaved rounds; round-to-round spread (slowest - fastest)"
+        f" / median {100 * median:.0f}% typical, {100 * spreads[-1]:.0f}% worst"
+        " (the machine's noise: ratios within it are not significant)"
+    )
 
 
 _STYLE = {"cheb": "-", "single": "--", "n": ":"}

@@ -35,11 +35,17 @@ Bounded search
     is only tried near its answer. Every setting is evaluated at most once per row.
 
 Timing
-    Each found setting is run repeatedly — at least 3 times and until ``min_time``
-    seconds are spent, at most 50 runs — and the best wall time is reported (the
-    search has already warmed every cache). Everything runs in one process, one
-    BLAS thread, set once around the timed runs of a setting (see
-    :func:`rotorstab.floquet.single_threaded_blas`).
+    The settings found for one rotor and digit count are timed side by side, in
+    interleaved rounds (:func:`rotorstab.sweep.timing.interleaved`: every method once
+    per round, at least 5 rounds and until each has run for ``min_time`` seconds, each
+    measurement at least 10 ms long); ``seconds`` is the median over the rounds and
+    ``seconds_min``/``seconds_max`` the fastest and slowest round, whose spread says how
+    noisy the machine was. The search has already warmed every cache. Everything runs
+    in one process, one BLAS thread (see :func:`rotorstab.floquet.single_threaded_blas`).
+
+Interruption
+    Ctrl-C raises :class:`CompareInterrupted` carrying the rows timed so far (whole
+    rotors), so that the caller can write them.
 
 The multi-blade systems are the full nonrotating MBC systems (4b states), whose
 coefficients repeat b times per revolution for odd b, b/2 times for even b: every method computes
@@ -52,6 +58,7 @@ did (its costs then grow with b as in its Fig. 4; the exponents are the same).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -64,6 +71,7 @@ import numpy as np
 from rotorstab.errors import ConfigError, RotorstabError
 from rotorstab.floquet import METHODS, PeriodicSystem, floquet, single_threaded_blas
 from rotorstab.model import RotorParameters, build_system, trim
+from rotorstab.sweep.timing import interleaved
 
 __all__ = [
     "COMPARE_COLUMNS",
@@ -72,12 +80,14 @@ __all__ = [
     "DEFAULT_METHODS",
     "DEFAULT_MUS",
     "DEFAULT_PASSES",
+    "CompareInterrupted",
     "CompareRow",
     "CompareSpec",
     "Found",
     "Reference",
     "cheapest",
     "correct_digits_threshold",
+    "count_rows",
     "is_chebyshev",
     "reference_exponent",
     "rotor_from_case",
@@ -98,13 +108,16 @@ COMPARE_COLUMNS = [
     "error",
     "threshold",
     "seconds",
+    "seconds_min",
+    "seconds_max",
     "repeats",
     "evaluations",
 ]
 
-#: Wu & Sinha's (1994) columns: both Chebyshev formulations, Runge-Kutta, Adams (LSODA runs
-#: Adams-Moulton on this non-stiff problem) and Gear (BDF), single- and N-pass.
-DEFAULT_METHODS: tuple[str, ...] = ("cheb-direct", "cheb-ss", "rk45", "lsoda", "bdf")
+#: Wu & Sinha's (1994) columns — both Chebyshev formulations, Runge-Kutta, Adams (LSODA runs
+#: Adams-Moulton on this non-stiff problem) and Gear (BDF), single- and N-pass — and
+#: DOP853, the fastest scipy integrator on these systems.
+DEFAULT_METHODS: tuple[str, ...] = ("cheb-direct", "cheb-ss", "rk45", "dop853", "lsoda", "bdf")
 DEFAULT_BLADES: tuple[int, ...] = (1, 3, 4, 5)
 DEFAULT_MUS: tuple[float, ...] = (0.4,)
 DEFAULT_DIGITS: tuple[int, ...] = (4, 7)
@@ -121,8 +134,6 @@ CHEB_TERMS = tuple(range(4, 81))
 #: 1e-13, rounded to 3 significant digits so that the label in compare.csv (e.g.
 #: ``rtol=atol=5.62e-07``) is the exact value used.
 INTEGRATOR_RTOLS = tuple(float(f"{10.0 ** (-k / 4):.3g}") for k in range(8, 53))
-#: Timing: at most this many runs of one setting.
-MAX_RUNS = 50
 
 
 def is_chebyshev(method: str) -> bool:
@@ -149,8 +160,9 @@ class CompareSpec:
     passes : tuple of str
         ``"single"`` and/or ``"n"`` for the integrators (Chebyshev methods have one).
     min_time : float
-        Each timing repeats until this many seconds have been spent (at least 3 runs,
-        at most :data:`MAX_RUNS`); the best run is reported.
+        Each setting is timed for at least this many seconds, interleaved with the
+        others of its rotor and digit count (at least 5 rounds, at most 50); the median
+        round is reported.
     full_period : bool
         Integrate every system over the whole revolution instead of its fundamental
         period (see the module docstring).
@@ -229,6 +241,8 @@ class CompareRow:
     repeats: int
     evaluations: int
     kwargs: dict[str, Any] = field(default_factory=dict)
+    seconds_min: float = math.nan
+    seconds_max: float = math.nan
 
     @property
     def reached(self) -> bool:
@@ -364,28 +378,23 @@ def cheapest(
     return Found(found, label, dict(kwargs), values[found], len(values))
 
 
-def _best_time(fn: Callable[[], object], min_time: float) -> tuple[float, int]:
-    """Best wall time of ``fn`` over at least 3 runs and ``min_time`` seconds."""
-    best = math.inf
-    runs = 0
-    spent = 0.0
-    # One BLAS limit around all runs: every call inside is then spared setting it.
-    with single_threaded_blas():
-        while runs < 3 or spent < min_time:
-            start = time.perf_counter()
-            fn()
-            elapsed = time.perf_counter() - start
-            best = min(best, elapsed)
-            spent += elapsed
-            runs += 1
-            if runs >= MAX_RUNS:
-                break
-    return best, runs
-
-
 def _passes_for(method: str, passes: Iterable[str]) -> list[str]:
     # The Chebyshev methods solve for every initial condition at once: one "pass".
     return ["single"] if is_chebyshev(method) else list(passes)
+
+
+class CompareInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_compare`: the rows and references of the rotors finished."""
+
+    def __init__(self, rows: list[CompareRow], references: list[Reference]) -> None:
+        super().__init__()
+        self.rows, self.references = rows, references
+
+
+def count_rows(spec: CompareSpec) -> int:
+    """Number of rows :func:`run_compare` makes for ``spec``."""
+    per_rotor = sum(len(_passes_for(m, spec.passes)) for m in spec.methods)
+    return per_rotor * len(set(spec.digits)) * len(spec.blades) * len(spec.mus)
 
 
 def run_compare(
@@ -399,56 +408,96 @@ def run_compare(
         In the order blades, mu, digits, method, passes (each as given in ``spec``).
     references : list of Reference
         One per (blades, mu), in that order.
+
+    Raises
+    ------
+    CompareInterrupted
+        On Ctrl-C, with the rows of the rotors already finished.
     """
     rows: list[tuple[tuple[int, ...], CompareRow]] = []
     references: list[Reference] = []
-    digits_order = sorted(set(spec.digits))
-    per_rotor = sum(len(_passes_for(m, spec.passes)) for m in spec.methods) * len(digits_order)
-    total = per_rotor * len(spec.blades) * len(spec.mus)
-    done = 0
-    for ib, blades in enumerate(spec.blades):
-        for imu, mu in enumerate(spec.mus):
-            if progress:
-                progress(f"b={blades} mu={mu:g}: reference (cheb-direct and dop853)")
-            system = rotor_system(spec.rotor, blades, mu, full_period=spec.full_period)
-            ref = reference_exponent(system, blades, mu, max(spec.digits))
-            references.append(ref)
-            for im, method in enumerate(spec.methods):
-                starts: dict[str, int] = {}  # passes -> index found for fewer digits
-                for digits in digits_order:
-                    single_index: int | None = None
-                    for ip, passes in enumerate(_passes_for(method, spec.passes)):
-                        done += 1
-                        if progress:
-                            progress(
-                                f"[{done}/{total}] b={blades} mu={mu:g} {digits} digits: "
-                                f"{method}{'' if is_chebyshev(method) else ' ' + passes}"
-                            )
-                        start = starts.get(passes, 0)
-                        if passes == "n" and single_index is not None:
-                            start = single_index
-                        row, index = _measure(
-                            system, method, passes, ref, digits, spec.min_time, start
-                        )
-                        if index is not None:
-                            starts[passes] = index
-                            if passes == "single":
-                                single_index = index
-                        key = (ib, imu, spec.digits.index(digits), im, ip)
-                        rows.append((key, row))
+    total = count_rows(spec)
+    rotors = len(spec.blades) * len(spec.mus)
+    clock = time.perf_counter()
+    try:
+        for ib, blades in enumerate(spec.blades):
+            for imu, mu in enumerate(spec.mus):
+                if progress:
+                    progress(f"b={blades} mu={mu:g}: reference (cheb-direct and dop853)")
+                system = rotor_system(spec.rotor, blades, mu, full_period=spec.full_period)
+                ref = reference_exponent(system, blades, mu, max(spec.digits))
+                rotor_rows = _rotor_rows(system, spec, ref, (ib, imu), len(rows), total, progress)
+                rows += rotor_rows
+                references.append(ref)
+                finished = len(references)
+                if progress and finished < rotors:
+                    # Rotors with more blades cost more: a lower bound, said to be one.
+                    left = (time.perf_counter() - clock) / finished * (rotors - finished)
+                    progress(f"{finished}/{rotors} rotors done; at least {left:.0f} s to go")
+    except KeyboardInterrupt:
+        rows.sort(key=lambda kr: kr[0])
+        raise CompareInterrupted([r for _, r in rows], references) from None
     rows.sort(key=lambda kr: kr[0])
     return [r for _, r in rows], references
 
 
-def _measure(
+def _rotor_rows(
+    system: PeriodicSystem,
+    spec: CompareSpec,
+    ref: Reference,
+    rotor_key: tuple[int, int],
+    done: int,
+    total: int,
+    progress: Callable[[str], None] | None,
+) -> list[tuple[tuple[int, ...], CompareRow]]:
+    """Every row of one rotor: the searches, then one interleaved timing per digit count."""
+    out: list[tuple[tuple[int, ...], CompareRow]] = []
+    for im, method in enumerate(spec.methods):
+        starts: dict[str, int] = {}  # passes -> index found for fewer digits
+        for digits in sorted(set(spec.digits)):
+            single_index: int | None = None
+            for ip, passes in enumerate(_passes_for(method, spec.passes)):
+                done += 1
+                if progress:
+                    progress(
+                        f"[{done}/{total}] b={ref.blades} mu={ref.mu:g} {digits} digits: "
+                        f"{method}{'' if is_chebyshev(method) else ' ' + passes}"
+                    )
+                start = starts.get(passes, 0)
+                if passes == "n" and single_index is not None:
+                    start = single_index
+                row, index = _search(system, method, passes, ref, digits, start)
+                if index is not None:
+                    starts[passes] = index
+                    if passes == "single":
+                        single_index = index
+                out.append(((*rotor_key, spec.digits.index(digits), im, ip), row))
+    for digits in sorted(set(spec.digits)):
+        group = [row for _, row in out if row.digits == digits and row.reached]
+        _time_side_by_side(system, group, spec.min_time)
+    return out
+
+
+def _time_side_by_side(system: PeriodicSystem, group: list[CompareRow], min_time: float) -> None:
+    # One BLAS limit around all runs: every call inside is then spared setting it.
+    with single_threaded_blas():
+        timings = interleaved(
+            [functools.partial(_run, system, row.method, row.kwargs) for row in group], min_time
+        )
+    for row, timing in zip(group, timings, strict=True):
+        row.seconds, row.repeats = timing.median, timing.runs
+        row.seconds_min, row.seconds_max = timing.low, timing.high
+
+
+def _search(
     system: PeriodicSystem,
     method: str,
     passes: str,
     ref: Reference,
     digits: int,
-    min_time: float,
     start: int,
 ) -> tuple[CompareRow, int | None]:
+    """The row of the cheapest setting (``seconds`` 0 until timed; NaN when not reached)."""
     threshold = correct_digits_threshold(ref.max_real_exponent, digits)
     common = {
         "method": method,
@@ -467,14 +516,13 @@ def _measure(
             seconds=math.nan, repeats=0, evaluations=len(_settings(method, passes)),
         )  # fmt: skip
         return row, None
-    seconds, runs = _best_time(lambda: _run(system, method, found.kwargs), min_time)
     row = CompareRow(
         **common,
         setting=found.label,
         max_real_exponent=found.value,
         error=float(np.abs(found.value - ref.max_real_exponent)),
-        seconds=seconds,
-        repeats=runs,
+        seconds=0.0,
+        repeats=0,
         evaluations=found.evaluations,
         kwargs=dict(found.kwargs),
     )
