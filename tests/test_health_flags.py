@@ -96,3 +96,19 @@ def test_an_inconclusive_liouville_check_is_skipped_not_failed():
     assert row["status"] == "ok", row["reason"]
     reference = floquet(_system(params), "radau", tol=1e-12, rtol=1e-13, atol=1e-13)
     assert abs(row["max_real_exponent"] - reference.max_real_exponent) <= 1e-9
+
+
+def test_fixed_terms_alone_split_the_period_until_tol_is_met():
+    # The README's `options: {terms: 24}` at the default point: one solve was off by
+    # 4e-9 with an estimate of 2.6e-7 (suspect at tol 1e-9).
+    system = _system({**BASE, "omega_zeta": 1.2, "p": 1.2})
+    reference = floquet(system, "radau", tol=1e-12, rtol=1e-13, atol=1e-13)
+    result = floquet(system, "cheb", tol=1e-9, terms=24)
+    assert result.work["terms"] == 24 and result.work["subintervals"] >= 2
+    error = abs(result.max_real_exponent - reference.max_real_exponent)
+    assert error <= result.error_estimate <= 1e-9
+    row = evaluate_point({**BASE, "p": 1.2, "index": 0}, "cheb", 1e-9, {"terms": 24}, False)
+    assert row["status"] in ("ok", "unstable"), row["reason"]
+    # Both fixed: one solve, as asked, and honestly flagged when short of tol.
+    fixed = floquet(system, "cheb", tol=1e-9, terms=24, subintervals=1)
+    assert fixed.work["subintervals"] == 1 and fixed.error_estimate > 1e-9

@@ -30,12 +30,14 @@ per system and interval (:meth:`PeriodicSystem.prepared`).
 
 Accuracy control
 ----------------
-With ``terms`` given, one solve, and the error estimated from the solution's last two
-Chebyshev coefficients, credited with their observed decay carried two terms further
-(``cheb_control._tail_estimate``). Otherwise a first solution whose coefficients decay fast
-(super-geometrically, as for an entire solution) and whose tail maps to an exponent
-error below the target is accepted at once; else each resolution (q terms on m equal
-subintervals) is solved twice: with q and with a
+With ``terms`` given, the error is estimated from the solution's last two Chebyshev
+coefficients, credited with their observed decay carried two terms further
+(``cheb_control._tail_estimate``); with ``subintervals`` given too that is one solve,
+else the subintervals are doubled (from one) until the estimate meets the target.
+Otherwise a first solution whose coefficients decay fast (super-geometrically, as for an
+entire solution) and whose tail maps to an exponent error below the target is accepted
+at once; else each resolution (q terms on m equal subintervals) is solved twice: with q
+and with a
 comparison q − Δ (Δ even, about q/6; after a refinement the previous solution serves
 as the comparison at no cost). The estimate is the larger of (a) the largest change of
 the real exponents ln|λ_i|/t_end between the two (resolved multipliers only,
@@ -324,7 +326,8 @@ class ChebStateSpace(_ChebBase):
     Options
     -------
     terms : int, optional
-        q, the number of terms per subinterval (default: chosen to meet tol).
+        q, the number of terms per subinterval (default: chosen to meet tol). Given
+        alone, the subintervals are doubled until tol is met.
     subintervals : int, optional
         Number of equal subintervals (default: chosen by a cost model).
     expm_constant : bool

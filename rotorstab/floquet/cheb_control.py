@@ -49,6 +49,8 @@ _CORROBORATION = 1e3
 _MAX_TERMS = 160
 _MIN_TERMS = 6
 _MAX_ITER = 12
+#: Most subintervals tried when only ``terms`` is fixed.
+_MAX_SPLIT = 256
 
 
 class Discretization:
@@ -186,24 +188,29 @@ def control(
 ) -> Transition:
     """Φ(t_end) of ``disc`` to the accuracy ``tol`` (the module docstring's loop).
 
-    ``terms`` and ``subintervals`` fix the resolution when given (``terms`` alone: one
-    solve with the tail error estimate reported).
+    ``terms`` and ``subintervals`` fix the resolution when given; ``terms`` alone fixes
+    q and doubles the subintervals (from one) until the tail estimate meets the target.
     """
     target = SAFETY * tol
     if terms is not None:
-        # The caller fixed the resolution: one solve, and the tail estimate reported.
+        # The caller fixed q: the tail estimate of each solve is reported. With the
+        # subintervals left free, they are doubled until it meets the target (q terms
+        # on shorter pieces; `terms: 24` alone used to stop at 2.6e-7 for tol 1e-9).
         m = subintervals or 1
-        phis, coef = disc.solve(terms, m)
-        phi = phis[0] if m == 1 else chain(phis)
-        if not np.isfinite(phi).all():
-            raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
-        err, lam = _tail_error(phi, phis, coef, t_end)
-        return Transition(
-            phi=phi,
-            work={"terms": int(terms), "subintervals": int(m)},
-            error_estimate=err,
-            eigenvalues=lam,
-        )
+        while True:
+            phis, coef = disc.solve(terms, m)
+            phi = phis[0] if m == 1 else chain(phis)
+            if not np.isfinite(phi).all():
+                raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
+            err, lam = _tail_error(phi, phis, coef, t_end)
+            if subintervals is not None or err <= target or 2 * m > _MAX_SPLIT:
+                return Transition(
+                    phi=phi,
+                    work={"terms": int(terms), "subintervals": int(m)},
+                    error_estimate=err,
+                    eigenvalues=lam,
+                )
+            m *= 2
     # Error in Φ that maps to `target` for a well-conditioned multiplier of modulus 1.
     phi_target = target * t_end
     if subintervals is not None:
