@@ -25,6 +25,7 @@ from rotorstab.sweep.compare import (
     CompareSpec,
     cheapest,
     correct_digits_threshold,
+    is_chebyshev,
     reference_exponent,
     rotor_system,
     run_compare,
@@ -210,7 +211,9 @@ def test_default_methods_on_the_five_blade_rotor() -> None:
     spec = CompareSpec(blades=(5,), digits=(4, 7), min_time=0.0)
     assert spec.methods == DEFAULT_METHODS
     rows, refs = run_compare(spec)
-    assert len(rows) == 2 * (2 + 3 * 2)
+    cheb = sum(is_chebyshev(m) for m in DEFAULT_METHODS)
+    # 2 digit counts × (one row per Chebyshev method, two pass schemes per integrator)
+    assert len(rows) == 2 * (cheb + 2 * (len(DEFAULT_METHODS) - cheb))
     ref = _independent_reference(5, 0.4)
     assert abs(refs[0].max_real_exponent - ref) < 1e-11
     _check_rows([{k: str(v) for k, v in r.as_dict().items()} for r in rows])
