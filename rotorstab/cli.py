@@ -71,6 +71,18 @@ def _method_names() -> str:
     return ", ".join(METHODS)
 
 
+def _plain_usage_name(self: Any) -> str:
+    # typer 0.29 writes a required argument as {CASE.yaml} on the usage line, which reads
+    # like a set of choices; the convention is a bare name, [NAME] when optional.
+    name = self.display_name_raw
+    name = name if self.required else f"[{name}]"
+    return name + ("..." if self.nargs != 1 else "")
+
+
+if hasattr(typer.core.TyperArgument, "_usage_display_name"):
+    typer.core.TyperArgument._usage_display_name = _plain_usage_name
+
+
 def _show_help(ctx: typer.Context, value: bool) -> None:
     if value and not ctx.resilient_parsing:
         for param in ctx.command.params:
@@ -271,10 +283,21 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
     added = (getattr(result, "refinement", None) or {}).get("added", 0)
     resumed += f" + {added} refined" if added else ""
     names = ", ".join(f.name for f in files)
-    return (
-        f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"
-        f" in {seconds:.1f} s; wrote {result.out_dir}/: {names}"
+    n = len(result.points)
+    # Wall time of the command, and the sweep's own time (run.json's total_s), labelled.
+    sweep_s = float(getattr(result, "timings", {}).get("total_s", 0.0) or 0.0)
+    text = (
+        f"rotorstab: {n} {'point' if n == 1 else 'points'}{resumed}: {', '.join(parts)}"
+        f" in {seconds:.1f} s (sweep {sweep_s:.1f} s = run.json total_s);"
+        f" wrote {result.out_dir}/: {names}"
     )
+    if n == 1:
+        row = result.points[0]
+        nu = row.get("max_real_exponent")
+        value = "none" if nu is None else repr(float(nu))
+        reason = f" ({row['reason']})" if row.get("reason") else ""
+        text += f"\nrotorstab: max real exponent ν/Ω = {value}, status {row['status']}{reason}"
+    return text
 
 
 def _interactive() -> bool:
@@ -324,6 +347,7 @@ def sweep(
         typer.Option(
             "--out",
             "-o",
+            metavar="<path>",  # a str (an empty one is refused by name), shown as compare's
             help="Output folder (default: output.dir of the case, else results/NAME"
             " for the case's name).",
         ),
@@ -333,7 +357,10 @@ def sweep(
     ] = 2,
     method: Annotated[
         str | None,
-        typer.Option(help=f"Floquet method, overriding the case file: one of {METHOD_NAMES}."),
+        typer.Option(
+            help=f"Floquet method, overriding the case file: one of {METHOD_NAMES}. "
+            "The case's solver.options must all be options of this method (else exit 2)."
+        ),
     ] = None,
     tol: Annotated[
         float | None,
@@ -474,7 +501,7 @@ def sweep(
 
 
 # ----------------------------------------------------------------------------- compare
-# `rotorstab compare`: the method comparison of seed 000 (rotorstab.sweep.compare).
+# `rotorstab compare`: the method comparison of Wu & Sinha (1994) (rotorstab.sweep.compare).
 
 #: Default output folder of `rotorstab compare` (relative to the working directory).
 COMPARE_OUT = Path("results/compare")
@@ -523,7 +550,7 @@ def compare(
         Path | None,
         typer.Argument(
             metavar="CASE.yaml",
-            help="Case file giving the rotor (default: seed 000's rotor). Its fixed"
+            help="Case file giving the rotor (default: Wu & Sinha's (1994) rotor). Its fixed"
             " parameters are used; only blades and mu may be lists; solver/output ignored.",
             show_default=False,
         ),
@@ -531,7 +558,8 @@ def compare(
     methods: Annotated[
         str | None,
         typer.Option(
-            help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,lsoda,bdf);"
+            help="Comma-separated Floquet methods (default cheb-direct,cheb-ss,rk45,dop853,"
+            "lsoda,bdf);"
             f" any of {METHOD_NAMES}.",
             show_default=False,
         ),
@@ -564,7 +592,7 @@ def compare(
         typer.Option(
             "--full-period",
             metavar=FLAG,
-            help="Integrate over the whole revolution (as seed 000 did), not the"
+            help="Integrate over the whole revolution (as Wu & Sinha (1994) did), not the"
             " fundamental period of the multi-blade systems (2π/b for odd b, 4π/b for even b).",
         ),
     ] = False,
@@ -573,18 +601,20 @@ def compare(
     ] = False,
     help_: HelpFlag = False,
 ) -> None:
-    """Time the Floquet methods at equal accuracy (seed 000 Tables 1-2, Figs. 2-4).
+    """Time the Floquet methods at equal accuracy (Wu & Sinha (1994) Tables 1-2, Figs. 2-4).
 
     For each blades × mu, a tight reference of the largest real exponent; then for each
     method × pass scheme × digits the cheapest setting that reaches those digits, timed
-    (best of several runs). Writes compare.csv, compare.png and run.json; prints the table.
+    (median of interleaved rounds). Writes compare.csv, compare.png and run.json; prints the table.
     """
     from rotorstab.output.compare_report import format_table, write_compare
     from rotorstab.sweep.compare import (
         DEFAULT_BLADES,
         DEFAULT_MUS,
         MAX_DIGITS,
+        CompareInterrupted,
         CompareSpec,
+        count_rows,
         describe,
         rotor_from_case,
         run_compare,
@@ -622,7 +652,26 @@ def compare(
         if not quiet:
             typer.echo(f"rotorstab compare: {message}", err=True)
 
-    rows, references = run_compare(spec, progress=progress)
+    progress(
+        f"{count_rows(spec)} rows on {len(spec.blades) * len(spec.mus)} rotors; each found"
+        f" setting timed for at least {spec.min_time:g} s: at least"
+        f" {count_rows(spec) * spec.min_time:.0f} s (more for many blades and N-pass rows)"
+    )
+    try:
+        rows, references = run_compare(spec, progress=progress)
+    except CompareInterrupted as stop:
+        # Ctrl-C: the rotors finished are written, then the usual exit 130.
+        if stop.rows:
+            write_compare(
+                stop.rows, stop.references, out_dir, spec=describe(spec), command=command,
+                started=started,
+            )  # fmt: skip
+            typer.echo(
+                f"rotorstab compare: interrupted; {len(stop.rows)} rows of "
+                f"{len(stop.references)} rotors written to {out_dir}/",
+                err=True,
+            )
+        raise KeyboardInterrupt from None
     files = write_compare(
         rows, references, out_dir, spec=describe(spec), command=command, started=started
     )

@@ -20,7 +20,7 @@ from rotorstab.sweep.case import (
     sanitize_name,
 )
 
-# MODEL.md, table "Parameters": the seed defaults, written out independently of the code.
+# docs/model.md, table "Parameters": the defaults, written out independently of the code.
 MODEL_MD_DEFAULTS = {
     "blades": 1, "p": 1.2, "omega_zeta": 1.2, "mu": 0.4, "gamma": 5.0, "ct_sigma": 0.2,
     "sigma": 0.05, "cd0": 0.01, "hinge": "flap-lag", "zeta_beta": 0.0, "zeta_zeta": 0.0,
@@ -112,8 +112,11 @@ def test_overrides():
     case = parse("solver: {method: rk45, options: {passes: n}}\n")
     same = case.with_overrides(tol="1e-7")
     assert same.tol == 1e-7 and same.options == {"passes": "n"}
-    other = case.with_overrides(method="cheb", full_mbc=True)
-    assert other.method == "cheb" and other.options == {} and other.full_mbc
+    # passes is no option of cheb: refused, not dropped (tests/test_case_options.py).
+    with pytest.raises(CaseError, match=r"solver\.options\.passes"):
+        case.with_overrides(method="cheb", full_mbc=True)
+    other = case.with_overrides(method="dop853", full_mbc=True)
+    assert other.method == "dop853" and other.options == {"passes": "n"} and other.full_mbc
     with pytest.raises(CaseError, match=r"unknown Floquet method 'nope'.*dop853"):
         case.with_overrides(method="nope")
     with pytest.raises(CaseError, match="tolerance"):
@@ -259,7 +262,7 @@ def test_load_case_reads_a_file(tmp_path):
 @pytest.mark.parametrize(
     ("name", "expected"),
     [
-        ("seed-000-fig1", "seed-000-fig1"),
+        ("wu-sinha-fig1", "wu-sinha-fig1"),
         ("../../etc/passwd", "-..-etc-passwd"),
         ("..", "case"),
         ("/abs/path", "-abs-path"),

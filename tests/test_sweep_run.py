@@ -21,6 +21,7 @@ from rotorstab.sweep.journal import (
     RunLock,
     build_identity,
 )
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
 
 # 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p; dop853 is quick here.
@@ -59,8 +60,9 @@ def test_result_shape(case, reference):
     assert r.plane_axes == ("p", "omega_zeta") and r.panels == [] and r.resumed == 0
     assert len(r.exponents) == 4 * 40
     assert all(list(e) == exponent_columns(case) for e in r.exponents)
+    # Every parameter, fixed ones too (docs/outputs.md).
     assert exponent_columns(case) == [
-        "index", "p", "omega_zeta", "mu", "real", "imag", "modulus", "frequency",
+        "index", *PARAMETER_COLUMNS, "real", "imag", "modulus", "frequency",
         "damping_ratio", "mode",
     ]  # fmt: skip
     assert set(r.timings) == {"total_s", "points_s", "refine_s", "boundary_s"}

@@ -4,12 +4,12 @@ Two formulations, both reducing the differential equations over [0, t_end] to on
 linear algebraic system per subinterval whose right-hand sides are all initial
 conditions at once:
 
-* **state space** (``cheb-ss``, seed section 2.2): x(τ) = x0 + h ∫₀^τ A x, with the
+* **state space** (``cheb-ss``, Wu & Sinha 1994, section 2.2): x(τ) = x0 + h ∫₀^τ A x, with the
   entries of A(t) expanded in shifted Chebyshev series; in coefficient space
-  :math:`W\beta = f` with :math:`W = I - h (I_N\otimes G) Q_A` (the seed's eq. 12 for
+  :math:`W\beta = f` with :math:`W = I - h (I_N\otimes G) Q_A` (Wu & Sinha's eq. 12 for
   an identity "A" matrix), and :math:`\Phi = \sum_k \beta_k` because
   :math:`T^*_k(1) = 1` (eq. 13). Needs M(t) invertible.
-* **direct** (``cheb-direct``, seed section 2.1): M y'' + C y' + K y = 0 integrated
+* **direct** (``cheb-direct``, Wu & Sinha 1994, section 2.1): M y'' + C y' + K y = 0 integrated
   twice, with integration by parts so that no derivative of y and no inverse of M
   appears inside the expansion (eqs. 1-5):
 
@@ -30,12 +30,14 @@ per system and interval (:meth:`PeriodicSystem.prepared`).
 
 Accuracy control
 ----------------
-With ``terms`` given, one solve, and the error estimated from the solution's last two
-Chebyshev coefficients, credited with their observed decay carried two terms further
-(``cheb_control._tail_estimate``). Otherwise a first solution whose coefficients decay fast
-(super-geometrically, as for an entire solution) and whose tail maps to an exponent
-error below the target is accepted at once; else each resolution (q terms on m equal
-subintervals) is solved twice: with q and with a
+With ``terms`` given, the error is estimated from the solution's last two Chebyshev
+coefficients, credited with their observed decay carried two terms further
+(``cheb_control._tail_estimate``); with ``subintervals`` given too that is one solve,
+else the subintervals are doubled (from one) until the estimate meets the target.
+Otherwise a first solution whose coefficients decay fast (super-geometrically, as for an
+entire solution) and whose tail maps to an exponent error below the target is accepted
+at once; else each resolution (q terms on m equal subintervals) is solved twice: with q
+and with a
 comparison q − Δ (Δ even, about q/6; after a refinement the previous solution serves
 as the comparison at no cost). The estimate is the larger of (a) the largest change of
 the real exponents ln|λ_i|/t_end between the two (resolved multipliers only,
@@ -324,7 +326,8 @@ class ChebStateSpace(_ChebBase):
     Options
     -------
     terms : int, optional
-        q, the number of terms per subinterval (default: chosen to meet tol).
+        q, the number of terms per subinterval (default: chosen to meet tol). Given
+        alone, the subintervals are doubled until tol is met.
     subintervals : int, optional
         Number of equal subintervals (default: chosen by a cost model).
     expm_constant : bool

@@ -49,6 +49,8 @@ _CORROBORATION = 1e3
 _MAX_TERMS = 160
 _MIN_TERMS = 6
 _MAX_ITER = 12
+#: Most subintervals tried when only ``terms`` is fixed.
+_MAX_SPLIT = 256
 
 
 class Discretization:
@@ -186,24 +188,29 @@ def control(
 ) -> Transition:
     """Φ(t_end) of ``disc`` to the accuracy ``tol`` (the module docstring's loop).
 
-    ``terms`` and ``subintervals`` fix the resolution when given (``terms`` alone: one
-    solve with the tail error estimate reported).
+    ``terms`` and ``subintervals`` fix the resolution when given; ``terms`` alone fixes
+    q and doubles the subintervals (from one) until the tail estimate meets the target.
     """
     target = SAFETY * tol
     if terms is not None:
-        # The caller fixed the resolution: one solve, and the tail estimate reported.
+        # The caller fixed q: the tail estimate of each solve is reported. With the
+        # subintervals left free, they are doubled until it meets the target (q terms
+        # on shorter pieces; `terms: 24` alone used to stop at 2.6e-7 for tol 1e-9).
         m = subintervals or 1
-        phis, coef = disc.solve(terms, m)
-        phi = phis[0] if m == 1 else chain(phis)
-        if not np.isfinite(phi).all():
-            raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
-        err, lam = _tail_error(phi, phis, coef, t_end)
-        return Transition(
-            phi=phi,
-            work={"terms": int(terms), "subintervals": int(m)},
-            error_estimate=err,
-            eigenvalues=lam,
-        )
+        while True:
+            phis, coef = disc.solve(terms, m)
+            phi = phis[0] if m == 1 else chain(phis)
+            if not np.isfinite(phi).all():
+                raise ConvergenceError("the Chebyshev system could not be solved (non-finite Φ)")
+            err, lam = _tail_error(phi, phis, coef, t_end)
+            if subintervals is not None or err <= target or 2 * m > _MAX_SPLIT:
+                return Transition(
+                    phi=phi,
+                    work={"terms": int(terms), "subintervals": int(m)},
+                    error_estimate=err,
+                    eigenvalues=lam,
+                )
+            m *= 2
     # Error in Φ that maps to `target` for a well-conditioned multiplier of modulus 1.
     phi_target = target * t_end
     if subintervals is not None:
@@ -273,11 +280,18 @@ def control(
             err <= target or at_floor or (terms is not None and subintervals is not None)
         ):
             if at_floor and err > target:
-                # Returned short of tol: two rounding-limited solutions can agree far
-                # better than either is right (a solution that passes through e^50 on
-                # the way to Φ ~ 1 keeps no digit). The tail estimate carries the
-                # rounding floor of the coefficients' size, and says how far off.
-                err = max(err, _tail_error(phi, phis, coef, t_end)[0])
+                if np.all(tail <= floor) and terms is None:
+                    # The coefficients are at the rounding floor, so `err` (about the
+                    # error of the coarser comparison, often one from several
+                    # refinements back) says little about this solution: measure
+                    # the rounding level itself (:func:`_floor_error`).
+                    err = _floor_error(disc, phi, coef, phis, q, m, t_end)
+                else:
+                    # Returned short of tol: two rounding-limited solutions can agree
+                    # far better than either is right (a solution that passes through
+                    # e^50 on the way to Φ ~ 1 keeps no digit). The tail estimate
+                    # carries the rounding floor of the coefficients' size.
+                    err = max(err, _tail_error(phi, phis, coef, t_end)[0])
             return Transition(phi=phi, work=work, error_estimate=err)
         stalled = stalling and corroborated
         previous = diff
@@ -302,6 +316,41 @@ def control(
         f"Chebyshev expansion did not reach tol={tol:g} (estimate {err:.3g} with "
         f"{q} terms on {m} subintervals)"
     )
+
+
+def _floor_error(
+    disc: Discretization, phi: Array, coef: Array, phis: Array, q: int, m: int, t_end: float
+) -> float:
+    """Exponent error of a solution whose coefficients have reached the rounding floor.
+
+    Once the last coefficients are rounding noise, more terms no longer change the
+    truncation error, and the error of Φ is what rounding left in it. That is measured
+    by one more solve, with q + Δ terms on the same subintervals (a different linear
+    system, with its own rounding): δ = ‖Φ_q − Φ_{q+Δ}‖_F, mapped to the exponents by
+    the first-order bound of :func:`exponent_error` (κ_i δ / |λ_i|: a worst-case
+    direction of the measured size; the measured change of the exponents themselves,
+    :func:`change_of`, counts too). δ is never taken below one rounding unit of the
+    largest coefficient of each subinterval, eps·max|β|, relative to its Φ_j: no
+    floating-point solution resolves Φ_j more finely, and a solution that passes
+    through e^50 on the way to Φ ~ 1 keeps no digit however q is chosen (two such
+    solutions can agree far better than either is right).
+
+    Measured on the rotor of p = 1, ω_ζ = 1.2, μ = 0.9, γ = 15, C_T/σ = 0.05 (both
+    formulations, q = 48…76): the estimate stayed 2.4–60 times above the actual error
+    (reference dop853 and radau at rtol 1e-13, agreeing to 3e-13), while the tail
+    estimate's worst-case floor of 32·q·eps was ~300 times above it and the comparison
+    with the solution of several refinements before ~10⁵ times.
+    """
+    step = q - _comparison_terms(q)
+    phi_fine = chain(disc.solve(q + step, m)[0])
+    if not np.all(np.isfinite(phi_fine)):
+        return _tail_error(phi, phis, coef, t_end)[0]
+    a = np.abs(coef)
+    scale = np.minimum(1.0, [fro_norm(p) for p in phis])
+    with np.errstate(divide="ignore"):
+        rounding = float((_EPS * a.max(axis=(1, 2, 3)) / scale).sum()) * fro_norm(phi)
+    delta = max(fro_norm(phi - phi_fine), rounding)
+    return max(exponent_error(phi, delta, t_end), change_of(phi, phi_fine, t_end))
 
 
 #: The tail test accepts a first solution only when its coefficients fall at least this

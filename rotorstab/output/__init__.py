@@ -17,6 +17,7 @@ from rotorstab.output.modeplots import plot_modes
 from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
@@ -61,15 +62,17 @@ def write_outputs(
         write_csv(out / "points.csv", point_rows(result), [*POINT_COLUMNS, "refined"]),
         write_csv(
             out / "exponents.csv",
-            exponent_rows(result, list(result.case.swept())),
+            exponent_rows(result, PARAMETER_COLUMNS),
             exponent_columns(result.case),
         ),
     ]
     swept = list(result.case.swept())
     if result.plane_axes is not None:
         plane = tuple(result.plane_axes)
-        others = [k for k in swept if k not in plane]
-        rows = boundary_rows(result.boundaries, others, plane)
+        # Every parameter but the plane's, swept or fixed: a row is a whole operating point.
+        others = [k for k in PARAMETER_COLUMNS if k in result.case.parameters and k not in plane]
+        constants = {k: v[0] for k, v in result.case.parameters.items() if len(v) == 1}
+        rows = boundary_rows(result.boundaries, others, plane, constants)
         written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:

@@ -117,21 +117,31 @@ def write_csv(
 def boundary_columns(
     other_keys: Sequence[str], plane: Sequence[str] = ("p", "omega_zeta")
 ) -> list[str]:
-    """Columns of boundary.csv: ``curve``, the other swept keys, the plane's (y, x) keys."""
+    """Columns of boundary.csv: ``curve``, the other parameters, the plane's (y, x) keys.
+
+    ``other_keys`` are every parameter but the plane's (swept or fixed: each row carries
+    the whole operating point, so that a file read on its own is complete).
+    """
     return ["curve", *other_keys, *plane]
 
 
 def boundary_rows(
-    boundaries: Iterable[Any], other_keys: Sequence[str], plane: Sequence[str] = ("p", "omega_zeta")
+    boundaries: Iterable[Any],
+    other_keys: Sequence[str],
+    plane: Sequence[str] = ("p", "omega_zeta"),
+    constants: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order.
 
-    ``plane`` is (y, x): the curve's ``y`` and ``x`` coordinates go to those columns.
+    ``plane`` is (y, x): the curve's ``y`` and ``x`` coordinates go to those columns. A
+    key of ``other_keys`` is taken from the curve's fixed values (a swept parameter),
+    else from ``constants`` (a parameter the case fixes).
     """
+    constants = constants or {}
     rows = []
     y_key, x_key = plane
     for curve in boundaries:
-        fixed = {key: curve.fixed.get(key) for key in other_keys}
+        fixed = {key: curve.fixed.get(key, constants.get(key)) for key in other_keys}
         ys = np.asarray(curve.y if curve.y is not None else curve.p)
         xs = np.asarray(curve.x if curve.x is not None else curve.omega_zeta)
         for y, x in zip(ys, xs, strict=True):

@@ -39,6 +39,7 @@ from rotorstab.sweep.point import (
     evaluate_point_full,
     exponent_entries,
     liouville_limit,
+    method_that_ran,
     shape_rows,
 )
 from rotorstab.sweep.workers import KILL_INDEX_VARIABLE  # the test hook, see there
@@ -208,6 +209,7 @@ def _evaluate_group(
             critical_mode=names[k][0] or None,
             stable=stable,
             status="ok" if stable else "unstable",
+            method=method_that_ran(method, {"terms": terms}),
             work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
             error_estimate=_finite(result.error_estimate[j]),
             liouville=_finite(result.liouville[j]),

@@ -4,7 +4,7 @@ A case file names the sweep, gives every swept or fixed rotor parameter (any key
 :data:`rotorstab.model.PARAMETERS`; omitted keys take its defaults), the Floquet
 solver and, optionally, the output folder::
 
-    name: seed-000-fig1
+    name: wu-sinha-fig1
     parameters:
       blades: 1
       p: {start: 1.0, stop: 1.5, num: 26}   # a range (both ends included)
@@ -16,7 +16,7 @@ solver and, optionally, the output folder::
       options: {}
       full_mbc: false
     output:
-      dir: results/seed-000-fig1
+      dir: results/wu-sinha-fig1
     expect: {stable: any}                    # checked after the sweep: sweep/expect.py
 
 Parsing is ``yaml.SafeLoader``-only: the file is *composed* into nodes (so every error
@@ -175,6 +175,8 @@ class Case:
     resolution: float = 1e-3
     plane: tuple[str, str] | None = None
     limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: Line of each ``solver.options`` key in the file (for errors; not part of the case).
+    option_lines: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -229,8 +231,9 @@ class Case:
         Parameters
         ----------
         method : str, optional
-            New Floquet method. The case's ``options`` belong to its own method and are
-            dropped when the method changes.
+            New Floquet method. The case's ``options`` are kept when the new method
+            has them all; an option it does not have is refused (never dropped
+            silently), naming the option's line in the case file.
         tol : float or str, optional
             New target accuracy, in (0, 1).
         full_mbc : bool, optional
@@ -247,7 +250,7 @@ class Case:
             _check_method(str(method), where, None, "--method")
             if method != self.method:
                 changes["method"] = str(method)
-                changes["options"] = {}
+                self._check_options_apply(str(method))
         if tol is not None:
             changes["tol"] = _tol_value(tol, where, None, "--tol")
         if full_mbc is not None:
@@ -257,6 +260,27 @@ class Case:
                 )
             changes["full_mbc"] = full_mbc
         return dataclasses.replace(self, **changes)
+
+    def _check_options_apply(self, method: str) -> None:
+        """Refuse a case option that ``--method`` would not use."""
+        from rotorstab.floquet import METHODS
+
+        cls = METHODS[method]
+        for key in self.options:
+            if key not in cls.options:
+                valid = ", ".join(sorted(cls.options)) or "none"
+                raise CaseError(
+                    self.source,
+                    self.option_lines.get(key),
+                    f"solver.options.{key}",
+                    f"an option of {self.method!r} that --method {method} does not have",
+                    f"options of {method!r}: {valid}; remove it from the case file or "
+                    "leave out --method",
+                )
+        try:
+            cls(**self.options)
+        except (FloquetInputError, TypeError, ValueError) as exc:
+            raise CaseError(self.source, None, "solver.options", str(exc), None) from None
 
 
 # ----------------------------------------------------------------------------- entry points
@@ -478,6 +502,7 @@ class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
         self.constructor = yaml.constructor.SafeConstructor()
+        self.option_lines: dict[str, int] = {}
 
     def fail(self, node: Node | None, key: str | None, problem: str, allowed: str | None = None):
         raise CaseError(self.source, _line(node), key, problem, allowed)
@@ -714,6 +739,7 @@ class _Parser:
             output_dir=output_dir,
             full_mbc=full_mbc,
             **extra,
+            option_lines=self.option_lines,
         )
 
     def output_options(self, out: dict, parameters: dict[str, tuple]) -> dict[str, Any]:
@@ -809,6 +835,11 @@ class _Parser:
                     "numbers, strings, booleans, lists",
                 )
         self.check_options(method, options, onode)
+        self.option_lines = (
+            {str(k.value): k.start_mark.line + 1 for k, _ in onode.value}
+            if isinstance(onode, MappingNode)
+            else {}
+        )
         return method, tol, options, full_mbc
 
     def check_options(self, method: str, options: dict, node: Node | None) -> None:

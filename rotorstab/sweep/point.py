@@ -33,6 +33,7 @@ __all__ = [
     "exponent_entries",
     "liouville_limit",
     "max_real_exponent_at",
+    "method_that_ran",
     "shape_rows",
 ]
 
@@ -217,7 +218,7 @@ def evaluate_point_full(
         critical_mode=names[0] or None,
         stable=stable,
         status="ok" if stable else "unstable",
-        method=result.method,
+        method=method_that_ran(result.method, result.work),
         work=_work_text(result.work),
         error_estimate=_finite(result.error_estimate),
         liouville=_finite(result.liouville),
@@ -300,6 +301,17 @@ def exponent_entries(
     ]
 
 
+def method_that_ran(method: str, work: dict[str, Any]) -> str:
+    """The ``method`` column: the method, and ``/expm`` when it took the matrix exponential.
+
+    The Chebyshev methods compute a constant system (hover) as Φ = expm(T A) (their
+    ``expm_constant`` option; work ``terms=0``): the row says so.
+    """
+    if method.startswith("cheb") and work.get("terms") == 0:
+        return f"{method}/expm"
+    return method
+
+
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
     """A row of ``points`` with the point's parameters and every result column None."""
     row: dict[str, Any] = dict.fromkeys(POINT_COLUMNS)
@@ -323,7 +335,7 @@ def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
         theta1s=_finite(trim_state.theta1s),
         beta0=_finite(trim_state.beta0),
         zeta0=_finite(trim_state.zeta0),
-        # The trim's inflow ratio λ (positive up), named as in MODEL.md.
+        # The trim's inflow ratio λ (positive up), named as in docs/model.md.
         **{"lambda": _finite(trim_state.inflow)},
         trim_residual=_finite(trim_state.residual),
     )
@@ -365,8 +377,11 @@ def _health(result: FloquetResult, trim_state: Any, tol: float) -> list[str]:
         reasons.append(f"error estimate {estimate:.2g} > tol {tol:g}")
     liouville = result.liouville
     limit = float(liouville_limit(result.multipliers))
-    # An approximation's Φ belongs to another system than the one Liouville is checked on.
-    if not result.approximate and not (math.isfinite(liouville) and liouville <= limit):
+    # An approximation's Φ belongs to another system than the one Liouville is checked on;
+    # an infinite limit means the check is inconclusive (det Φ is rounding noise for
+    # every method): it is skipped, not failed.
+    checked = not result.approximate and math.isfinite(limit)
+    if checked and not (math.isfinite(liouville) and liouville <= limit):
         reasons.append(f"Liouville check {liouville:.2g} > {limit:.2g}")
     residual = float(trim_state.residual)
     if not (math.isfinite(residual) and residual <= TRIM_RESIDUAL_LIMIT):
@@ -379,7 +394,7 @@ def _trim_angle_reasons(beta0: float, zeta0: float) -> list[str]:
     """A trim root with the blade folded past the hub plane is no equilibrium of a rotor.
 
     The trim equations are periodic in β₀ and ζ₀ and have such roots (β₀ = 18.8 rad was
-    found at p = 0.2, C_T/σ = 0.3, γ = 20 in hover); MODEL.md's numbers there are
+    found at p = 0.2, C_T/σ = 0.3, γ = 20 in hover); docs/model.md's numbers there are
     right but mean nothing, so the row is ``suspect`` rather than ok or unstable.
     """
     out = []

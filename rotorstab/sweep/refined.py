@@ -360,14 +360,17 @@ def point_rows(result: Any) -> Iterator[dict[str, Any]]:
             yield {**entry["row"], "refined": True}
 
 
-def exponent_rows(result: Any, swept: list[str]) -> Iterator[dict[str, Any]]:
-    """Rows of exponents.csv: the grid points', then the refined points' (by index)."""
+def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
+    """Rows of exponents.csv: the grid points', then the refined points' (by index).
+
+    ``keys``: the parameter columns each row carries (every parameter, fixed ones too).
+    """
     yield from result.exponents
     refined = getattr(result, "refined", None)
     if refined is not None:
         for entry in refined.entries(result.out_dir / "journal.jsonl"):
             row = entry["row"]
-            fixed = {k: row[k] for k in swept}
+            fixed = {k: row.get(k) for k in keys}
             for real, imag, modulus, frequency, damping_ratio, mode, _ in entry["exponents"]:
                 yield {
                     "index": entry["index"], **fixed, "real": real, "imag": imag,

@@ -162,8 +162,8 @@ class SweepResult:
 
 
 def exponent_columns(case: Case) -> list[str]:
-    """Columns of ``exponents``: index, the swept keys, real … mode (EXPONENT_COLUMNS)."""
-    return ["index", *case.swept(), *EXPONENT_COLUMNS[1:]]
+    """Columns of ``exponents``: index, every parameter (fixed ones too), real … mode."""
+    return ["index", *PARAMETER_COLUMNS, *EXPONENT_COLUMNS[1:]]
 
 
 def run_sweep(

@@ -5,10 +5,10 @@
 # response: the trim state is the periodic orbit with the first flap harmonics zero
 # (trim: moment-periodic). Parameters from their section 4.1: "gamma = 5, R = 0,
 # C_T/sigma = 0.2, C_D0 = 0.01, Z = 0"; sigma = 0.01 as the Fig. 1 caption gives (the
-# text says 0.05). They used 20 Chebyshev terms; we ask for a tolerance instead. The OCR
-# lost the figure's axes: the ranges cover the unstable band around omega_zeta ~ p.
+# text says 0.05). They used 20 Chebyshev terms; we ask for a tolerance instead.
+# The ranges cover the unstable band around omega_zeta ~ p.
 # Grid: 26 x 46 (p x omega_zeta) per mu, 3588 points.
-name: seed-000-fig1
+name: wu-sinha-fig1
 parameters:
   blades: 1
   hinge: lag-flap
@@ -28,4 +28,4 @@ solver:
   method: cheb
   tol: 1.0e-9
 output:
-  dir: results/seed-000-fig1
+  dir: results/wu-sinha-fig1
