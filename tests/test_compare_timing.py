@@ -20,7 +20,7 @@ from rotorstab.sweep.compare import (
     CompareInterrupted,
     CompareSpec,
     count_rows,
-    is_chebyshev,
+    is_single_pass,
     run_compare,
 )
 from rotorstab.sweep.timing import interleaved
@@ -28,7 +28,7 @@ from rotorstab.sweep.timing import interleaved
 
 def test_the_default_set_has_every_registered_integrator_but_radau():
     # dop853 was left out although it is the fastest scipy integrator on these rotors.
-    integrators = {m for m in METHODS if not is_chebyshev(m)}
+    integrators = {m for m in METHODS if not is_single_pass(m)}  # solve_ivp methods
     assert integrators - set(DEFAULT_METHODS) == {"radau"}
 
 

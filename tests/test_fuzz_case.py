@@ -255,7 +255,8 @@ def test_random_bytes_in_a_file(data):
 # ----------------------------------------------------------------------------- the CLI
 def _stub_result(case, out_dir):
     return types.SimpleNamespace(
-        case=case, out_dir=out_dir, points=[None] * case.num_points(), resumed=0,
+        case=case, out_dir=out_dir, resumed=0,
+        points=[{"max_real_exponent": -0.1, "status": "ok"}] * case.num_points(),
         counts={"ok": case.num_points()}, notes=[],
     )  # fmt: skip
 

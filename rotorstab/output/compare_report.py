@@ -121,14 +121,15 @@ def format_table(rows: Sequence[CompareRow], references: Sequence[Reference]) ->
 def speedups(rows: Sequence[CompareRow], references: Sequence[Reference]) -> list[str]:
     """Per rotor: the fastest Chebyshev time against the fastest integrator and rk45.
 
-    The integrators are every non-Chebyshev method present (whatever the registry
-    holds: the list is read from the rows), each pass scheme a candidate.
+    The integrators are the methods present that have pass schemes (the solve_ivp
+    ones, whatever the registry holds: the list is read from the rows), each pass
+    scheme a candidate; hill and the averaged approximation are neither.
     """
     lines = []
     for ref in references:
         mine = [r for r in rows if r.blades == ref.blades and r.mu == ref.mu and r.reached]
         cheb = min((r for r in mine if is_chebyshev(r.method)), key=_seconds, default=None)
-        others = [r for r in mine if not is_chebyshev(r.method)]
+        others = [r for r in mine if not is_single_pass(r.method)]
         fastest = min(others, key=_seconds, default=None)
         if cheb is None or fastest is None or cheb.seconds <= 0:
             continue
