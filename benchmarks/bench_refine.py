@@ -21,7 +21,13 @@ from rotorstab.sweep.case import load_case
 from rotorstab.sweep.runner import run_sweep
 
 HERE = Path(__file__).resolve().parent
-CASES = ["smoke", "seed-000-fig1", "seed-003-fig4", "seed-003-fig5", "seed-003-fig6"]
+CASES = [
+    "smoke",
+    "wu-sinha-fig1",
+    "kaza-kvaternik-fig4",
+    "kaza-kvaternik-fig5",
+    "kaza-kvaternik-fig6",
+]
 
 
 def measure(path: Path, workers: int = 2) -> dict:

@@ -181,7 +181,7 @@ def table3_blade(rpm: float = 360.0) -> Blade:
 def test_single_load_path_blade_table_5_bending():
     # Their transfer-matrix (exact) frequencies at 360 rpm, rad/s, bending modes: we agree
     # to 1e-4 (their FEM to 2e-3). Their torsion modes (138.29, 402.55) come out 1.8 %
-    # higher here: the OCR-damaged Table 3 leaves the section inertia uncertain.
+    # higher here: Table 3, not fully legible in our copy, leaves the section inertia uncertain.
     tmm = {"flap": [36.7738, 104.9309, 202.4001, 336.3352, 507.5868],
            "lag": [48.1092, 280.5927]}  # fmt: skip
     for kind, values in tmm.items():

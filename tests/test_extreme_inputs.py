@@ -100,8 +100,8 @@ def test_extreme_point(mu, ct_sigma, p, omega_zeta, gamma, cd0, hinge, blades, e
         # the number is still docs/model.md's, but the row must say it is no equilibrium.
         assert row["status"] == "suspect" and "beyond ±π/2" in row["reason"]
     elif row["status"] == "suspect":
-        # Extreme pitch or coning is outside the small-angle aerodynamics (MODEL.md,
-        # "Validity"): still MODEL.md's number, flagged as such and for no other reason.
+        # Extreme pitch or coning is outside the small-angle aerodynamics (docs/model-options.md,
+        # "Validity"): still the model's number, flagged as such and for no other reason.
         reasons = row["reason"].split("; ")
         assert all("outside the small-angle model" in r for r in reasons), row["reason"]
     else:

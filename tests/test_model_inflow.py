@@ -1,9 +1,9 @@
-"""Pitt–Peters dynamic inflow coupled to b blades (MODEL.md, "Dynamic inflow").
+"""Pitt–Peters dynamic inflow coupled to b blades (docs/dynamic-inflow.md).
 
 Independent values: the rotating-frame system integrated by DOP853 (no multi-blade
 coordinates), the decoupled limit σ → 0 (uniform-inflow blades plus the eigenvalues of
 −(L M_ν)⁻¹), momentum theory's quasi-steady perturbation solved by root finding and
-differentiated by finite differences, and the loads and moments of MODEL.md's velocity
+differentiated by finite differences, and the loads and moments of the model's velocity
 formulas integrated over the span by Gauss–Legendre quadrature with the inflow
 λ(r) = λ₀ + λ₁ r at every node.
 """
@@ -138,7 +138,7 @@ _R, _W = 0.5 * (_NODES + 1.0), 0.5 * _WEIGHTS
 
 
 def _quadrature_loads(params, beta, zeta, dbeta, dzeta, psi, theta, lam0, lam1):
-    """(M_β, M_ζ, t₀, t₁) from MODEL.md's U_T, U_P with λ(r) at each span node."""
+    """(M_β, M_ζ, t₀, t₁) from the model's U_T, U_P with λ(r) at each span node."""
     mu, lam = params.mu, lam0 + lam1 * _R
     cb, sb, cz, sz = math.cos(beta), math.sin(beta), math.cos(zeta), math.sin(zeta)
     cp, sp, r = math.cos(psi), math.sin(psi), _R
@@ -258,8 +258,8 @@ def test_case_key_is_categorical_and_sweepable():
 
 @pytest.mark.parametrize("blades", [3, 4, 5])
 def test_hover_inflow_couples_only_collective_and_first_cyclic(blades):
-    # MODEL.md: in multi-blade coordinates ν₀ couples to the collective, ν_s and ν_c to
-    # the first cyclic pair; the differential and higher cyclics stay uncoupled.
+    # docs/dynamic-inflow.md: in multi-blade coordinates ν₀ couples to the collective, ν_s and
+    # ν_c to the first cyclic pair; the differential and higher cyclics stay uncoupled.
     params = RotorParameters(blades=blades, mu=0.0, inflow="pitt-peters")
     system = inflow_system(params)
     a = system.state_matrix(0.0)

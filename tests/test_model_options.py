@@ -1,4 +1,4 @@
-"""The model options (MODEL.md, "Options") against independent values.
+"""The model options (docs/model-options.md) against independent values.
 
 - a symbolic derivation (sympy) of the exact-inertia Lagrange equations from the
   blade's kinetic energy, and of the whole residual (inertia, precone, elastic
@@ -50,7 +50,7 @@ def _lagrange_inertia(hinge: str):
 
 
 def _symbolic_residual(hinge: str, prm: RotorParameters):
-    """The whole residual R(q, q', q'', ψ) of MODEL.md in sympy, span integrals exact."""
+    """The whole residual R(q, q', q'', ψ) of the model in sympy, span integrals exact."""
     s, inertia = _lagrange_inertia(hinge)
     beta, zeta, dbeta, dzeta = s[:4]
     psi, r = sp.symbols("psi r")
@@ -137,7 +137,7 @@ def test_residual_and_jacobian_match_symbolic_derivation(hinge):
 
 def test_elastic_coupling_is_hub_and_blade_flexibility_in_series():
     # Ormiston & Hodges (1972): flexibility F = (1 − R) F_hub + R Q F_blade Qᵀ with the
-    # blade springs rotated by the pitch; MODEL.md's K_ββ, K_βζ, K_ζζ are F⁻¹.
+    # blade springs rotated by the pitch; the model's K_ββ, K_βζ, K_ζζ are F⁻¹.
     rng = np.random.default_rng(5)
     for _ in range(6):
         p, wz = rng.uniform(1.05, 1.5), rng.uniform(0.3, 1.6)
@@ -154,7 +154,7 @@ def test_elastic_coupling_is_hub_and_blade_flexibility_in_series():
 
 
 def _baseline_residual(prm, q, dq, ddq, psi, theta, lam):
-    """MODEL.md's baseline residual, written out here (second-degree inertia)."""
+    """The model's baseline residual, written out here (second-degree inertia)."""
     from rotorstab.model.aerodynamics import aerodynamic_moments
 
     m_b, m_z = aerodynamic_moments(prm, *q, *dq, psi, theta, lam)

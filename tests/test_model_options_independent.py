@@ -1,8 +1,8 @@
-"""The model options against an independent implementation of MODEL.md ("Options").
+"""The model options against an independent implementation of docs/model-options.md.
 
-Written from MODEL.md alone (the aerodynamics by Gauss-Legendre quadrature are those
+Written from docs/model.md alone (the aerodynamics by Gauss-Legendre quadrature are those
 of test_model_independent.py): the coupled pitch, the series springs as the inverse of
-the hub-plus-rotated-blade flexibility (not MODEL.md's closed form), the exact inertia
+the hub-plus-rotated-blade flexibility (not the model's closed form), the exact inertia
 terms written out, the general moment trim by scipy.optimize.fsolve on 64 azimuths,
 central-difference perturbation matrices with the mass matrix inverted at every ψ, and
 DOP853 for the transition matrix. The package's trim and largest real exponent must

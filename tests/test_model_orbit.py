@@ -1,4 +1,4 @@
-"""The periodic trim orbit (``trim: fixed``, ``trim: moment-periodic``; MODEL.md).
+"""The periodic trim orbit (``trim: fixed``, ``trim: moment-periodic``; docs/model-options.md).
 
 Independent checks: the orbit integrated as an initial-value problem by DOP853 comes
 back to itself after 2π; its inflow satisfies momentum theory with a thrust computed
@@ -47,7 +47,7 @@ def test_hover_fixed_controls_at_moment_trim_controls_give_the_moment_trim(hinge
     assert _nu(fixed, s1).max_real_exponent == pytest.approx(
         _nu(moment, s0).max_real_exponent, abs=1e-9
     )
-    # moment-periodic in hover is the moment trim too (MODEL.md).
+    # moment-periodic in hover is the moment trim too (docs/model.md).
     s2 = trim(moment.replace(trim="moment-periodic"))
     assert np.allclose(s2.unknowns, s0.unknowns, rtol=0, atol=1e-10)
 
@@ -101,7 +101,7 @@ def test_orbit_is_a_periodic_solution(options):
 
 
 def test_fixed_controls_inflow_is_consistent_with_the_thrust():
-    # Thrust by Gauss-Legendre in r and a 512-point ψ average of MODEL.md's F_z
+    # Thrust by Gauss-Legendre in r and a 512-point ψ average of the model's F_z
     # (flap-lag kinematics, written out here), then momentum theory.
     prm = RotorParameters(mu=0.3, trim="fixed", theta0=0.22, theta1c=0.02, theta1s=-0.12,
                           kp_beta=0.2)  # fmt: skip
@@ -179,7 +179,7 @@ def test_sweep_rows_of_periodic_trims():
 
 
 def test_outside_the_small_angle_model_is_suspect():
-    # MODEL.md, "Validity": a flap-lag hover point at ω_ζ < 0.09 trims to ζ₀ ≈ −1 rad.
+    # docs/model-options.md, "Validity": a flap-lag hover point at ω_ζ < 0.09 trims to ζ₀ ≈ −1 rad.
     row = evaluate_point({"index": 0, "mu": 0.0, "omega_zeta": 0.05}, "cheb", 1e-9, {}, False)
     assert row["status"] == "suspect" and "outside the small-angle model" in row["reason"]
     assert trim(RotorParameters(mu=0.0, omega_zeta=0.05)).validity

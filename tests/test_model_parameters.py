@@ -24,7 +24,7 @@ MODEL_DEFAULTS = {
     "hinge": "flap-lag",
     "zeta_beta": 0.0,
     "zeta_zeta": 0.0,
-    # MODEL.md, "Options", column "default": every option off.
+    # docs/model-options.md, column "default": every option off.
     "precone": 0.0,
     "kp_beta": 0.0,
     "kp_zeta": 0.0,
@@ -34,7 +34,7 @@ MODEL_DEFAULTS = {
     "theta0": None,
     "theta1c": None,
     "theta1s": None,
-    # MODEL.md, "Dynamic inflow": default uniform, the baseline.
+    # docs/dynamic-inflow.md: default uniform, the baseline.
     "inflow": "uniform",
 }
 
@@ -92,7 +92,7 @@ BAD = [
     ("cd0", 1.5),
     ("zeta_beta", 1e10),
     ("zeta_zeta", 10.5),
-    # The options' ranges (MODEL.md, "Options").
+    # The options' ranges (docs/model-options.md).
     ("precone", 0.30001),
     ("precone", -0.31),
     ("kp_beta", 3.01),
@@ -171,7 +171,7 @@ def test_derived_quantities():
 
 
 def test_option_combinations():
-    # R > 0 needs a flap spring (MODEL.md: "R > 0 needs p > 1").
+    # R > 0 needs a flap spring (docs/model-options.md: "R > 0 needs p > 1").
     with pytest.raises(ConfigError, match=r"elastic_coupling = 0\.5 needs p > 1"):
         RotorParameters(elastic_coupling=0.5, p=1.0)
     # Controls belong to trim: fixed, which needs theta0; the cyclics default to 0.

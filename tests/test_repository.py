@@ -37,7 +37,6 @@ def test_no_file_points_outside_the_repository_or_to_internal_notes():
     found = [
         f"{name}:{text[: m.start()].count(chr(10)) + 1}: {m.group(0)}"
         for name, text in _tracked_text_files()
-        if name != "rotorstab/output/plots.py"  # owned by the plots work (issue 19, item 11)
         for pattern in FORBIDDEN
         for m in pattern.finditer(text)
     ]
@@ -66,4 +65,5 @@ def test_bundled_cases_are_named_as_their_files(path):
 
 def test_every_example_picture_has_its_case():
     for png in (ROOT / "examples").glob("*.png"):
-        assert (ROOT / "configs" / f"{png.stem}.yaml").exists(), png.name
+        stem = png.stem.removesuffix("-fan")  # a blade file's fan plot
+        assert (ROOT / "configs" / f"{stem}.yaml").exists(), png.name

@@ -24,11 +24,11 @@ from rotorstab.sweep.case import (
 MODEL_MD_DEFAULTS = {
     "blades": 1, "p": 1.2, "omega_zeta": 1.2, "mu": 0.4, "gamma": 5.0, "ct_sigma": 0.2,
     "sigma": 0.05, "cd0": 0.01, "hinge": "flap-lag", "zeta_beta": 0.0, "zeta_zeta": 0.0,
-    # MODEL.md, "Options": all off; the controls only exist with trim: fixed.
+    # docs/model-options.md: all off; the controls only exist with trim: fixed.
     "precone": 0.0, "kp_beta": 0.0, "kp_zeta": 0.0, "elastic_coupling": 0.0,
     "inertia": "second-degree", "trim": "moment", "theta0": None, "theta1c": None,
     "theta1s": None,
-    # MODEL.md, "Dynamic inflow": uniform by default.
+    # docs/dynamic-inflow.md: uniform by default.
     "inflow": "uniform",
 }  # fmt: skip
 

@@ -16,7 +16,7 @@ The ``params`` arguments are duck-typed: anything with the attributes of
 :class:`~rotorstab.model.parameters.RotorParameters` used here (``hinge``, ``mu``,
 ``gamma``, ``p``, ``omega_zeta``, ``zeta_beta``, ``zeta_zeta``, ``drag_ratio``; the
 options ``precone``, ``kp_beta``, ``kp_zeta``, ``elastic_coupling``, ``inertia`` are
-read with their defaults when absent). The options' terms (MODEL.md, "Options") live
+read with their defaults when absent). The options' terms (docs/model-options.md) live
 in :mod:`rotorstab.model.options`; with every option off the residual is evaluated by
 the baseline's own expressions, so its numbers are the baseline's to the bit.
 """

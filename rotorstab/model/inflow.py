@@ -1,4 +1,4 @@
-r"""Three-state dynamic inflow of Pitt & Peters (1981) coupled to b blades (MODEL.md).
+r"""Three-state dynamic inflow of Pitt & Peters (1981) coupled to b blades (docs/dynamic-inflow.md).
 
 The trim keeps the uniform momentum inflow λ = −λ_i. The perturbations carry three
 inflow states ν = (ν₀, ν_s, ν_c), positive downward like λ_i: blade k at azimuth

@@ -17,7 +17,7 @@ the nonrotating equations are Q'' + C_NR Q' + K_NR Q = 0 with
     C_NR = L⁻¹(2L' + C_b L),   K_NR = L⁻¹(L'' + C_b L' + K_b L)   (each L ⊗ I₂).
 
 With a blade mass matrix M_b (exact inertia) the formulas are M_NR = L⁻¹ M_b L,
-C_NR = L⁻¹(2 M_b L' + C_b L), K_NR = L⁻¹(M_b L'' + C_b L' + K_b L) (MODEL.md); with
+C_NR = L⁻¹(2 M_b L' + C_b L), K_NR = L⁻¹(M_b L'' + C_b L' + K_b L) (docs/model-options.md); with
 M_b = I they are the ones above, which are then used as written.
 
 The columns of L are orthogonal, LᵀL = diag(b, b/2, …, b/2, b), so L⁻¹ is exact:

@@ -1,4 +1,4 @@
-r"""The model options of MODEL.md ("Options"): couplings, springs and inertia.
+r"""The model options of docs/model-options.md: couplings, springs and inertia.
 
 Pitch with the kinematic couplings (K_Pβ = tan δ₃ > 0: nose down as the blade flaps
 up; K_Pζ > 0: nose down as the blade leads), at the instantaneous blade angles:

@@ -1,4 +1,4 @@
-r"""The periodic trim orbit: ``trim: fixed`` and ``trim: moment-periodic`` (MODEL.md).
+r"""The periodic trim orbit: ``trim: fixed`` and ``trim: moment-periodic`` (docs/model-options.md).
 
 The trim state is the 2π-periodic solution q_e(ψ) = (β_e, ζ_e) of the nonlinear
 equations of motion R(q_e, q_e', q_e'', ψ) = 0 with every harmonic it has. It is found

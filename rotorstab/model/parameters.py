@@ -37,7 +37,7 @@ LIFT_SLOPE: float = 2.0 * math.pi
 HINGES: tuple[str, ...] = ("flap-lag", "lag-flap")
 
 #: Inertia models: Kaza & Kvaternik's second-degree terms (the baseline) or the rigid
-#: blade's exact Lagrange equations (MODEL.md, "Options").
+#: blade's exact Lagrange equations (docs/model-options.md).
 INERTIAS: tuple[str, ...] = ("second-degree", "exact")
 
 #: Trim kinds: constant-state moment trim (the baseline), the same moment trim on the
@@ -45,7 +45,7 @@ INERTIAS: tuple[str, ...] = ("second-degree", "exact")
 TRIMS: tuple[str, ...] = ("moment", "moment-periodic", "fixed")
 
 #: Inflow models of the perturbations: uniform quasi-steady (the baseline) or the
-#: three-state dynamic inflow of Pitt & Peters (1981) (MODEL.md, "Dynamic inflow").
+#: three-state dynamic inflow of Pitt & Peters (1981) (docs/dynamic-inflow.md).
 INFLOWS: tuple[str, ...] = ("uniform", "pitt-peters")
 
 #: The control keys, given only with ``trim: fixed``.
@@ -147,7 +147,7 @@ def _float(key: str, default: float, allowed: str, description: str, unit: str =
 #: tens of thousands of Chebyshev terms per revolution, and 1e300 for non-finite ones.
 MAX_FREQUENCY = 20.0
 MAX_DAMPING = 10.0
-#: Bounds of the options (MODEL.md, "Options").
+#: Bounds of the options (docs/model-options.md).
 MAX_PRECONE = 0.3
 MAX_COUPLING = 3.0
 MAX_CONTROL = 0.6

@@ -83,7 +83,7 @@ class TrimState:
         The thrust coefficient over solidity the trim produces (given for moment
         trims, an output of ``fixed``).
     validity : tuple of str
-        Why the trim is outside the small-angle model (MODEL.md, "Validity"); empty
+        Why the trim is outside the small-angle model (docs/model-options.md, "Validity"); empty
         when it is inside.
     """
 
@@ -154,7 +154,7 @@ def trim_residual(
     thrust = thrust_integral(params, b0, z0, psi, theta, inflow)
     static = static_terms(params, b0, z0, theta)
     if static is not None:
-        # General form (MODEL.md, "Moment trim, general form"): ⟨R_β⟩, −⟨R_β cos ψ⟩,
+        # General form (docs/model-options.md, "Moment trim, general form"): ⟨R_β⟩, −⟨R_β cos ψ⟩,
         # −⟨R_β sin ψ⟩, ⟨R_ζ⟩ with R = I + S − M at constant state; the signs keep the
         # baseline's equations where the options vanish.
         flap = static[0] - m_beta
@@ -255,7 +255,7 @@ def trim(params: RotorParameters, *, tol: float = 1e-12, max_iter: int = 30) -> 
 
 
 def validity_reasons(params: RotorParameters, state: TrimState) -> tuple[str, ...]:
-    """Why a constant-state trim is outside the small-angle model (MODEL.md, "Validity").
+    """Why a constant-state trim is outside the small-angle model (docs/model-options.md).
 
     |β| or |ζ| above :data:`ANGLE_LIMIT` or the instantaneous pitch above
     :data:`PITCH_LIMIT` anywhere on the azimuth; () when the trim is inside.
@@ -267,7 +267,7 @@ def validity_reasons(params: RotorParameters, state: TrimState) -> tuple[str, ..
     return angle_reasons(abs(state.beta0), abs(state.zeta0), max_theta)
 
 
-#: Small-angle limits of the aerodynamics (rad): flap and lag, and pitch (MODEL.md).
+#: Small-angle limits of the aerodynamics (rad): flap and lag, and pitch (docs/model.md).
 ANGLE_LIMIT = 0.5
 PITCH_LIMIT = 0.8
 

@@ -1,13 +1,14 @@
 """PNG figures of a sweep: the p–ω_ζ stability map, or exponents against one parameter.
 
-- :func:`plot_boundary` draws the p–ω_ζ plane like Wu & Sinha (seed 000) Fig. 1 and Kaza &
-  Kvaternik (seed 003) Figs. 4–5: lag frequency ω_ζ across, flap frequency p up, the
+- :func:`plot_boundary` draws the p–ω_ζ plane like Wu & Sinha (1994) Fig. 1 and Kaza &
+  Kvaternik (1979) Figs. 4–5: lag frequency ω_ζ across, flap frequency p up, the
   unstable part of the grid shaded (the region where the largest real part of the
   exponents, interpolated on the grid, is positive) and the refined boundary curves
   max ν = 0 drawn over it, one labelled curve per value of the other swept parameters
   (e.g. "μ = 0.2"), one panel per hinge sequence / blade count when those vary.
 - :func:`plot_exponents` draws the real parts of all exponents against the swept
-  parameter, like seed 003 Fig. 6 (lag damping against μ), with the stability line ν = 0.
+  parameter, like Kaza & Kvaternik's (1979) Fig. 6 (lag damping against μ), with the
+  stability line ν = 0.
 
 Only the object-oriented API with the Agg canvas is used: no pyplot, no global state,
 safe in worker threads and on machines without a display.
@@ -35,7 +36,7 @@ from rotorstab.output.atomic import atomic_write_bytes
 
 __all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
 
-#: key -> (mathtext symbol, name, unit) for labels and titles. The symbols are MODEL.md's.
+#: key -> (mathtext symbol, name, unit) for labels and titles. The symbols are the model's.
 SYMBOLS: dict[str, tuple[str, str, str]] = {
     "blades": ("$b$", "blades", ""),
     "p": ("$p$", "flap frequency", "per rev"),
@@ -440,8 +441,8 @@ def plot_exponents(result: Any, path: str | os.PathLike[str]) -> Path:
     """Draw the real parts of the exponents against the first swept parameter.
 
     The upper panel shows the real part of every exponent at every point; the lower one
-    the largest (the least damped mode, the one that decides stability, as in seed 003
-    Fig. 6), with ν = 0 marked and the unstable half-plane shaded.
+    the largest (the least damped mode, the one that decides stability, as in Kaza &
+    Kvaternik's (1979) Fig. 6), with ν = 0 marked and the unstable half-plane shaded.
 
     Parameters
     ----------

@@ -169,7 +169,7 @@ def _evaluate_group(
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
-        # So do trims outside the small-angle model (MODEL.md, "Validity").
+        # So do trims outside the small-angle model (docs/model-options.md, "Validity").
         & _inside_model(stack, trim)
     )
     # The mode analysis of the healthy systems, stacked like the Floquet analysis.
@@ -222,7 +222,7 @@ def _evaluate_group(
 
 
 def _inside_model(stack: ParameterStack, trim: TrimBatch) -> np.ndarray:
-    """Trims within the small-angle limits of MODEL.md ("Validity"), shape (P,)."""
+    """Trims within the small-angle limits of docs/model-options.md, "Validity", shape (P,)."""
     th0, th1c, th1s, b0, z0 = trim.unknowns.T
     values = stack.values
     constant = th0 - values["kp_beta"] * b0 - values["kp_zeta"] * z0

@@ -223,7 +223,7 @@ def evaluate_point_full(
         error_estimate=_finite(result.error_estimate),
         liouville=_finite(result.liouville),
     )
-    # Outside the small-angle model (MODEL.md, "Validity"): no tighter tolerance cures
+    # Outside the small-angle model (docs/model-options.md, "Validity"): no tighter tolerance cures
     # that, so it is added after the retry.
     reasons += list(getattr(trim_state, "validity", ()))
     if reasons:
@@ -327,7 +327,7 @@ def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str
 
 def _fill_trim(row: dict[str, Any], trim_state: Any) -> None:
     if trim_state.orbit is not None and trim_state.ct_sigma is not None:
-        # trim: fixed produces its thrust; the row reports it (MODEL.md, "Fixed controls").
+        # trim: fixed produces its thrust; the row reports it (docs/model-options.md).
         row["ct_sigma"] = _finite(trim_state.ct_sigma)
     row.update(
         theta0=_finite(trim_state.theta0),

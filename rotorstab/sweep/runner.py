@@ -403,7 +403,7 @@ def _check_entry(entry: dict[str, Any], grid: Sequence[dict[str, Any]], path: Pa
 
 
 def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
-    # trim: fixed reports the thrust it produces in ct_sigma (MODEL.md, "Fixed controls").
+    # trim: fixed reports the thrust it produces in ct_sigma (docs/model-options.md).
     produced = point.get("trim") == "fixed"
     return all(row[k] == point[k] for k in PARAMETER_COLUMNS if not (produced and k == "ct_sigma"))
 
