@@ -270,6 +270,8 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
     resumed = f" ({result.resumed} resumed)" if result.resumed else ""
     added = (getattr(result, "refinement", None) or {}).get("added", 0)
     resumed += f" + {added} refined" if added else ""
+    cached = getattr(result, "cached", 0)
+    resumed += f" ({cached} from the cache)" if cached else ""
     names = ", ".join(f.name for f in files)
     return (
         f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"
@@ -377,6 +379,15 @@ def sweep(
             show_default=False,
         ),
     ] = None,
+    no_cache: Annotated[
+        bool,
+        typer.Option(
+            "--no-cache",
+            metavar=FLAG,
+            help="Compute every point: neither read nor write the point cache"
+            " (points-cache.sqlite in the output folder, or in $ROTORSTAB_CACHE_DIR).",
+        ),
+    ] = False,
     help_: HelpFlag = False,
 ) -> None:
     """Run a parameter sweep and write points.csv, exponents.csv, boundary.csv, a PNG, run.json.
@@ -435,8 +446,9 @@ def sweep(
                 # Looked up at call time (not imported by name) so that tests can patch it.
                 pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
                 result = runner.run_sweep(
-                    case, out_dir, workers=workers, progress=progress, lock=lock, **pool
-                )
+                    case, out_dir, workers=workers, progress=progress, lock=lock,
+                    cache=not no_cache, **pool,
+                )  # fmt: skip
             files = write_outputs(result, command=command, started=started)
     except KeyboardInterrupt:
         journal = out_dir / JOURNAL_NAME

@@ -143,6 +143,7 @@ def provenance(
         "n_points": len(result.points),
         "counts": dict(result.counts),
         "resumed": result.resumed,
+        "cached": getattr(result, "cached", 0),
         "workers": result.workers,
         "backend": getattr(result, "backend", "loky"),
         "timings": dict(result.timings),

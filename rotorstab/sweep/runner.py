@@ -30,6 +30,7 @@ import numpy as np
 from rotorstab.sweep.approximate import approximation_notes
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
+from rotorstab.sweep.cache import PointCache, cache_path, cached_batches, set_aside_other_case
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.journal import (
     JOURNAL_NAME,
@@ -131,6 +132,8 @@ class SweepResult:
     refined: RefinedPoints | None = None
     regions: list[Any] = field(default_factory=list)
     crossings: list[Any] = field(default_factory=list)
+    #: Points (grid and refined) taken from the point cache (:mod:`rotorstab.sweep.cache`).
+    cached: int = 0
 
     def columns(self, keys: Sequence[str]) -> dict[str, np.ndarray]:
         """Per-point arrays for plotting, without a list of rows.
@@ -175,6 +178,7 @@ def run_sweep(
     backend: str = "loky",
     scheduler: str | None = None,
     lock: RunLock | None = None,
+    cache: bool = False,
 ) -> SweepResult:
     """Compute (or finish) a sweep in ``out_dir``.
 
@@ -200,6 +204,10 @@ def run_sweep(
         The folder's lock, already held by the caller, who keeps the folder locked past
         the sweep (the CLI, while it writes the output files). Default: taken here and
         released on return.
+    cache : bool
+        Reuse points from the point cache and store the computed ones there
+        (:mod:`rotorstab.sweep.cache`; the CLI's default). With it, a journal of
+        another case that a cached run wrote is replaced instead of refused.
 
     Returns
     -------
@@ -240,21 +248,34 @@ def run_sweep(
     if lock is not None and not (lock.held and lock.path.parent.resolve() == out_dir.resolve()):
         raise ValueError(f"lock must be a held RunLock of {out_dir}")
     owned = contextlib.nullcontext() if lock is not None else RunLock(out_dir)
-    with owned, backend_session(backend, workers, scheduler):
+    replaced = False
+    with (
+        owned,
+        backend_session(backend, workers, scheduler),
+        _open_cache(case, out_dir, cache) as points_cache,
+    ):
         header = {"points": total, "case": _relevant(case)}
+        if points_cache is not None:
+            header["cache"] = True
+            replaced = set_aside_other_case(out_dir, case.digest())
         journal = Journal.open_streaming(out_dir, case.digest(), header, on_entry)
         store.identity = journal.identity
         resumed = store.done
         try:
             if progress is not None:
                 progress(resumed, total)
-            missing = _Items(store.missing(), grid)
             args = (case.method, case.tol, dict(case.options), case.full_mbc)
             dead = functools.partial(_dead_entry, method=case.method)
-            for batch in stream(
-                evaluate_items, missing, args, workers=workers, vectorized=True,
-                backend=backend, dead=dead,
-            ):  # fmt: skip
+
+            def compute_grid(indices: np.ndarray) -> Any:
+                return stream(
+                    evaluate_items, _Items(indices, grid), args, workers=workers,
+                    vectorized=True, backend=backend, dead=dead,
+                )  # fmt: skip
+
+            for batch in cached_batches(
+                points_cache, store.missing(), grid.__getitem__, compute_grid
+            ):
                 offsets = journal.append(batch)
                 journal.sync()
                 for entry, offset in zip(batch, offsets, strict=True):
@@ -266,7 +287,7 @@ def run_sweep(
             values = np.where(store.status == STATUS_CODES["failed"], np.nan, store.max_real)
             compute = functools.partial(
                 _compute_refined, journal=journal, refined=refined, args=args,
-                workers=workers, backend=backend, dead=dead,
+                workers=workers, backend=backend, dead=dead, cache=points_cache,
             )  # fmt: skip
             # Refined and traced a group of planes at a time (bounded memory); the
             # boundary's root finding journals nothing.
@@ -311,14 +332,27 @@ def run_sweep(
         },
         resumed=resumed,
         workers=workers,
-        notes=_notes(case, stats) + refinement_notes(refinement, stats),
+        notes=_notes(case, stats) + refinement_notes(refinement, stats) + _cache_notes(replaced),
         store=store,
         backend=backend,
         refinement=refinement,
         refined=refined,
         regions=stats.get("regions", []),
         crossings=stats.get("crossings", []),
+        cached=points_cache.hits if points_cache is not None else 0,
     )
+
+
+@contextlib.contextmanager
+def _open_cache(case: Case, out_dir: Path, enabled: bool) -> Any:
+    """The sweep's :class:`PointCache` (None when disabled), closed at the end."""
+    if not enabled:
+        yield None
+        return
+    with PointCache(
+        cache_path(out_dir), case.method, case.tol, dict(case.options), case.full_mbc
+    ) as points_cache:
+        yield points_cache
 
 
 def _compute_refined(
@@ -330,12 +364,21 @@ def _compute_refined(
     workers: int,
     backend: str,
     dead: Callable[..., dict[str, Any]],
+    cache: PointCache | None = None,
 ) -> list[dict[str, Any]]:
-    """Compute refinement points like grid points, journaled as they arrive."""
+    """Compute refinement points like grid points (or take them from the cache), journaled."""
     out = []
-    for batch in stream(
-        evaluate_items, items, args, workers=workers, vectorized=True, backend=backend, dead=dead
-    ):
+    points = dict(items)
+
+    def compute(indices: np.ndarray) -> Any:
+        todo = [(int(i), points[int(i)]) for i in indices]
+        return stream(
+            evaluate_items, todo, args, workers=workers, vectorized=True, backend=backend,
+            dead=dead,
+        )  # fmt: skip
+
+    wanted = np.array([index for index, _ in items], dtype=np.int64)
+    for batch in cached_batches(cache, wanted, points.__getitem__, compute):
         for entry in batch:
             entry["refined"] = True
         offsets = journal.append(batch)
@@ -406,6 +449,15 @@ def _same_parameters(row: dict[str, Any], point: dict[str, Any]) -> bool:
     # trim: fixed reports the thrust it produces in ct_sigma (MODEL.md, "Fixed controls").
     produced = point.get("trim") == "fixed"
     return all(row[k] == point[k] for k in PARAMETER_COLUMNS if not (produced and k == "ct_sigma"))
+
+
+def _cache_notes(replaced: bool) -> list[str]:
+    if not replaced:
+        return []
+    return [
+        "the folder held the journal of another case (its points are in the point cache): "
+        "it was replaced by this case's, and its points were reused where they fit"
+    ]
 
 
 def _notes(case: Case, stats: dict[str, int]) -> list[str]:

@@ -1,0 +1,305 @@
+"""The point cache: finished points reused by any later sweep that asks for them again.
+
+A sweep grown step by step — more μ values, a finer range — would otherwise compute
+every point again (its journal belongs to the old case). The cache keeps the journal
+entry of every point computed, keyed by a SHA-256 of everything its numbers depend on:
+
+- the point's inputs: every parameter of the grid point (all model keys, the model
+  options and the inflow model), with their JSON types (``1`` and ``1.0`` differ, as
+  they would in points.csv);
+- the solver: method, tol, the method's options and ``full_mbc``;
+- the build (:func:`~rotorstab.sweep.journal.build_identity`: rotorstab's sources,
+  numpy and scipy), so that an upgrade never mixes numbers.
+
+What is stored is the journal entry itself (row and exponents, modes columns
+included); a reused entry only gets its new index, so the output files equal those of
+a clean run bit for bit (a point's row depends on the point alone, see
+:mod:`rotorstab.sweep.batch`). Rows standing in for a killed worker are not stored.
+
+Storage: one SQLite database (standard library) in write-ahead-log mode,
+``points-cache.sqlite`` in the output folder, or in the folder named by
+``ROTORSTAB_CACHE_DIR`` (shared by every sweep that uses it). Each batch is one
+transaction, committed *before* the batch goes to the journal: a killed run leaves a
+database holding whole batches only (SQLite's atomic commit), and every journal entry
+of a cached run is in the cache. Concurrent runs (on other folders sharing a cache
+directory) take turns at the write lock, waiting up to :data:`BUSY_TIMEOUT_S`.
+
+This is what lets a changed case run in the folder of the old one: a journal whose
+header says that its run used the cache (``"cache": true``), of this build but another
+case, holds nothing the cache lacks, and is replaced by the new case's journal
+(:func:`set_aside_other_case`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import hashlib
+import json
+import os
+import sqlite3
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rotorstab.sweep.journal import JOURNAL_FORMAT, JOURNAL_NAME, JOURNAL_VERSION, build_identity
+from rotorstab.sweep.store import worker_died
+
+__all__ = [
+    "CACHE_DIR_VARIABLE",
+    "CACHE_NAME",
+    "PointCache",
+    "cache_path",
+    "cached_batches",
+    "set_aside_other_case",
+]
+
+CACHE_NAME = "points-cache.sqlite"
+#: Environment variable naming a cache folder shared by every sweep (default: each
+#: output folder has its own cache).
+CACHE_DIR_VARIABLE = "ROTORSTAB_CACHE_DIR"
+#: Version of the key and of what is stored; part of every key.
+CACHE_FORMAT = 1
+#: How long a run waits for another run's write transaction (s).
+BUSY_TIMEOUT_S = 60.0
+#: Points looked up per query (SQLite allows 32766 parameters since 3.32; 999 before).
+LOOKUP_CHUNK = 500
+
+Entry = dict[str, Any]
+
+
+def cache_path(out_dir: str | os.PathLike[str]) -> Path:
+    """The cache database of a sweep into ``out_dir`` (``$ROTORSTAB_CACHE_DIR`` wins)."""
+    shared = os.environ.get(CACHE_DIR_VARIABLE)
+    return Path(shared) / CACHE_NAME if shared else Path(out_dir) / CACHE_NAME
+
+
+class PointCache:
+    """The cached journal entries of one solver setting, in a SQLite database.
+
+    Parameters
+    ----------
+    path : Path
+        The database (created with its folder if missing).
+    method : str
+    tol : float
+    options : dict
+        The method's options.
+    full_mbc : bool
+
+    Attributes
+    ----------
+    hits : int
+        Entries this run took from the cache.
+
+    Raises
+    ------
+    OSError
+        The database cannot be opened or created (``filename`` is its path).
+    """
+
+    def __init__(
+        self, path: Path, method: str, tol: float, options: dict[str, Any], full_mbc: bool
+    ) -> None:
+        self.path = Path(path)
+        solver = {
+            "format": CACHE_FORMAT, "build": build_identity(), "method": method,
+            "tol": tol, "options": options, "full_mbc": bool(full_mbc),
+        }  # fmt: skip
+        self._prefix = _canonical(solver) + b"\0"
+        self.hits = 0
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # Autocommit mode: transactions are opened and committed explicitly.
+            self._db: sqlite3.Connection | None = sqlite3.connect(
+                self.path, timeout=BUSY_TIMEOUT_S, isolation_level=None
+            )
+            self._db.execute("PRAGMA journal_mode=WAL")
+            # In WAL mode NORMAL never corrupts the database; a power loss may lose the
+            # last transactions, which are then computed again.
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.execute(
+                # A rowid table: entries of ~1 kB would crowd a WITHOUT ROWID key tree.
+                "CREATE TABLE IF NOT EXISTS points (key BLOB PRIMARY KEY, entry BLOB NOT NULL)"
+            )
+        except sqlite3.Error as exc:
+            self.close()
+            raise _os_error(exc, self.path) from None
+
+    def key(self, point: dict[str, Any]) -> bytes:
+        """The 32-byte key of a point (its parameters) under this solver and build."""
+        return hashlib.sha256(self._prefix + _canonical(point)).digest()
+
+    def lookup(self, keys: list[bytes]) -> dict[bytes, bytes]:
+        """The stored entries (JSON, UTF-8) of those of ``keys`` that are cached."""
+        found: dict[bytes, str] = {}
+        db = self._connection()
+        try:
+            for start in range(0, len(keys), LOOKUP_CHUNK):
+                part = keys[start : start + LOOKUP_CHUNK]
+                marks = ",".join("?" * len(part))
+                query = f"SELECT key, entry FROM points WHERE key IN ({marks})"
+                found.update(db.execute(query, part).fetchall())
+        except sqlite3.Error as exc:
+            raise _os_error(exc, self.path) from None
+        return found
+
+    def store(self, pairs: Iterable[tuple[bytes, Entry]]) -> None:
+        """Store entries under their keys in one transaction (existing keys are kept).
+
+        Rows standing in for a killed worker (``worker died``) are not stored: they say
+        nothing about the point.
+        """
+        rows = [
+            (key, _canonical_entry(entry)) for key, entry in pairs if not worker_died(entry["row"])
+        ]
+        if not rows:
+            return
+        db = self._connection()
+        try:
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                db.executemany("INSERT OR IGNORE INTO points (key, entry) VALUES (?, ?)", rows)
+            except BaseException:
+                db.execute("ROLLBACK")
+                raise
+            db.execute("COMMIT")
+        except sqlite3.Error as exc:
+            raise _os_error(exc, self.path) from None
+
+    def __len__(self) -> int:
+        return int(self._connection().execute("SELECT count(*) FROM points").fetchone()[0])
+
+    def close(self) -> None:
+        """Close the database (idempotent); the last connection also removes the WAL."""
+        db, self._db = getattr(self, "_db", None), None
+        if db is not None:
+            with contextlib.suppress(sqlite3.Error):
+                db.close()
+
+    def __enter__(self) -> PointCache:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _connection(self) -> sqlite3.Connection:
+        if self._db is None:
+            raise OSError(errno.EBADF, "the point cache is closed", str(self.path))
+        return self._db
+
+
+def cached_batches(
+    cache: PointCache | None,
+    indices: np.ndarray,
+    point_of: Callable[[int], dict[str, Any]],
+    compute: Callable[[np.ndarray], Iterable[list[Entry]]],
+    chunk: int = 4096,
+) -> Iterator[list[Entry]]:
+    """The entries of the points ``indices``: the cached ones first, then computed ones.
+
+    Parameters
+    ----------
+    cache : PointCache or None
+        None: everything is computed (``--no-cache``).
+    indices : ndarray of int
+        The points wanted (grid indices, or the indices of refined points).
+    point_of : callable
+        ``point_of(index)`` → the point's parameter dict (what :meth:`PointCache.key`
+        hashes).
+    compute : callable
+        ``compute(indices)`` → batches of entries of those points, in any order.
+    chunk : int
+        Points looked up at a time (bounds memory on large grids).
+
+    Yields
+    ------
+    list of dict
+        Journal entries: cached ones with their index set to the wanted one (a batch
+        per ``chunk`` with hits), then each computed batch, stored in the cache before
+        it is yielded (so that it is in the cache before it is in the journal).
+    """
+    if cache is None:
+        yield from compute(np.asarray(indices, dtype=np.int64))
+        return
+    misses = []
+    for start in range(0, len(indices), chunk):
+        part = [int(i) for i in indices[start : start + chunk]]
+        keys = [cache.key(point_of(i)) for i in part]
+        found = cache.lookup(keys)
+        hits = []
+        missed = np.ones(len(part), dtype=bool)
+        for k, (index, key) in enumerate(zip(part, keys, strict=True)):
+            blob = found.get(key)
+            if blob is not None:
+                hits.append(_reused(blob, index))
+                missed[k] = False
+        misses.append(np.asarray(part, dtype=np.int64)[missed])
+        if hits:
+            cache.hits += len(hits)
+            yield hits
+    todo = np.concatenate(misses) if misses else np.zeros(0, dtype=np.int64)
+    if not len(todo):
+        return
+    for batch in compute(todo):
+        cache.store((cache.key(point_of(entry["index"])), entry) for entry in batch)
+        yield batch
+
+
+def set_aside_other_case(out_dir: Path, digest: str) -> bool:
+    """Remove a journal of another case whose points are all in the cache.
+
+    Only a journal whose header has the format, version and build of this rotorstab,
+    another case digest, and ``"cache": true`` (every entry it holds was stored in the
+    cache before it was journaled) is removed; anything else is left for
+    :meth:`~rotorstab.sweep.journal.Journal.open_streaming` to resume or refuse. Call
+    it holding the folder's :class:`~rotorstab.sweep.journal.RunLock`.
+
+    Returns
+    -------
+    bool
+        Whether a journal was removed.
+    """
+    path = Path(out_dir) / JOURNAL_NAME
+    try:
+        with path.open("rb") as fh:
+            header = json.loads(fh.readline())
+    except (OSError, ValueError):
+        return False
+    if not (
+        isinstance(header, dict)
+        and header.get("format") == JOURNAL_FORMAT
+        and header.get("version") == JOURNAL_VERSION
+        and header.get("build") == build_identity()
+        and header.get("cache") is True
+        and isinstance(header.get("digest"), str)
+        and header.get("digest") != digest
+    ):
+        return False
+    path.unlink()
+    return True
+
+
+def _canonical(value: Any) -> bytes:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _canonical_entry(entry: Entry) -> bytes:
+    """What is kept of a journal entry, as JSON: row and exponents (no refinement flag)."""
+    kept = {"index": entry["index"], "row": entry["row"], "exponents": entry["exponents"]}
+    return json.dumps(kept, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _reused(blob: bytes, index: int) -> Entry:
+    """A stored entry as the journal entry of point ``index``."""
+    entry = json.loads(blob)
+    entry["index"] = index
+    entry["row"]["index"] = index
+    return entry
+
+
+def _os_error(exc: sqlite3.Error, path: Path) -> OSError:
+    """A cache failure as the OSError the sweep reports (one line naming the file)."""
+    return OSError(errno.EIO, f"point cache: {exc}", str(path))
