@@ -8,6 +8,7 @@ must be exactly those an earlier run computed with the same inputs, solver and b
 from __future__ import annotations
 
 import json
+import marshal
 import os
 import signal
 import sqlite3
@@ -255,7 +256,7 @@ def test_concurrent_writers_share_one_cache(tmp_path):
     with PointCache(database, "cheb", 1e-8, {}, False) as db:
         assert len(db) == 3 * 50 * 20
         key = db.key({"writer": "2", "n": 49, "k": 19})
-        assert json.loads(db.lookup([key])[key])["index"] == 19
+        assert marshal.loads(db.lookup([key])[key])["index"] == 19
 
 
 def test_keys_cover_the_types_of_the_inputs(tmp_path):

@@ -12,9 +12,10 @@ entry of every point computed, keyed by a SHA-256 of everything its numbers depe
   numpy and scipy), so that an upgrade never mixes numbers.
 
 What is stored is the journal entry itself (row and exponents, modes columns
-included); a reused entry only gets its new index, so the output files equal those of
-a clean run bit for bit (a point's row depends on the point alone, see
-:mod:`rotorstab.sweep.batch`). Rows standing in for a killed worker are not stored.
+included; in :mod:`marshal` format, exact and fast); a reused entry only gets its new
+index, so the output files equal those of a clean run bit for bit (a point's row
+depends on the point alone, see :mod:`rotorstab.sweep.batch`). Rows standing in for
+a killed worker are not stored.
 
 Storage: one SQLite database (standard library) in write-ahead-log mode,
 ``points-cache.sqlite`` in the output folder, or in the folder named by
@@ -36,6 +37,7 @@ import contextlib
 import errno
 import hashlib
 import json
+import marshal
 import os
 import sqlite3
 from collections.abc import Callable, Iterable, Iterator
@@ -105,7 +107,8 @@ class PointCache:
     ) -> None:
         self.path = Path(path)
         solver = {
-            "format": CACHE_FORMAT, "build": build_identity(), "method": method,
+            "format": CACHE_FORMAT, "marshal": marshal.version, "build": build_identity(),
+            "method": method,
             "tol": tol, "options": options, "full_mbc": bool(full_mbc),
         }  # fmt: skip
         self._prefix = _canonical(solver) + b"\0"
@@ -129,11 +132,16 @@ class PointCache:
             raise _os_error(exc, self.path) from None
 
     def key(self, point: dict[str, Any]) -> bytes:
-        """The 32-byte key of a point (its parameters) under this solver and build."""
+        """The 32-byte key of a point (its parameters) under this solver and build.
+
+        The parameters are hashed as canonical JSON (sorted by name; a float by its
+        shortest exact repr, ``1`` and ``1.0`` apart). Not marshal: its bytes for equal
+        values depend on reference counts and string interning.
+        """
         return hashlib.sha256(self._prefix + _canonical(point)).digest()
 
     def lookup(self, keys: list[bytes]) -> dict[bytes, bytes]:
-        """The stored entries (JSON, UTF-8) of those of ``keys`` that are cached."""
+        """The stored entries (encoded, see :func:`_encoded`) of the ``keys`` cached."""
         found: dict[bytes, str] = {}
         db = self._connection()
         try:
@@ -147,21 +155,20 @@ class PointCache:
         return found
 
     def store(self, pairs: Iterable[tuple[bytes, Entry]]) -> None:
-        """Store entries under their keys in one transaction (existing keys are kept).
+        """Store entries under their keys in one transaction.
 
         Rows standing in for a killed worker (``worker died``) are not stored: they say
         nothing about the point.
         """
-        rows = [
-            (key, _canonical_entry(entry)) for key, entry in pairs if not worker_died(entry["row"])
-        ]
+        rows = [(key, _encoded(entry)) for key, entry in pairs if not worker_died(entry["row"])]
         if not rows:
             return
         db = self._connection()
         try:
             db.execute("BEGIN IMMEDIATE")
             try:
-                db.executemany("INSERT OR IGNORE INTO points (key, entry) VALUES (?, ?)", rows)
+                # Equal keys hold equal entries: replacing repairs an unreadable one.
+                db.executemany("INSERT OR REPLACE INTO points (key, entry) VALUES (?, ?)", rows)
             except BaseException:
                 db.execute("ROLLBACK")
                 raise
@@ -233,8 +240,9 @@ def cached_batches(
         missed = np.ones(len(part), dtype=bool)
         for k, (index, key) in enumerate(zip(part, keys, strict=True)):
             blob = found.get(key)
-            if blob is not None:
-                hits.append(_reused(blob, index))
+            entry = _reused(blob, index) if blob is not None else None
+            if entry is not None:
+                hits.append(entry)
                 missed[k] = False
         misses.append(np.asarray(part, dtype=np.int64)[missed])
         if hits:
@@ -286,15 +294,31 @@ def _canonical(value: Any) -> bytes:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
 
 
-def _canonical_entry(entry: Entry) -> bytes:
-    """What is kept of a journal entry, as JSON: row and exponents (no refinement flag)."""
+def _encoded(entry: Entry) -> bytes:
+    """What is kept of a journal entry: index, row and exponents (no refinement flag).
+
+    In :mod:`marshal` format: exact for floats (their 8 bytes), keeps the order of
+    the row's keys, and ~30 times faster than JSON both ways (3 µs a point against
+    ~90 µs on a loaded machine). It builds only plain values (a decoded entry that is
+    not an entry is taken for a miss); like the journal, the cache is trusted as the
+    user's own file.
+    """
     kept = {"index": entry["index"], "row": entry["row"], "exponents": entry["exponents"]}
-    return json.dumps(kept, separators=(",", ":"), allow_nan=False).encode()
+    return marshal.dumps(kept, 4)
 
 
-def _reused(blob: bytes, index: int) -> Entry:
-    """A stored entry as the journal entry of point ``index``."""
-    entry = json.loads(blob)
+def _reused(blob: bytes, index: int) -> Entry | None:
+    """A stored entry as the journal entry of point ``index`` (None: unreadable)."""
+    try:
+        entry = marshal.loads(blob)
+    except (EOFError, ValueError, TypeError):
+        return None
+    if not (
+        isinstance(entry, dict)
+        and isinstance(entry.get("row"), dict)
+        and isinstance(entry.get("exponents"), list)
+    ):
+        return None
     entry["index"] = index
     entry["row"]["index"] = index
     return entry
