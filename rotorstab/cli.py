@@ -385,7 +385,7 @@ def sweep(
             "--no-cache",
             metavar=FLAG,
             help="Compute every point: neither read nor write the point cache"
-            " (points-cache.sqlite in the output folder, or in $ROTORSTAB_CACHE_DIR).",
+            " (points-cache.sqlite in the output folder, or in the folder ROTORSTAB_CACHE_DIR names).",
         ),
     ] = False,
     help_: HelpFlag = False,
