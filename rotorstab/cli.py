@@ -385,7 +385,8 @@ def sweep(
             "--no-cache",
             metavar=FLAG,
             help="Compute every point: neither read nor write the point cache"
-            " (points-cache.sqlite in the output folder, or in the folder ROTORSTAB_CACHE_DIR names).",
+            " (points-cache.sqlite in the output folder, or in the folder named by"
+            " the ROTORSTAB_CACHE_DIR variable).",
         ),
     ] = False,
     help_: HelpFlag = False,

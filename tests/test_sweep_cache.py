@@ -176,6 +176,30 @@ def test_no_cache_computes_everything_and_writes_no_cache(tmp_path, shared, coun
         assert len(db) == stored  # neither read nor written
 
 
+def test_refining_a_range_reuses_the_points_it_keeps(tmp_path, shared, counted):
+    coarse = LINE.replace("[0.0, 0.1, 0.2, 0.3, 0.4]", "{start: 0.0, stop: 0.4, num: 5}")
+    fine = coarse.replace("num: 5", "num: 9")
+    text = {"METHOD": "cheb", "TOL": "1.0e-8", "EXTRA": ""}
+    for key, value in text.items():
+        coarse, fine = coarse.replace(key, value), fine.replace(key, value)
+    run_sweep(parse_case(coarse, "line.yaml"), tmp_path / "coarse", workers=1, cache=True)
+    counted.clear()
+    finer = run_sweep(parse_case(fine, "line.yaml"), tmp_path / "fine", workers=1, cache=True)
+    assert finer.cached == 5 and sorted(p["mu"] for p in counted) == [0.05, 0.15, 0.25, 0.35]
+    clean = run_sweep(parse_case(fine, "line.yaml"), tmp_path / "clean", workers=1)
+    assert finer.points == clean.points and finer.exponents == clean.exponents
+
+
+def test_a_journal_of_another_cache_is_not_replaced(tmp_path, monkeypatch):
+    # Written with a shared cache, then run with the folder's own: the journal's points
+    # are not in the cache now in use, so it is refused, not replaced.
+    monkeypatch.setenv(CACHE_DIR_VARIABLE, str(tmp_path / "elsewhere"))
+    run_sweep(line_case(), tmp_path / "out", workers=1, cache=True)
+    monkeypatch.delenv(CACHE_DIR_VARIABLE)
+    with pytest.raises(JournalError, match="different case"):
+        run_sweep(line_case(tol="1.0e-7"), tmp_path / "out", workers=1, cache=True)
+
+
 def test_a_journal_of_another_case_without_the_cache_is_still_refused(tmp_path):
     run_sweep(line_case(), tmp_path, workers=1)  # no cache: its points are nowhere else
     before = (tmp_path / JOURNAL_NAME).read_bytes()

@@ -26,9 +26,9 @@ of a cached run is in the cache. Concurrent runs (on other folders sharing a cac
 directory) take turns at the write lock, waiting up to :data:`BUSY_TIMEOUT_S`.
 
 This is what lets a changed case run in the folder of the old one: a journal whose
-header says that its run used the cache (``"cache": true``), of this build but another
-case, holds nothing the cache lacks, and is replaced by the new case's journal
-(:func:`set_aside_other_case`).
+header names the cache its run used (``"cache": "<path>"``, the one in use now), of
+this build but another case, holds nothing the cache lacks, and is replaced by the
+new case's journal (:func:`set_aside_other_case`).
 """
 
 from __future__ import annotations
@@ -256,12 +256,12 @@ def cached_batches(
         yield batch
 
 
-def set_aside_other_case(out_dir: Path, digest: str) -> bool:
+def set_aside_other_case(out_dir: Path, digest: str, cache: str) -> bool:
     """Remove a journal of another case whose points are all in the cache.
 
     Only a journal whose header has the format, version and build of this rotorstab,
-    another case digest, and ``"cache": true`` (every entry it holds was stored in the
-    cache before it was journaled) is removed; anything else is left for
+    another case digest, and ``"cache": <this cache's path>`` (every entry it holds was
+    stored in this cache before it was journaled) is removed; anything else is left for
     :meth:`~rotorstab.sweep.journal.Journal.open_streaming` to resume or refuse. Call
     it holding the folder's :class:`~rotorstab.sweep.journal.RunLock`.
 
@@ -281,7 +281,7 @@ def set_aside_other_case(out_dir: Path, digest: str) -> bool:
         and header.get("format") == JOURNAL_FORMAT
         and header.get("version") == JOURNAL_VERSION
         and header.get("build") == build_identity()
-        and header.get("cache") is True
+        and header.get("cache") == cache
         and isinstance(header.get("digest"), str)
         and header.get("digest") != digest
     ):

@@ -256,8 +256,8 @@ def run_sweep(
     ):
         header = {"points": total, "case": _relevant(case)}
         if points_cache is not None:
-            header["cache"] = True
-            replaced = set_aside_other_case(out_dir, case.digest())
+            header["cache"] = str(points_cache.path.resolve())
+            replaced = set_aside_other_case(out_dir, case.digest(), header["cache"])
         journal = Journal.open_streaming(out_dir, case.digest(), header, on_entry)
         store.identity = journal.identity
         resumed = store.done
