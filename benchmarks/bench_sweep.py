@@ -7,7 +7,9 @@ then again in the same process ("warm": caches filled, the loky executor reused)
 (a) points/s of the ``cheb`` sweep on 2 workers;
 (b) the same map with ``rk45``, timed on a 20 × 20 subset of the same ranges and
     extrapolated per point (rk45 is ~100× slower: the full map would take minutes);
-(c) the ``cheb`` sweep on 1 worker (in-process), for the 1 → 2 worker speed-up.
+(c) the ``cheb`` sweep on 1 worker (in-process), for the 1 → 2 worker speed-up;
+(d) the per-point cost of the ``cheb`` batch path against its LAPACK calls alone
+    (:func:`lapack_floor`).
 
 "points/s" is grid points over the wall time of the points stage of
 :func:`~rotorstab.sweep.runner.run_sweep` (journal included; the boundary refinement,
@@ -66,6 +68,71 @@ def one(method: str, n: int, workers: int) -> dict:
     return out
 
 
+#: numpy.linalg functions that call LAPACK (all of them the batch path uses).
+LAPACK = ("solve", "inv", "eig", "eigvals", "eigh", "svd", "slogdet", "det", "lstsq")
+
+
+def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
+    """Per-point cost of the ``cheb`` batch path against its LAPACK calls alone.
+
+    On an n × n subset of the map's ranges, in this process: the batch evaluator on
+    the sweep's batches (warm, best of ``repeats``); then the same batches once more
+    with every numpy.linalg LAPACK call recorded (its arguments copied); then the
+    recorded calls alone, replayed on the same stacks (best of ``repeats``). The
+    ratio says how far the per-point cost is from what LAPACK itself needs.
+    """
+    from rotorstab.sweep.batch import evaluate_items
+    from rotorstab.sweep.case import parse_case
+    from rotorstab.sweep.lazygrid import Grid
+    from rotorstab.sweep.workers import vector_batch_size
+
+    case = parse_case(CASE.format(n=n, method="cheb"), "bench.yaml")
+    grid = Grid(case)
+    items = [(i, grid[i]) for i in range(len(grid))]
+    size = vector_batch_size(len(items), 1)
+    batches = [items[k : k + size] for k in range(0, len(items), size)]
+    args = (case.method, case.tol, dict(case.options), case.full_mbc)
+    best = np.inf
+    for _ in range(repeats + 1):  # the first fills the caches
+        t0 = time.perf_counter()
+        for batch in batches:
+            evaluate_items(batch, *args)
+        best = min(best, time.perf_counter() - t0)
+    originals = {name: getattr(np.linalg, name) for name in LAPACK}
+    calls: list[tuple[str, list, dict]] = []
+
+    def recorder(name: str):
+        def call(*a, **k):
+            copied = [x.copy() if isinstance(x, np.ndarray) else x for x in a]
+            calls.append((name, copied, k))
+            return originals[name](*a, **k)
+
+        return call
+
+    for name in LAPACK:
+        setattr(np.linalg, name, recorder(name))
+    try:
+        for batch in batches:
+            evaluate_items(batch, *args)
+    finally:
+        for name, function in originals.items():
+            setattr(np.linalg, name, function)
+    floor = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for name, a, k in calls:
+            originals[name](*a, **k)
+        floor = min(floor, time.perf_counter() - t0)
+    counts: dict[str, int] = {}
+    for name, _, _ in calls:
+        counts[name] = counts.get(name, 0) + 1
+    points = len(items)
+    return {
+        "points": points, "batch": size, "point_ms": best / points * 1e3,
+        "floor_ms": floor / points * 1e3, "ratio": best / floor, "calls": counts,
+    }  # fmt: skip
+
+
 def measure(method: str, n: int, workers: int) -> dict:
     """Run :func:`one` in a fresh interpreter."""
     code = (
@@ -87,6 +154,9 @@ def main() -> None:
     cheb1 = measure("cheb", 100, 1)
     print("bench_sweep: rk45 20x20 on 2 workers ...", file=sys.stderr)
     rk2 = measure("rk45", 20, 2)
+
+    print("bench_sweep: cheb per-point cost against its LAPACK calls ...", file=sys.stderr)
+    floor = lapack_floor()
 
     rows = []
     summary = {}
@@ -136,6 +206,14 @@ scipy and rotorstab, ~1 s on this machine) inside the points stage: on a 10⁴-p
 map that is a large share of the ~2 s; on 10⁵–10⁶ points it is negligible.
 Imports of the parent process: {cheb2["imports_s"]:.2f} s (not in any number above).
 
+## Per-point cost against the LAPACK floor
+
+The `cheb` batch path on a {floor["points"]}-point subset of the same ranges, batches of
+{floor["batch"]} as a 1-worker sweep makes them, in one process: {floor["point_ms"]:.3f} ms
+a point; the numpy.linalg LAPACK calls it makes (recorded, then replayed alone on the
+same stacks: {", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take
+{floor["floor_ms"]:.3f} ms a point: **{floor["ratio"]:.1f}×** the floor (target ≤ 3×).
+
 ## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
 
 `rotorstab sweep` of a single-blade p 100 × ω_ζ 100 × μ grid, `cheb`, tol 1e-6,
@@ -155,7 +233,7 @@ the 955 MB journal: JSON parsing and float formatting in Python).
 Machine: {platform.platform()}, Python {platform.python_version()}, numpy {np.__version__},
 {os.cpu_count()} CPUs.
 
-Raw: `{json.dumps({"cheb2": cheb2, "cheb1": cheb1, "rk45": rk2})}`
+Raw: `{json.dumps({"cheb2": cheb2, "cheb1": cheb1, "rk45": rk2, "floor": floor})}`
 """
     (HERE / "sweep_results.md").write_text(text)
     print(text)
