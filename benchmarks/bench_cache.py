@@ -2,8 +2,10 @@
 
 Side by side in one process, on the points of bench_sweep.py's map (single blade,
 μ = 0.4, tol 1e-8, ``cheb``): the batch evaluator per point, and per point the cache's
-key and lookup of a miss (what every point of a first run pays), the store of a
-computed batch (one transaction), and the lookup and decoding of a hit. Run by hand:
+key (the point and its hash), the lookup of a miss, the store of a computed batch
+(one transaction), and a hit (key, lookup, decoding). A first run at a setting skips
+the lookups (the cache knows it has no point of that setting); a new point of a grown
+map pays key, lookup, key again and store. Run by hand:
 ``python benchmarks/bench_cache.py`` (about 20 s).
 """
 
@@ -53,6 +55,8 @@ def main() -> None:
         with PointCache(Path(folder) / "c.sqlite", *args) as cache:
             started = time.perf_counter()
             keys = [cache.key(grid[i]) for i in range(n)]
+            key_s = (time.perf_counter() - started) / n
+            started = time.perf_counter()
             assert not cache.lookup(keys)
             miss_s = (time.perf_counter() - started) / n
             started = time.perf_counter()
@@ -67,8 +71,16 @@ def main() -> None:
             hit_s = (time.perf_counter() - started) / n
             assert cache.hits == n and [e["row"] for e in reused] == [e["row"] for e in entries]
     print(f"{n} points; per point: compute {point_s * 1e3:.3f} ms")
-    for name, cost in (("key + lookup (miss)", miss_s), ("store", store_s), ("hit", hit_s)):
-        print(f"  {name:20s} {cost * 1e6:7.1f} µs = {cost / point_s:6.1%} of a point")
+    costs = (
+        ("key (point + hash)", key_s),
+        ("lookup (miss)", miss_s),
+        ("store", store_s),
+        ("first run: key + store", key_s + store_s),
+        ("new point of a grown map", 2 * key_s + miss_s + store_s),
+        ("hit (all of it)", hit_s),
+    )
+    for name, cost in costs:
+        print(f"  {name:26s} {cost * 1e6:7.1f} µs = {cost / point_s:6.1%} of a point")
 
 
 if __name__ == "__main__":

@@ -112,6 +112,9 @@ class PointCache:
             "tol": tol, "options": options, "full_mbc": bool(full_mbc),
         }  # fmt: skip
         self._prefix = _canonical(solver) + b"\0"
+        #: Names the solver setting and build in the ``settings`` table, which lists
+        #: those with stored points: a first run at a setting looks nothing up.
+        self._setting = hashlib.sha256(self._prefix).digest()[:16]
         self.hits = 0
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -127,6 +130,7 @@ class PointCache:
                 # A rowid table: entries of ~1 kB would crowd a WITHOUT ROWID key tree.
                 "CREATE TABLE IF NOT EXISTS points (key BLOB PRIMARY KEY, entry BLOB NOT NULL)"
             )
+            self._db.execute("CREATE TABLE IF NOT EXISTS settings (setting BLOB PRIMARY KEY)")
         except sqlite3.Error as exc:
             self.close()
             raise _os_error(exc, self.path) from None
@@ -139,6 +143,14 @@ class PointCache:
         values depend on reference counts and string interning.
         """
         return hashlib.sha256(self._prefix + _canonical(point)).digest()
+
+    def empty(self) -> bool:
+        """Whether no point of this solver setting and build is stored (yet)."""
+        query = "SELECT 1 FROM settings WHERE setting = ?"
+        try:
+            return self._connection().execute(query, (self._setting,)).fetchone() is None
+        except sqlite3.Error as exc:
+            raise _os_error(exc, self.path) from None
 
     def lookup(self, keys: list[bytes]) -> dict[bytes, bytes]:
         """The stored entries (encoded, see :func:`_encoded`) of the ``keys`` cached."""
@@ -169,6 +181,7 @@ class PointCache:
             try:
                 # Equal keys hold equal entries: replacing repairs an unreadable one.
                 db.executemany("INSERT OR REPLACE INTO points (key, entry) VALUES (?, ?)", rows)
+                db.execute("INSERT OR IGNORE INTO settings VALUES (?)", (self._setting,))
             except BaseException:
                 db.execute("ROLLBACK")
                 raise
@@ -232,7 +245,8 @@ def cached_batches(
         yield from compute(np.asarray(indices, dtype=np.int64))
         return
     misses = []
-    for start in range(0, len(indices), chunk):
+    # A first run at a setting (the common case for a large map) skips the lookups.
+    for start in range(0, 0 if cache.empty() else len(indices), chunk):
         part = [int(i) for i in indices[start : start + chunk]]
         keys = [cache.key(point_of(i)) for i in part]
         found = cache.lookup(keys)
@@ -248,7 +262,7 @@ def cached_batches(
         if hits:
             cache.hits += len(hits)
             yield hits
-    todo = np.concatenate(misses) if misses else np.zeros(0, dtype=np.int64)
+    todo = np.concatenate(misses) if misses else np.asarray(indices, dtype=np.int64)
     if not len(todo):
         return
     for batch in compute(todo):
@@ -290,8 +304,12 @@ def set_aside_other_case(out_dir: Path, digest: str, cache: str) -> bool:
     return True
 
 
+#: One encoder for every key (json.dumps with options builds a new one per call).
+_CANONICAL = json.JSONEncoder(sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
 def _canonical(value: Any) -> bytes:
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+    return _CANONICAL.encode(value).encode()
 
 
 def _encoded(entry: Entry) -> bytes:
