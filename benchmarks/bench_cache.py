@@ -5,7 +5,7 @@ Side by side in one process, on the points of bench_sweep.py's map (single blade
 key (the point and its hash), the lookup of a miss, the store of a computed batch
 (one transaction), and a hit (key, lookup, decoding). A first run at a setting skips
 the lookups (the cache knows it has no point of that setting); a new point of a grown
-map pays key, lookup, key again and store. Run by hand:
+map pays key, lookup and store (its key is kept from the lookup). Run by hand:
 ``python benchmarks/bench_cache.py`` (about 20 s).
 """
 
@@ -76,7 +76,7 @@ def main() -> None:
         ("lookup (miss)", miss_s),
         ("store", store_s),
         ("first run: key + store", key_s + store_s),
-        ("new point of a grown map", 2 * key_s + miss_s + store_s),
+        ("new point of a grown map", key_s + miss_s + store_s),
         ("hit (all of it)", hit_s),
     )
     for name, cost in costs:

@@ -7,6 +7,7 @@ must be exactly those an earlier run computed with the same inputs, solver and b
 
 from __future__ import annotations
 
+import contextlib
 import json
 import marshal
 import os
@@ -22,12 +23,14 @@ import pytest
 from typer.testing import CliRunner
 
 from rotorstab.cli import app
+from rotorstab.model import CONTROLS
 from rotorstab.sweep import cache as cache_module
 from rotorstab.sweep import runner
 from rotorstab.sweep.cache import CACHE_DIR_VARIABLE, CACHE_NAME, PointCache
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import JOURNAL_NAME, JournalError
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.runner import run_sweep
 
 # 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p (refined too).
@@ -124,6 +127,16 @@ def test_a_map_grown_in_two_steps_equals_a_clean_run_byte_for_byte(tmp_path, cou
         k: v for k, v in reference.items() if k not in RUN_FIELDS
     }
     assert reference["cached"] == 0 and not (clean / CACHE_NAME).exists()
+    # Every entry is stored under the key of its own point (a moment trim: the controls
+    # of the point are None, the row's are the trim's), grid and refined ones alike.
+    with PointCache(grown / CACHE_NAME, "cheb", 1e-8, {}, False) as db:
+        with contextlib.closing(sqlite3.connect(grown / CACHE_NAME)) as raw:
+            rows = raw.execute("SELECT key, entry FROM points").fetchall()
+        for key, blob in rows:
+            row = marshal.loads(blob)["row"]
+            point = {k: row[k] for k in PARAMETER_COLUMNS} | dict.fromkeys(CONTROLS)
+            assert db.key(point) == key
+        assert len(rows) == wanted
     assert any("replaced" in note for note in step2["notes"])
 
 
@@ -188,6 +201,8 @@ def test_refining_a_range_reuses_the_points_it_keeps(tmp_path, shared, counted):
     assert finer.cached == 5 and sorted(p["mu"] for p in counted) == [0.05, 0.15, 0.25, 0.35]
     clean = run_sweep(parse_case(fine, "line.yaml"), tmp_path / "clean", workers=1)
     assert finer.points == clean.points and finer.exponents == clean.exponents
+    again = run_sweep(parse_case(fine, "line.yaml"), tmp_path / "again", workers=1, cache=True)
+    assert again.cached == 9  # the four new points were stored under their keys
 
 
 def test_a_journal_of_another_cache_is_not_replaced(tmp_path, monkeypatch):
@@ -252,7 +267,7 @@ def test_a_run_killed_mid_write_leaves_a_cache_that_a_later_run_reads(tmp_path, 
         writer.wait()
         writer.stdout.close()
     assert Path(f"{database}-wal").exists()  # killed with its write-ahead log open
-    with sqlite3.connect(database) as db:
+    with contextlib.closing(sqlite3.connect(database)) as db:
         assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
     later = run_sweep(case, tmp_path / "later", workers=1, cache=True)
     assert later.cached == 5

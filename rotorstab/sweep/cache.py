@@ -244,7 +244,9 @@ def cached_batches(
     if cache is None:
         yield from compute(np.asarray(indices, dtype=np.int64))
         return
-    misses = []
+    misses: list[np.ndarray] = []
+    # The keys of the misses, kept for their store (32 bytes a point, not recomputed).
+    miss_keys: list[np.ndarray] = []
     # A first run at a setting (the common case for a large map) skips the lookups.
     for start in range(0, 0 if cache.empty() else len(indices), chunk):
         part = [int(i) for i in indices[start : start + chunk]]
@@ -259,15 +261,49 @@ def cached_batches(
                 hits.append(entry)
                 missed[k] = False
         misses.append(np.asarray(part, dtype=np.int64)[missed])
+        miss_keys.append(np.frombuffer(b"".join(keys), dtype=np.uint8).reshape(-1, 32)[missed])
         if hits:
             cache.hits += len(hits)
             yield hits
-    todo = np.concatenate(misses) if misses else np.asarray(indices, dtype=np.int64)
+    if misses:
+        todo = np.concatenate(misses)
+        known = _KnownKeys(todo, np.concatenate(miss_keys))
+    else:
+        todo = np.asarray(indices, dtype=np.int64)
+        known = None
     if not len(todo):
         return
+
+    def key_of(index: int) -> bytes:
+        key = known.get(index) if known is not None else None
+        return key if key is not None else cache.key(point_of(index))
+
     for batch in compute(todo):
-        cache.store((cache.key(point_of(entry["index"])), entry) for entry in batch)
+        cache.store((key_of(entry["index"]), entry) for entry in batch)
         yield batch
+
+
+class _KnownKeys:
+    """Keys of the points ``indices`` (rows of ``keys``), found by index."""
+
+    def __init__(self, indices: np.ndarray, keys: np.ndarray) -> None:
+        self._sorted = bool(np.all(np.diff(indices) > 0))
+        if self._sorted:
+            self._indices = indices
+        else:  # the refinement's requests: few
+            self._where = {int(i): k for k, i in enumerate(indices)}
+        self._keys = keys
+
+    def get(self, index: int) -> bytes | None:
+        if self._sorted:
+            k = int(np.searchsorted(self._indices, index))
+            if k == len(self._indices) or self._indices[k] != index:
+                return None
+        else:
+            k = self._where.get(index, -1)
+            if k < 0:
+                return None
+        return self._keys[k].tobytes()
 
 
 def set_aside_other_case(out_dir: Path, digest: str, cache: str) -> bool:
