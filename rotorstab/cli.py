@@ -271,7 +271,7 @@ def _summary(result: Any, files: list[Path], seconds: float) -> str:
     added = (getattr(result, "refinement", None) or {}).get("added", 0)
     resumed += f" + {added} refined" if added else ""
     cached = getattr(result, "cached", 0)
-    resumed += f" ({cached} from the cache)" if cached else ""
+    resumed += f", {cached} of them from the point cache" if cached else ""
     names = ", ".join(f.name for f in files)
     return (
         f"rotorstab: {len(result.points)} points{resumed}: {', '.join(parts)}"
