@@ -121,7 +121,7 @@ def sampled_transitions(
     top = float(np.max(scale)) if np.size(scale) else 1.0
     if samples is None:
         samples = sample_count(period, top)
-    sub = 1 << max(0, math.ceil(math.log2(max(1.0, period / samples * top / _STEP))))
+    sub = _substeps(period, samples, top)
     steps = samples * sub
     h = period / steps
     a = state_matrix(np.arange(2 * steps + 1) * (0.5 * h))  # (P, 2 steps + 1, N, N)
@@ -201,11 +201,20 @@ def modes_from_samples(
     gap[:, np.arange(N), np.arange(N)] = np.inf
     top = np.nanmax(np.abs(lam), axis=1, initial=0.0)
     repeated = np.flatnonzero(np.any(gap <= _CLUSTER * top[:, None, None], axis=(1, 2)))
+    # Every cluster of every system, separated together by cluster size (the same
+    # arithmetic for each cluster as alone: a system's modes do not depend on the others).
+    by_size: dict[int, list[tuple[int, list[int]]]] = {}
     for p in repeated:
         for cluster in _clusters(exponents[p], period):
-            vectors[p][:, cluster] = _separate(
-                vectors[p][:, cluster], phis[p], exponents[p, cluster[0]], t, n, groups
-            )
+            by_size.setdefault(len(cluster), []).append((int(p), cluster))
+    for jobs in by_size.values():
+        ps = np.array([p for p, _ in jobs])
+        index = np.array([cluster for _, cluster in jobs])  # (B, d)
+        basis = np.take_along_axis(vectors[ps], index[:, None, :], axis=2)
+        s = exponents[ps, index[:, 0]]
+        new = _separate_many(basis, phis[ps], s, t, n, groups)
+        for (p, cluster), v in zip(jobs, new, strict=True):
+            vectors[p][:, cluster] = v
     # p_j(t_k) = Φ(t_k) v_j e^{-s_j t_k}, displacement rows only: (P, K, n, N)
     shapes = phis[:, :, :n, :] @ vectors[:, None]
     decay = np.exp(-np.where(finite, exponents, 0.0)[:, None, :] * t[None, :, None])
@@ -263,6 +272,64 @@ def _clusters(exponents: CArray, period: float) -> list[list[int]]:
         seen.update(near)
         if len(near) > 1:
             out.append(near)
+    return out
+
+
+def _separate_many(
+    basis: CArray, phis: Array, s: CArray, t: Array, n: int, groups: list[list[int]]
+) -> CArray:
+    """:func:`_separate` of B clusters of one size d at once, shapes (B, N, d) → (B, N, d).
+
+    ``phis`` (B, K, N, N) and ``s`` (B,) belong to each cluster's system.
+    """
+    d = basis.shape[2]
+    K = len(t)
+    decay = np.exp(-s[:, None] * t[None, :])  # (B, K)
+    shapes = (phis[:, :, :n, :] @ basis[:, None]) * decay[:, :, None, None]
+    coef = np.fft.fft(shapes, axis=1) / K  # (B, K, n, d)
+    cells = [coef[:, :, g, :] for g in groups]
+    forms = np.concatenate(
+        [c.conj().transpose(0, 1, 3, 2) @ c for c in cells], axis=1
+    )  # (B, cells, d, d): cell order (group, harmonic) as in _separate
+    total = forms.sum(axis=1)
+    w, u = np.linalg.eigh(0.5 * (total + total.conj().transpose(0, 2, 1)))
+    keep = w.min(axis=1) <= 1e-14 * np.maximum(w.max(axis=1), 1e-300)
+    out = basis.copy()
+    go = np.flatnonzero(~keep)
+    if go.size == 0:
+        return out
+    white = u[go] / np.sqrt(w[go])[:, None, :]
+    wh = white.conj().transpose(0, 2, 1)
+    forms = wh[:, None] @ forms[go] @ white[:, None]
+    G = go.size
+    rows = np.arange(G)
+    chosen: list[CArray] = []
+    space = np.broadcast_to(np.eye(d, dtype=complex), (G, d, d)).copy()
+    for _ in range(d):
+        sh = space.conj().transpose(0, 2, 1)
+        reduced = sh[:, None] @ forms @ space[:, None]  # (G, cells, d', d')
+        # Only cells that can hold the largest eigenvalue are decomposed: the forms are
+        # positive semidefinite, so a cell's largest eigenvalue lies between its trace
+        # / d' and its trace. The others (most harmonics hold no energy) cannot win, and
+        # leaving them out changes no result (each matrix's eigh is its own).
+        trace = np.einsum("gcii->gc", reduced).real
+        bound = trace.max(axis=1, keepdims=True) / reduced.shape[-1]
+        g_idx, c_idx = np.nonzero(trace >= bound * (1.0 - 1e-9))
+        values, vecs = np.linalg.eigh(reduced[g_idx, c_idx])
+        top = np.full(trace.shape, -np.inf)
+        top[g_idx, c_idx] = values[:, -1]
+        cell = np.argmax(top, axis=1)
+        flat = np.full(trace.shape, -1)
+        flat[g_idx, c_idx] = np.arange(len(g_idx))
+        x = (space @ vecs[flat[rows, cell]][:, :, -1:])[:, :, 0]  # (G, d)
+        chosen.append(x)
+        if space.shape[2] == 1:
+            break
+        rest = space - x[:, :, None] * (x.conj()[:, None, :] @ space)
+        left = np.linalg.svd(rest, full_matrices=False)[0]
+        space = left[:, :, : space.shape[2] - 1]
+    new = basis[go] @ white @ np.stack(chosen, axis=2)
+    out[go] = new / np.linalg.norm(new, axis=1, keepdims=True)
     return out
 
 
@@ -371,6 +438,7 @@ def fourier_modes(
     vectors: CArray,
     *,
     samples: int | None = None,
+    groups: Sequence[Sequence[int]] | None = None,
 ) -> FloquetModes:
     """The Floquet modes of P unit-mass second-order Fourier systems at once.
 
@@ -385,6 +453,9 @@ def fourier_modes(
     exponents : ndarray of complex, shape (P, 2n)
     vectors : ndarray of complex, shape (P, 2n, 2n)
     samples : int, optional
+    groups : sequence of index sequences, optional
+        Coordinate groups for separating repeated multipliers (see
+        :func:`modes_from_samples`).
 
     Returns
     -------
@@ -399,13 +470,13 @@ def fourier_modes(
     rows_s = -np.concatenate([ks, cs], axis=3)
     rows = np.concatenate([rows_c, rows_s], axis=1).reshape(P, 2 * H1, 2 * n * n)
 
-    def state_matrix(times: Array) -> Array:
+    def state_matrix(times: Array, which: NDArray[np.intp]) -> Array:
         angle = np.multiply.outer(times, np.arange(H1) * omega)
         trig = np.concatenate([np.cos(angle), np.sin(angle)], axis=1)  # (S, 2(H+1))
-        lower = trig @ rows  # (P, S, n·2n)
-        a = np.zeros((P, len(times), 2 * n, 2 * n))
+        lower = trig @ rows[which]  # (P', S, n·2n)
+        a = np.zeros((len(which), len(times), 2 * n, 2 * n))
         a[:, :, :n, n:] = np.eye(n)
-        a[:, :, n:, :] = lower.reshape(P, len(times), n, 2 * n)
+        a[:, :, n:, :] = lower.reshape(len(which), len(times), n, 2 * n)
         return a
 
     # Eigenvalues of A(t) lie within ‖A(t) − A₀‖ of those of the mean A₀ (up to its
@@ -416,8 +487,34 @@ def fourier_modes(
     harmonics = np.abs(rows_c[:, 1:]).sum(axis=(1, 3)) + np.abs(rows_s[:, 1:]).sum(axis=(1, 3))
     radius = np.abs(np.linalg.eigvals(mean)).max(axis=1)
     scale = np.maximum(1.0, radius + harmonics.max(axis=1))
-    phis = sampled_transitions(state_matrix, period, samples, scale)
-    return modes_from_samples(exponents, vectors, phis, period, n)
+    # Systems are integrated in sets that share their own sample count and step, so
+    # that a system's modes do not depend on which systems share its stack.
+    counts = [samples or sample_count(period, float(x)) for x in scale]
+    keys = [(k, _substeps(period, k, float(x))) for k, x in zip(counts, scale, strict=True)]
+    parts = []
+    for key in dict.fromkeys(keys):
+        which = np.array([i for i, k in enumerate(keys) if k == key], dtype=np.intp)
+        phis = sampled_transitions(
+            lambda times, which=which: state_matrix(times, which), period, key[0], scale[which]
+        )
+        parts.append(
+            (which, modes_from_samples(exponents[which], vectors[which], phis, period, n, groups))
+        )
+    if len(parts) == 1:
+        return parts[0][1]
+    fields = {}
+    for name in ("exponents", "frequency", "damping_ratio", "harmonic", "energy", "shape"):
+        first = getattr(parts[0][1], name)
+        out = np.empty((P, *first.shape[1:]), dtype=first.dtype)
+        for which, part in parts:
+            out[which] = getattr(part, name)
+        fields[name] = out
+    return FloquetModes(**fields)
+
+
+def _substeps(period: float, samples: int, scale: float) -> int:
+    """RK4 steps per sample interval that :func:`sampled_transitions` takes."""
+    return 1 << max(0, math.ceil(math.log2(max(1.0, period / samples * scale / _STEP))))
 
 
 def _match(wanted: CArray, found: CArray) -> NDArray[np.intp]:

@@ -33,7 +33,14 @@ from rotorstab.floquet.modes import FloquetModes, floquet_modes
 from rotorstab.model.multiblade import mbc_coordinates
 from rotorstab.model.parameters import RotorParameters
 
-__all__ = ["BLADE_COORDINATES", "RotorModes", "coordinate_groups", "mode_names", "rotor_modes"]
+__all__ = [
+    "BLADE_COORDINATES",
+    "RotorModes",
+    "coordinate_groups",
+    "degenerate_order",
+    "mode_names",
+    "rotor_modes",
+]
 
 #: Coordinates of the single-blade system, in state order.
 BLADE_COORDINATES = ["beta", "zeta"]
@@ -248,3 +255,74 @@ def rotor_modes(
     coordinates = coordinates_of(params, system)
     modes = floquet_modes(system, result, groups=coordinate_groups(coordinates))
     return RotorModes(modes=modes, names=mode_names(coordinates, modes)[0], coordinates=coordinates)
+
+
+#: Order of the multi-blade families within a set of equal multipliers (identical,
+#: uncoupled blades repeat every blade multiplier b times, once per family).
+_FAMILY_RANK = {"collective": 0, "regressive": 1, "progressive": 2, "cyclic": 3}
+_NAME = re.compile(r"^(collective|regressive|progressive|cyclic|differential)(?:-(\d+))? ")
+
+
+def _family_rank(name: str | None) -> int:
+    match = _NAME.match(name or "")
+    if match is None:
+        return 0  # blade modes and unnamed ones: no reordering among them
+    family, order = match.group(1), int(match.group(2) or 1)
+    if family == "differential":
+        return 10_000
+    return 1 + 4 * (order - 1) + _FAMILY_RANK[family]
+
+
+def degenerate_order(multipliers: np.ndarray, names: list[str]) -> list[int]:
+    """A permutation that makes the order of equal multipliers independent of rounding.
+
+    b identical, uncoupled blades in multi-blade coordinates have every multiplier b
+    times (collective, cyclic, differential: the same blade motion), and its copies
+    agree only to rounding, so the sort by real part puts them, and a cluster's
+    conjugate, in an order rounding decides (and the critical mode with it). Within
+    each cluster of multipliers equal up to conjugation (within the mode analysis'
+    ``1e-7`` of the largest) the positions it occupies are refilled: positive (or
+    zero) imaginary part first, then collective, regressive, progressive, cyclic (n =
+    1, 2, …), differential; the rest of the order is kept.
+
+    Parameters
+    ----------
+    multipliers : ndarray of complex, shape (N,)
+        In the order of the exponents.
+    names : list of str
+        Mode names in the same order.
+
+    Returns
+    -------
+    list of int
+        Indices into the current order (the identity when nothing is degenerate).
+    """
+    lam = np.asarray(multipliers, dtype=complex)
+    size = len(lam)
+    finite = np.isfinite(lam)
+    if size < 2 or not np.any(finite):
+        return list(range(size))
+    top = float(np.abs(lam[finite]).max())
+    near = (np.abs(lam[:, None] - lam[None, :]) <= 1e-7 * top) | (
+        np.abs(lam[:, None] - np.conj(lam)[None, :]) <= 1e-7 * top
+    )
+    near &= finite[:, None] & finite[None, :]
+    near |= np.eye(size, dtype=bool)
+    # Connected components by repeated squaring of the adjacency (sizes are tens).
+    reach = near
+    while True:
+        wider = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
+        if np.array_equal(wider, reach):
+            break
+        reach = wider
+    label = np.argmax(reach, axis=1)  # each member's smallest connected index
+    order = list(range(size))
+    for cluster in np.unique(label[np.bincount(label, minlength=size)[label] > 1]):
+        members = np.flatnonzero(label == cluster).tolist()
+        ranked = sorted(
+            members,
+            key=lambda i: (bool(lam[i].imag < -1e-7 * top), _family_rank(names[i]), i),
+        )
+        for position, i in zip(members, ranked, strict=True):
+            order[position] = i
+    return order

@@ -103,9 +103,8 @@ def evaluate_items(
     groups: dict[tuple, list[tuple[int, Item, RotorParameters]]] = {}
     for position, item in enumerate(items):
         _, point = item
-        single = point.get("blades", 1) == 1 or not full_mbc
         params = None
-        if single and vectorizable(method, options):
+        if vectorizable(method, options):
             try:
                 params = RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
             except RotorstabError:
@@ -115,13 +114,20 @@ def evaluate_items(
             # Pitt-Peters system (4b + 3 first-order states) are the scalar path's.
             out[position] = _scalar(item, method, tol, options, full_mbc)
         else:
-            groups.setdefault(_group_key(params), []).append((position, item, params))
+            # Multi-blade systems (full_mbc, b >= 2) are grouped by b: see batch_mbc.
+            blades = params.blades if full_mbc and params.blades > 1 else 1
+            groups.setdefault((blades, *_group_key(params)), []).append((position, item, params))
     for members in groups.values():
         try:
             # Non-finite values are tested for and sent to the scalar path below; the
             # arithmetic that produced them need not print RuntimeWarnings on the way.
             with np.errstate(all="ignore"):
-                entries = _evaluate_group(members, method, tol)
+                if members[0][2].blades > 1 and full_mbc:
+                    from rotorstab.sweep.batch_mbc import evaluate_mbc_group
+
+                    entries = evaluate_mbc_group(members, method, tol, _inside_model)
+                else:
+                    entries = _evaluate_group(members, method, tol)
         except _NUMERICAL_FAILURES:
             # One extreme point (p = 1e300: non-finite coefficients) must not cost the
             # others: each is then computed alone, where its failure is its own row.

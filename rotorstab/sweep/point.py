@@ -209,7 +209,9 @@ def evaluate_point_full(
         return _failed(row, f"non-finite max real exponent ({result.max_real_exponent})"), []
 
     stable = bool(result.max_real_exponent < 0.0)
-    frequency, damping, names, shapes = _modes(params, system, result)
+    exponents, multipliers, frequency, damping, names, shapes = degenerate_sorted(
+        result.exponents, result.multipliers, *_modes(params, system, result)
+    )
     row.update(
         max_real_exponent=float(result.max_real_exponent),
         critical_frequency=_finite(abs(frequency[0])),
@@ -231,10 +233,7 @@ def evaluate_point_full(
         reasons.insert(0, APPROXIMATE_REASON)
     if reasons:
         row["reason"] = "; ".join(reasons)[:_REASON_LENGTH]
-    exponents = exponent_entries(
-        result.exponents, result.multipliers, frequency, damping, names, shapes
-    )
-    return row, exponents
+    return row, exponent_entries(exponents, multipliers, frequency, damping, names, shapes)
 
 
 def _modes(params: Any, system: Any, result: FloquetResult) -> tuple[Any, Any, list[str], Any]:
@@ -298,6 +297,30 @@ def exponent_entries(
         [*(v if math.isfinite(v) else None for v in values), name or None, shape]
         for values, name, shape in zip(columns, names, shapes, strict=True)
     ]
+
+
+def degenerate_sorted(
+    exponents: ArrayLike,
+    multipliers: ArrayLike,
+    frequency: ArrayLike,
+    damping_ratio: ArrayLike,
+    names: list[str],
+    shapes: list[list[float]],
+) -> tuple[Any, Any, Any, Any, list[str], list[list[float]]]:
+    """The exponents of one point and their modes, equal multipliers in a fixed order.
+
+    See :func:`rotorstab.model.modes.degenerate_order`: the critical mode of identical
+    blades in multi-blade coordinates is then the same whatever the rounding (and on
+    the batch path and the one-point path). The identity for distinct multipliers.
+    """
+    from rotorstab.model.modes import degenerate_order
+
+    order = degenerate_order(np.asarray(multipliers), names)
+    return (
+        np.asarray(exponents)[order], np.asarray(multipliers)[order],
+        np.asarray(frequency)[order], np.asarray(damping_ratio)[order],
+        [names[i] for i in order], [shapes[i] for i in order],
+    )  # fmt: skip
 
 
 def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str, Any]:
