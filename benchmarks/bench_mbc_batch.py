@@ -13,10 +13,10 @@ thread, side by side:
   done one cluster at a time, as before this path was added (the rest of the one-point
   path is unchanged), i.e. the one-call cost a user had.
 
-Each is timed best of three; the ratio columns are per-point cost over the one-call
-cost. Also checked: the batched rows have the status and critical mode of the
-one-call rows, and their largest real exponents agree within tol. Writes
-benchmarks/mbc_batch_results.md.
+The three take turns, five rounds, and each is timed best of the five; the ratio
+columns are per-point cost over the one-call cost. Also checked: the batched rows
+have the status and critical mode of the one-call rows, and their largest real
+exponents agree within tol. Writes benchmarks/mbc_batch_results.md.
 
     python benchmarks/bench_mbc_batch.py
 """
@@ -39,6 +39,7 @@ HERE = Path(__file__).resolve().parent
 TOL = 1e-8
 GRID = 5
 BATCH = 64
+ROUNDS = 5
 
 
 def points(blades: int, mu: float) -> list[dict]:
@@ -66,13 +67,19 @@ def one_cluster_at_a_time():
         floquet_modes._separate_many = batched
 
 
-def best(run, repeat: int = 3) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
+def interleaved(runs: dict, rounds: int = ROUNDS) -> dict[str, float]:
+    """Best time of each run over ``rounds`` rounds, the runs taking turns in each round.
+
+    On a shared machine the load moves within seconds; taking turns exposes every run
+    to the same load, and the best of the rounds is the least disturbed.
+    """
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run()
+            times[name].append(time.perf_counter() - start)
+    return {name: min(t) for name, t in times.items()}
 
 
 def main() -> None:
@@ -80,7 +87,7 @@ def main() -> None:
         "# Full-MBC sweeps: batched path against one call a point",
         "",
         f"{GRID}×{GRID} p–ω_ζ grid per row, flap-lag, tol {TOL:g}, cheb; ms per point, "
-        "best of 3, one process, one BLAS thread. "
+        "best of 5 interleaved rounds, one process, one BLAS thread. "
         f"Python {platform.python_version()}, numpy {np.__version__}.",
         "",
         "| b | μ | batch | one call | one call (before) | batch / one call | "
@@ -107,10 +114,13 @@ def main() -> None:
 
                 batched(items[:4])  # warm the caches (Chebyshev tables, imports)
                 scalar(items[:2])
-                t_batch = best(batched) / len(pts)
-                t_one = best(scalar) / len(pts)
-                with one_cluster_at_a_time():
-                    t_before = best(scalar) / len(pts)
+
+                def before(scalar=scalar):
+                    with one_cluster_at_a_time():
+                        scalar()
+
+                best = interleaved({"batch": batched, "one": scalar, "before": before})
+                t_batch, t_one, t_before = (best[k] / len(pts) for k in ("batch", "one", "before"))
                 rows_b, rows_s = batched(), scalar()
                 same = all(
                     e["row"]["status"] == r["status"]

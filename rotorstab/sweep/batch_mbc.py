@@ -50,12 +50,14 @@ Member = tuple[int, tuple[int, dict[str, Any]], RotorParameters]
 
 
 def subintervals_for(repeats: int) -> int:
-    """Subintervals of the reduced period 2π/r: about a quarter revolution each or less.
+    """Subintervals of the reduced period 2π/r: ⌊4/r⌋, at least one.
 
-    The single-blade batch path's quarter periods (π/2) need q ≈ 10–14 terms at
-    1e-8; a reduced period of 2π/r is cut into ⌈4/r⌉ pieces of at most that length.
+    Four for r = 1 (the single-blade path's quarter revolutions), two half periods for
+    b = 4 (r = 2), one for r ≥ 3. Measured on 5 × 5 grids at μ = 0.3 and 0.6
+    (benchmarks/README.md): over the reduced period the Floquet stage costs 2–6 ms
+    per point for b = 3–5, against 4–17 ms over the full revolution.
     """
-    return max(1, -(-4 // repeats))
+    return max(1, 4 // repeats)
 
 
 def evaluate_mbc_group(
