@@ -167,3 +167,26 @@ def test_degenerate_order_does_not_follow_the_input_order():
     assert first == "collective lagTrue"
     # Distinct multipliers keep their order.
     assert degenerate_order(np.array([0.9, 0.5, 0.1 + 0.2j]), ["a", "b", "c"]) == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(precone=0.05),
+        dict(kp_beta=0.2, kp_zeta=-0.1),
+        dict(elastic_coupling=0.6),
+        dict(inertia="exact", precone=0.03),
+    ],
+)
+@pytest.mark.parametrize("blades", [3, 4])
+def test_model_options_go_through_the_batch(monkeypatch, options, blades):
+    """Precone, pitch-flap/lag coupling, elastic coupling, exact inertia: batched, same rows."""
+    points = [dict(blades=blades, p=1.15, omega_zeta=w, mu=0.4, **options) for w in (0.7, 1.3)]
+    _no_scalar(monkeypatch)
+    entries = evaluate_items(list(enumerate(points)), "cheb", TOL, {}, True)
+    monkeypatch.undo()
+    for point, entry in zip(points, entries, strict=True):
+        row, _ = evaluate_point_full(point, "cheb", TOL, {}, True)
+        assert entry["row"]["status"] == row["status"]
+        assert entry["row"]["critical_mode"] == row["critical_mode"]
+        assert abs(entry["row"]["max_real_exponent"] - row["max_real_exponent"]) <= TOL
