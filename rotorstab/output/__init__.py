@@ -12,11 +12,13 @@ import datetime as _dt
 from collections.abc import Sequence
 from pathlib import Path
 
+from rotorstab.output.bladepath import plot_blade_path
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
 from rotorstab.output.modeplots import plot_modes
 from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.sweep.blade_case import point_columns
 from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
@@ -58,7 +60,11 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     written = [
         # points.csv: the grid rows, then the points refinement added (``refined``).
-        write_csv(out / "points.csv", point_rows(result), [*POINT_COLUMNS, "refined"]),
+        write_csv(
+            out / "points.csv",
+            point_rows(result),
+            point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
+        ),
         write_csv(
             out / "exponents.csv",
             exponent_rows(result, list(result.case.swept())),
@@ -74,6 +80,8 @@ def write_outputs(
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
         written.append(plot_modes(result, out / "exponents.png"))
+    if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
+        written.append(plot_blade_path(result, out / "path.png"))
     written += write_reports(result, out, written)  # junit.xml, summary.md: with expect:
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started

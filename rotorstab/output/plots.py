@@ -42,6 +42,7 @@ SYMBOLS: dict[str, tuple[str, str, str]] = {
     "omega_zeta": (r"$\omega_\zeta$", "lag frequency", "per rev"),
     "mu": (r"$\mu$", "advance ratio", ""),
     "gamma": (r"$\gamma$", "Lock number", ""),
+    "rpm": ("rpm", "rotor speed", "rev/min"),
     "ct_sigma": (r"$C_T/\sigma$", "thrust coefficient / solidity", ""),
     "sigma": (r"$\sigma$", "solidity", ""),
     "cd0": (r"$C_{d0}$", "profile drag coefficient", ""),
@@ -113,6 +114,9 @@ def title_lines(case: Any, shown: Sequence[str]) -> tuple[str, str]:
     for key, values in case.parameters.items():
         if key in shown or len(values) != 1:
             continue
+        if getattr(case, "blade", None) is not None and key in ("p", "omega_zeta"):
+            continue  # a blade case's p, ω_ζ follow its rpm: not fixed
+
         value = values[0]
         if key in _OMIT_WHEN_ZERO and value == 0:
             continue

@@ -141,6 +141,7 @@ class _Edge:
     zlo: float  # value at lo, NaN where its sign is not beyond doubt
     zhi: float
     result: tuple[float, float] | None = field(default=None)  # (root, residual)
+    derive: Any = None  # the mesh's point completion (a blade case's p, ω_ζ from rpm)
 
 
 def plane_axes(case: Case) -> tuple[str, str] | None:
@@ -448,6 +449,7 @@ def _edge(mesh: Mesh, a: Node, b: Node, grid_tol: float) -> _Edge:
     return _Edge(
         mesh.point(a), mesh.axes[axis].key, mesh.coordinates(a)[axis],
         mesh.coordinates(b)[axis], trusted(mesh.nu[a]), trusted(mesh.nu[b]),
+        derive=mesh.derive,
     )  # fmt: skip
 
 
@@ -520,7 +522,8 @@ def _refine_edges(
     fb = np.array([e.zhi for e in edges], dtype=float)
 
     def at(i: int, v: float) -> dict[str, Any]:
-        return {**edges[i].base, edges[i].axis: float(v)}
+        point = {**edges[i].base, edges[i].axis: float(v)}
+        return point if edges[i].derive is None else edges[i].derive(point)
 
     # Ends whose grid sign is not beyond doubt are recomputed at the refinement tol.
     need = [

@@ -72,7 +72,7 @@ MAX_NAME_LENGTH = 100
 #: Most values one option may expand to through YAML aliases ("billion laughs").
 _MAX_VALUES = 10_000
 
-_TOP_KEYS = ("name", "parameters", "solver", "output", "expect")
+_TOP_KEYS = ("name", "blade", "parameters", "solver", "output", "expect")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
 _OUTPUT_KEYS = ("dir", "refine", "resolution", "plane", "limits")
 _RANGE_KEYS = ("start", "stop", "num")
@@ -175,6 +175,9 @@ class Case:
     resolution: float = 1e-3
     plane: tuple[str, str] | None = None
     limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: ``blade:`` (a :class:`~rotorstab.sweep.blade_case.BladeSweep`): the points' p and
+    #: omega_zeta follow their ``rpm`` (:mod:`rotorstab.sweep.blade_case`); else None.
+    blade: Any = None
 
     def swept(self) -> list[str]:
         """Keys with more than one value, in table order."""
@@ -204,6 +207,7 @@ class Case:
                 "limits": {k: list(v) for k, v in self.limits.items()},
             },
             **({"expect": self.expect.as_dict()} if self.expect is not None else {}),
+            **({"blade": self.blade.resolved()} if self.blade is not None else {}),
         }
 
     def digest(self) -> str:
@@ -214,6 +218,8 @@ class Case:
         """
         full = self.resolved()
         relevant = {"parameters": full["parameters"], "solver": full["solver"]}
+        if "blade" in full:  # a blade case: the blade file's content sets p and omega_zeta
+            relevant["blade"] = {k: full["blade"][k] for k in ("sha256", "elements")}
         text = json.dumps(relevant, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -669,7 +675,9 @@ class _Parser:
             # The raw text, so that "000" stays "000" rather than becoming 0.
             name = str(vnode.value)
 
-        parameters = self.parameters(top.get("parameters"))
+        from rotorstab.sweep.blade_case import resolve_blade  # blade: and parameters.rpm
+
+        parameters, blade = resolve_blade(self, top, self.parameters(top.get("parameters")))
         points = math.prod(len(v) for v in parameters.values())
         if points > MAX_POINTS:
             self.fail(
@@ -705,6 +713,7 @@ class _Parser:
         expect = parse_expect(self, top["expect"], parameters) if "expect" in top else None
         return Case(
             expect=expect,
+            blade=blade,
             name=sanitize_name(name),
             source=self.source,
             parameters=parameters,
@@ -843,7 +852,9 @@ class _Parser:
     def parameters(self, entry: tuple[Node, Node] | None) -> dict[str, tuple]:
         model = _model()
         table = model.PARAMETERS
-        given = {} if entry is None else self.mapping(entry[1], "parameters", tuple(table))
+        # rpm: only with blade: (rotorstab.sweep.blade_case, checked by the caller).
+        allowed = (*table, "rpm")
+        given = {} if entry is None else self.mapping(entry[1], "parameters", allowed)
         out: dict[str, tuple] = {}
         for key, spec in table.items():
             if key not in given:

@@ -35,18 +35,14 @@ def grid_points(case: Case) -> list[dict[str, Any]]:
     With ``p: [1.0, 1.1]`` and ``omega_zeta: [0.5, 0.6]`` (p comes first in the table)
     the points run (1.0, 0.5), (1.0, 0.6), (1.1, 0.5), (1.1, 0.6).
     """
-    keys = list(case.parameters)
-    return [
-        dict(zip(keys, combo, strict=True))
-        for combo in itertools.product(*case.parameters.values())
-    ]
+    return list(iter_grid_points(case))
 
 
 def iter_grid_points(case: Case) -> Iterator[dict[str, Any]]:
     """The points of :func:`grid_points`, one at a time (no list of every point)."""
     keys = list(case.parameters)
     for combo in itertools.product(*case.parameters.values()):
-        yield dict(zip(keys, combo, strict=True))
+        yield _derived(case, dict(zip(keys, combo, strict=True)))
 
 
 def grid_point(case: Case, index: int) -> dict[str, Any]:
@@ -64,7 +60,13 @@ def grid_point(case: Case, index: int) -> dict[str, Any]:
     for key, values in reversed(case.parameters.items()):  # the last key varies fastest
         index, position = divmod(index, len(values))
         chosen[key] = values[position]
-    return {key: chosen[key] for key in case.parameters}
+    return _derived(case, {key: chosen[key] for key in case.parameters})
+
+
+def _derived(case: Case, point: dict[str, Any]) -> dict[str, Any]:
+    """A blade case's point takes p and omega_zeta from its rpm (sweep/blade_case.py)."""
+    blade = getattr(case, "blade", None)
+    return point if blade is None else blade.derive(point)
 
 
 def grid_shape(case: Case) -> tuple[int, ...]:

@@ -37,6 +37,8 @@ class Grid(Sequence[dict[str, Any]]):
         self.values: list[tuple[Any, ...]] = [tuple(v) for v in case.parameters.values()]
         self.shape: tuple[int, ...] = tuple(len(v) for v in self.values)
         self._size = int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
+        # A blade case: p and omega_zeta follow each point's rpm (sweep/blade_case.py).
+        self._derive = case.blade.derive if getattr(case, "blade", None) is not None else None
 
     def __len__(self) -> int:
         return self._size
@@ -58,7 +60,8 @@ class Grid(Sequence[dict[str, Any]]):
         positions = [0] * len(self.shape)
         for axis in range(len(self.shape) - 1, -1, -1):  # the last key varies fastest
             index, positions[axis] = divmod(index, self.shape[axis])
-        return {k: v[j] for k, v, j in zip(self.keys, self.values, positions, strict=True)}
+        point = {k: v[j] for k, v, j in zip(self.keys, self.values, positions, strict=True)}
+        return point if self._derive is None else self._derive(point)
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
         for i in range(self._size):

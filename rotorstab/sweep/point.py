@@ -309,6 +309,8 @@ def empty_row(index: int | None, point: dict[str, Any], method: str) -> dict[str
     for key in CONTROLS:  # given controls (trim: fixed) are known before any trim
         if point.get(key) is not None:
             row[key] = point[key]
+    if "rpm" in point:  # a blade case (sweep/blade_case.py): its swept key
+        row["rpm"] = point["rpm"]
     row["method"] = method
     return row
 

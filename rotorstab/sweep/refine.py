@@ -188,8 +188,11 @@ class Mesh:
         nu: NDArray,
         dist: NDArray,
         base: dict[str, Any] | None = None,
+        derive: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
     ) -> None:
         self.axes = axes
+        #: Completes a point (a blade case's p, omega_zeta from its rpm), or None.
+        self.derive = derive
         self.fixed = dict(fixed)
         self.base = dict(base or {})
         nu = np.asarray(nu, dtype=float).reshape(-1 if len(axes) == 1 else nu.shape)
@@ -234,10 +237,11 @@ class Mesh:
 
     def point(self, node: Node) -> dict[str, Any]:
         """The full parameter dict of a node (``base`` with the axis values)."""
-        return {
+        point = {
             **self.base,
             **dict(zip((a.key for a in self.axes), self.coordinates(node), strict=True)),
         }
+        return point if self.derive is None else self.derive(point)
 
     def side(self, axis: int, fixed: int, lo: int, hi: int) -> list[Node]:
         """The samples on a cell side, in order: along ``axis`` at coordinate ``fixed``."""

@@ -217,7 +217,8 @@ def iter_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float)
             for k in MODEL_KEYS
             if k in case.parameters and k not in keys
         }
-        yield Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base)
+        derive = case.blade.derive if getattr(case, "blade", None) is not None else None
+        yield Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base, derive=derive)
 
 
 #: Grid nodes refined and traced together (bounds the memory of the meshes: their

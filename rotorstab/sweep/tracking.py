@@ -237,7 +237,10 @@ def line_key(case: Any) -> str | None:
     """The fastest continuous swept key of a case (None when none is swept)."""
     from rotorstab.model import PARAMETERS
 
-    numeric = [k for k in case.swept() if k in PARAMETERS and PARAMETERS[k].kind != "choice"]
+    numeric = [
+        k for k in case.swept()
+        if (k in PARAMETERS and PARAMETERS[k].kind != "choice") or k == "rpm"  # blade cases
+    ]  # fmt: skip
     return numeric[-1] if numeric else None
 
 
