@@ -95,9 +95,10 @@ class BladeSweep:
                     break
                 count = min(4 * count, size)
             if flap is None or lag is None:
+                kind = "flap" if flap is None else "lag"
                 raise ConvergenceError(
-                    f"{self.path}: at {rpm:g} rpm the blade has no {'flap' if flap is None else 'lag'}"
-                    " mode (a flap and a lag mode give p and omega_zeta)"
+                    f"{self.path}: at {rpm:g} rpm the blade has no {kind} mode"
+                    " (a flap and a lag mode give p and omega_zeta)"
                 )
             self._cache[rpm] = (
                 float(modes.omega[flap] / speed),
@@ -168,7 +169,7 @@ def resolve_blade(
         if key in given and (key != "gamma" or _has_lock_number(parser, bnode, text)):
             parser.fail(given[key][0], f"parameters.{key}",
                         f"{key} is given by the blade (blade: {text}) at each rpm",
-                        "parameters.rpm with blade:, or p and omega_zeta without blade:")  # fmt: skip
+                        "rpm with blade:, or p and omega_zeta without blade:")  # fmt: skip
     if RPM_KEY not in given:
         parser.fail(knode, "parameters.rpm", "missing: a blade case sweeps rpm",
                     f"parameters.rpm: {_RPM_ALLOWED}")  # fmt: skip

@@ -73,6 +73,8 @@ def mesh_axes(case: Case) -> list[str]:
     if plane is not None:
         return list(plane)
     continuous = [k for k in case.swept() if k not in DISCRETE_KEYS]
+    if "rpm" in continuous:  # a blade case (sweep/blade_case.py): along its rotor speed
+        return ["rpm"]
     return continuous[-1:]
 
 

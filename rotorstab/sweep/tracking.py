@@ -241,6 +241,8 @@ def line_key(case: Any) -> str | None:
         k for k in case.swept()
         if (k in PARAMETERS and PARAMETERS[k].kind != "choice") or k == "rpm"  # blade cases
     ]  # fmt: skip
+    if "rpm" in numeric:  # a blade case (sweep/blade_case.py): along its rotor speed
+        return "rpm"
     return numeric[-1] if numeric else None
 
 
