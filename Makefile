@@ -55,9 +55,12 @@ clean:  ## remove the virtual environment and results
 	rm -rf $(VENV) results .pytest_cache .ruff_cache
 
 .PHONY: examples-blade
-examples-blade: $(STAMP)  ## regenerate the blade fan plots in examples/ (a few seconds)
+examples-blade: $(STAMP)  ## regenerate the blade pictures in examples/ (about half a minute)
 	@mkdir -p examples
 	$(BIN)/rotorstab frequencies configs/s5-blade.yaml --rpm 0,4000,41 --out results/s5-blade > /dev/null
 	cp results/s5-blade/fan.png examples/s5-blade-fan.png
 	$(BIN)/rotorstab frequencies configs/hingeless-blade.yaml --rpm 0,480,49 --out results/hingeless-blade > /dev/null
 	cp results/hingeless-blade/fan.png examples/hingeless-blade-fan.png
+	$(BIN)/rotorstab sweep configs/hingeless-rotor-rpm.yaml --out results/hingeless-rotor-rpm > /dev/null
+	cp results/hingeless-rotor-rpm/path.png examples/hingeless-rotor-rpm-path.png
+	cp results/hingeless-rotor-rpm/exponents.png examples/hingeless-rotor-rpm.png
