@@ -156,3 +156,13 @@ def test_an_error_inside_the_blade_file_names_the_blade_file(folder: Path):
     result = _sweep(case, folder / "out")
     assert result.exit_code == 2, result.output
     assert f"{folder / 'blade.yaml'}:" in result.output and "radius" in result.output
+
+
+@pytest.mark.parametrize("command", [["onset", "--vary", "mu"], ["compare"]])
+def test_onset_and_compare_refuse_a_blade_case(folder: Path, command: list[str]):
+    # They vary model keys themselves: a blade case's p, omega_zeta would not follow rpm.
+    case = _case(folder, "blade: blade.yaml\nparameters:\n  rpm: 250\n  mu: [0.0, 0.3]\n")
+    result = runner.invoke(app, [command[0], str(case), *command[1:], "--out", str(folder / "o")])
+    assert result.exit_code == 2, result.output
+    assert f"{case}: blade: a blade case" in result.output
+    assert not (folder / "o").exists()

@@ -39,7 +39,14 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from rotorstab.blade import DEFAULT_ELEMENTS, Blade, BladeModel, build_model, natural_modes
 from rotorstab.errors import ConfigError, ConvergenceError
 
-__all__ = ["DERIVED_KEYS", "RPM_KEY", "BladeSweep", "point_columns", "resolve_blade"]
+__all__ = [
+    "DERIVED_KEYS",
+    "RPM_KEY",
+    "BladeSweep",
+    "point_columns",
+    "refuse_blade",
+    "resolve_blade",
+]
 
 #: The case parameter a blade case sweeps.
 RPM_KEY = "rpm"
@@ -122,6 +129,22 @@ class BladeSweep:
             "gamma": self.gamma,
             "derived": list(DERIVED_KEYS) + (["gamma"] if self.gamma is not None else []),
         }
+
+
+def refuse_blade(case: Any, command: str) -> None:
+    """Refuse a blade case in a command that varies model keys itself (onset, compare).
+
+    Raises
+    ------
+    ConfigError
+        ``case`` has ``blade:`` (its p and omega_zeta follow rpm, which only
+        ``rotorstab sweep`` does).
+    """
+    if getattr(case, "blade", None) is not None:
+        raise ConfigError(
+            f"{case.source}: blade: a blade case (rpm swept) is read by rotorstab sweep only,"
+            f" not by rotorstab {command}; allowed: a case file without blade:"
+        )
 
 
 def point_columns(case: Any, columns: list[str]) -> list[str]:

@@ -556,6 +556,9 @@ def rotor_from_case(
     from rotorstab.sweep.case import load_case
 
     case = load_case(path)
+    from rotorstab.sweep.blade_case import refuse_blade
+
+    refuse_blade(case, "compare")
     swept = [k for k in case.swept() if k not in ("blades", "mu")]
     if swept:
         listing = ", ".join(f"{k} ({len(case.parameters[k])} values)" for k in swept)

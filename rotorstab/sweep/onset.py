@@ -181,6 +181,9 @@ def find_onsets(
         An unknown or non-continuous key, a key not swept without a range, a range
         outside the key's allowed values, fewer than 3 scan points.
     """
+    from rotorstab.sweep.blade_case import refuse_blade  # its p, ω_ζ follow rpm
+
+    refuse_blade(case, "onset")
     scan = _check_key(case, key, value_range)
     if value_range is not None:
         count = DEFAULT_NUM if num is None else int(num)
