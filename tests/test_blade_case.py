@@ -166,3 +166,26 @@ def test_onset_and_compare_refuse_a_blade_case(folder: Path, command: list[str])
     assert result.exit_code == 2, result.output
     assert f"{case}: blade: a blade case" in result.output
     assert not (folder / "o").exists()
+
+
+def test_output_map_is_read_at_load_and_refused_without_blade(folder: Path):
+    (folder / "map").mkdir()
+    (folder / "map" / "boundary.csv").write_text(
+        "curve,mu,p,omega_zeta\n0,0.0,1.1,0.9\n0,0.0,1.3,1.2\n1,0.0,1.2,1.5\n1,0.0,1.4,1.7\n"
+    )
+    text = f"blade: blade.yaml\nparameters:\n  rpm: [250, 300]\n{COMMON}"
+    case = load_case(_case(folder, text.replace("{refine: off}", "{refine: off, map: map}")))
+    curves = case.blade.map_curves
+    assert sorted(curves) == ["mu=0.0#0", "mu=0.0#1"]
+    np.testing.assert_array_equal(curves["mu=0.0#1"], [[1.2, 1.5], [1.4, 1.7]])
+    result = _sweep(folder / "case.yaml", folder / "out")
+    assert result.exit_code == 0, result.output
+    assert (folder / "out" / "path.png").stat().st_size > 0
+    for bad, words in (("map: nothing", "no such file"), ("map: blade.yaml", "no curve")):
+        path = _case(folder, text.replace("{refine: off}", "{refine: off, " + bad + "}"))
+        result = _sweep(path, folder / "out2")
+        assert result.exit_code == 2 and f"{path}:7: output.map: " in result.output
+        assert words in result.output
+    plain = _case(folder, "parameters:\n  mu: 0.1\noutput:\n  map: map\n", "plain.yaml")
+    result = _sweep(plain, folder / "out3")
+    assert result.exit_code == 2 and f"{plain}:4: output.map: " in result.output

@@ -4,8 +4,9 @@ A blade case (``blade:`` with ``parameters.rpm``, :mod:`rotorstab.sweep.blade_ca
 moves through the p–ω_ζ plane as the rotor speed varies. The figure draws that path
 from every computed point (grid and refined), each segment coloured by the stability
 of its two ends (green stable, red unstable, grey failed or mixed), the crossings of
-max ν = 0 found along rpm as black diamonds, and rpm labels along the path; one panel
-per combination of the other swept keys (at most :data:`MAX_PANELS`).
+max ν = 0 found along rpm as black diamonds, and rpm labels along the path, over the
+stability boundaries of ``output.map`` (grey) when the case names one; one panel per
+combination of the other swept keys (at most :data:`MAX_PANELS`).
 """
 
 from __future__ import annotations
@@ -60,9 +61,12 @@ def plot_blade_path(result: Any, path: str | os.PathLike[str]) -> Path:
         lines.setdefault(tuple(row[k] for k in others), []).append(row)
     combos = list(itertools.islice(lines, MAX_PANELS))
     nrows, ncols = _panel_grid(max(len(combos), 1))
-    fig = _new_figure(5.2 * ncols, 4.4 * nrows)
+    fig = _new_figure(max(5.2 * ncols, 6.8), 4.4 * nrows)
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     for ax, combo in zip(axes, combos, strict=False):
+        for k, curve in enumerate(case.blade.map_curves.values()):  # output.map, under it
+            ax.plot(curve[:, 0], curve[:, 1], color="0.45", lw=1.0,
+                    label="stability boundary (output.map)" if k == 0 else None)  # fmt: skip
         rows = sorted(lines[combo], key=lambda r: r["rpm"])
         p = np.array([r["p"] for r in rows], dtype=float)
         wz = np.array([r["omega_zeta"] for r in rows], dtype=float)
@@ -95,7 +99,7 @@ def plot_blade_path(result: Any, path: str | os.PathLike[str]) -> Path:
         ax.set_axis_off()
     blade = case.blade.blade
     gamma = f", γ = {case.blade.gamma:.3g} (blade)" if case.blade.gamma is not None else ""
-    fig.suptitle(f"{case.name}: blade {blade.name} over rotor speed{gamma}")
+    fig.suptitle(f"{case.name}: blade {blade.name} over rotor speed{gamma}", fontsize=11)
     more = (
         f"; {len(lines) - len(combos)} more combinations not drawn"
         if len(lines) > len(combos)

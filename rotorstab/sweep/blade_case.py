@@ -81,6 +81,9 @@ class BladeSweep:
     model: BladeModel
     sha256: str
     gamma: float | None = None
+    #: ``output.map``: another sweep's stability boundaries, ``{label: (n, 2) (p, ω_ζ)}``,
+    #: drawn under the path in path.png (no part of the results or the digest).
+    map_curves: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     _cache: dict[float, tuple[float, float]] = field(default_factory=dict, repr=False)
 
     def rigid(self, rpm: float) -> tuple[float, float]:
@@ -178,7 +181,12 @@ def resolve_blade(
     """
     entry = top.get("parameters")
     given = parser.mapping(entry[1], "parameters", None) if entry is not None else {}
+    out_entry = top.get("output")
+    outputs = parser.mapping(out_entry[1], "output", None) if out_entry is not None else {}
     if "blade" not in top:
+        if "map" in outputs:
+            parser.fail(outputs["map"][0], "output.map", "a map goes under a blade's path",
+                        "output.map only with a top-level blade:")  # fmt: skip
         if RPM_KEY in given:
             parser.fail(given[RPM_KEY][0], "parameters.rpm", "rpm is swept only with a blade",
                         "a top-level 'blade: <blade file>' with parameters.rpm")  # fmt: skip
@@ -197,6 +205,8 @@ def resolve_blade(
         parser.fail(knode, "parameters.rpm", "missing: a blade case sweeps rpm",
                     f"parameters.rpm: {_RPM_ALLOWED}")  # fmt: skip
     sweep = _load(parser, bnode, text)
+    if "map" in outputs:
+        sweep.map_curves = _read_map(parser, outputs["map"][1])
     rnode = given[RPM_KEY][1]
     speeds = _rpm_values(parser, rnode)
     derived = {}
@@ -239,6 +249,39 @@ def _load(parser: Any, bnode: Any, text: str) -> BladeSweep:
         raise  # a problem inside the blade file: its own file, line and key
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return BladeSweep(str(path), blade, build_model(blade), digest, blade.lock_number())
+
+
+def _read_map(parser: Any, node: Any) -> dict[str, np.ndarray]:
+    """``output.map``: a sweep's boundary.csv (or its folder), relative to the case file."""
+    import csv
+
+    allowed = "a p-omega_zeta sweep's boundary.csv or its output folder, relative to the case file"
+    text = parser.scalar(node, "output.map")
+    if not isinstance(text, str) or not text.strip() or "\x00" in text:
+        parser.fail(node, "output.map", f"{text!r} is not a file path", allowed)
+    path = _path(parser, text)
+    if path.is_dir():
+        path = path / "boundary.csv"
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            columns, rows = set(reader.fieldnames or ()), list(reader)
+    except FileNotFoundError:
+        parser.fail(node, "output.map", f"{path}: no such file", allowed)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        parser.fail(node, "output.map", f"{path}: unreadable ({exc})", allowed)
+    if not {"curve", "p", "omega_zeta"} <= columns:
+        parser.fail(node, "output.map", f"{path}: no curve, p, omega_zeta columns", allowed)
+    curves: dict[str, list[tuple[float, float]]] = {}
+    for row in rows:
+        label = ", ".join(
+            f"{k}={v}" for k, v in row.items() if k not in ("curve", "p", "omega_zeta")
+        )
+        xy = (_as_number(row["p"]), _as_number(row["omega_zeta"]))
+        if None in xy:
+            parser.fail(node, "output.map", f"{path}: {row!r} is not a boundary point", allowed)
+        curves.setdefault(f"{label}#{row['curve']}", []).append(xy)
+    return {k: np.array(v) for k, v in curves.items()}
 
 
 def _has_lock_number(parser: Any, bnode: Any, text: str) -> bool:

@@ -74,7 +74,7 @@ _MAX_VALUES = 10_000
 
 _TOP_KEYS = ("name", "blade", "parameters", "solver", "output", "expect")
 _SOLVER_KEYS = ("method", "tol", "options", "full_mbc")
-_OUTPUT_KEYS = ("dir", "refine", "resolution", "plane", "limits")
+_OUTPUT_KEYS = ("dir", "refine", "resolution", "plane", "limits", "map")  # map: blade cases
 _RANGE_KEYS = ("start", "stop", "num")
 _YAML_TAG = "tag:yaml.org,2002:"
 _MAP_TAG = _YAML_TAG + "map"
