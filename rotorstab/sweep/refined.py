@@ -73,6 +73,8 @@ def mesh_axes(case: Case) -> list[str]:
     if plane is not None:
         return list(plane)
     continuous = [k for k in case.swept() if k not in DISCRETE_KEYS]
+    if "rpm" in continuous:  # a blade case (sweep/blade_case.py): along its rotor speed
+        return ["rpm"]
     return continuous[-1:]
 
 
@@ -217,7 +219,8 @@ def iter_meshes(case: Case, nu: np.ndarray, dist: np.ndarray, resolution: float)
             for k in MODEL_KEYS
             if k in case.parameters and k not in keys
         }
-        yield Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base)
+        derive = case.blade.derive if getattr(case, "blade", None) is not None else None
+        yield Mesh(axes, fixed, nu_all[sel], dist_all[sel], base=base, derive=derive)
 
 
 #: Grid nodes refined and traced together (bounds the memory of the meshes: their
@@ -370,7 +373,8 @@ def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
     if refined is not None:
         for entry in refined.entries(result.out_dir / "journal.jsonl"):
             row = entry["row"]
-            fixed = {k: row.get(k) for k in keys}
+            speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
+            fixed = {**speed, **{k: row.get(k) for k in keys}}
             for real, imag, modulus, frequency, damping_ratio, mode, _ in entry["exponents"]:
                 yield {
                     "index": entry["index"], **fixed, "real": real, "imag": imag,

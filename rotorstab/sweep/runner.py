@@ -165,8 +165,12 @@ class SweepResult:
 
 
 def exponent_columns(case: Case) -> list[str]:
-    """Columns of ``exponents``: index, every parameter (fixed ones too), real … mode."""
-    return ["index", *PARAMETER_COLUMNS, *EXPONENT_COLUMNS[1:]]
+    """Columns of ``exponents``: index, every parameter (fixed ones too), real … mode.
+
+    A blade case (``blade:``) has its rotor speed ``rpm`` first among the parameters.
+    """
+    speed = ["rpm"] if getattr(case, "blade", None) is not None else []
+    return ["index", *speed, *PARAMETER_COLUMNS, *EXPONENT_COLUMNS[1:]]
 
 
 def run_sweep(

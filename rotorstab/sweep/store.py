@@ -240,7 +240,8 @@ class ExponentRows(_LazyRows):
 
     def _rows(self, entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
         row = entry["row"]
-        fixed = {k: row.get(k) for k in PARAMETER_COLUMNS}
+        speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
+        fixed = {**speed, **{k: row.get(k) for k in PARAMETER_COLUMNS}}
         for real, imag, modulus, frequency, damping_ratio, mode, _shape in entry["exponents"]:
             yield {
                 "index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus,
