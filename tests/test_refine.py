@@ -332,7 +332,9 @@ output: {plane: [omega_zeta, mu]}
     assert result.plane_axes == ("mu", "omega_zeta")
     write_outputs(result, command=["test"])
     header = (tmp_path / "boundary.csv").read_text().splitlines()[0]
-    assert header == "curve,mu,omega_zeta"
+    # The plane's (y, x) keys last, after every other parameter (p fixed at 1.2 among them).
+    columns = header.split(",")
+    assert columns[0] == "curve" and columns[-2:] == ["mu", "omega_zeta"] and "p" in columns
     assert result.boundaries
     for c in result.boundaries:
         assert c.x_key == "omega_zeta" and c.y_key == "mu"
