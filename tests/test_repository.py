@@ -65,5 +65,5 @@ def test_bundled_cases_are_named_as_their_files(path):
 
 def test_every_example_picture_has_its_case():
     for png in (ROOT / "examples").glob("*.png"):
-        stem = png.stem.removesuffix("-fan")  # a blade file's fan plot
+        stem = png.stem.removesuffix("-fan").removesuffix("-path")  # fan plot, blade path
         assert (ROOT / "configs" / f"{stem}.yaml").exists(), png.name
