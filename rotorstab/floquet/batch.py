@@ -190,6 +190,7 @@ def direct_fourier_batch(
     *,
     subintervals: int = 4,
     max_terms: int = 48,
+    bandwidth_rtol: float = 1e-14,
 ) -> BatchFloquet:
     """Floquet analysis of P unit-mass second-order Fourier systems.
 
@@ -208,6 +209,13 @@ def direct_fourier_batch(
         cheaper than one of size 8q.
     max_terms : int
         Largest q tried; systems needing more come back with ``ok = False``.
+    bandwidth_rtol : float
+        Harmonics below this fraction of the mean system's scale do not count in the
+        bandwidth that sets the first q tried (they still enter the systems; the tail
+        test decides as always). The default counts every harmonic above rounding;
+        series whose harmonics decay geometrically (the elastic-coupling springs)
+        pass about the target, so that a harmonic too small to matter does not make
+        the first solve resolve it.
 
     Returns
     -------
@@ -238,6 +246,7 @@ def direct_fourier_batch(
     )
     scale = np.maximum(np.abs(mean_a).max(axis=(1, 2)), 1.0)
     constant = ~np.any(harmonic > 1e-14 * scale[:, None], axis=1)
+    counted = max(bandwidth_rtol, 1e-14)
 
     if np.any(constant):
         from scipy.linalg import expm
@@ -255,7 +264,7 @@ def direct_fourier_batch(
 
     periodic = np.flatnonzero(~constant)
     if periodic.size:
-        top = np.array([np.flatnonzero(h > 1e-14 * s).max() for h, s in
+        top = np.array([np.flatnonzero(h > counted * s).max(initial=0) for h, s in
                         zip(harmonic[periodic], scale[periodic], strict=True)]) + 1  # fmt: skip
         radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
         h = T / subintervals

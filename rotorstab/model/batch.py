@@ -13,7 +13,7 @@ that name them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,6 +44,8 @@ _PSI = 2.0 * np.pi * np.arange(BLADE_SAMPLES) / BLADE_SAMPLES
 #: to rounding for |θ| ≤ 0.8 rad, and the check below catches any point they do not.
 ELASTIC_SAMPLES = 32
 _PSI_E = 2.0 * np.pi * np.arange(ELASTIC_SAMPLES) / ELASTIC_SAMPLES
+#: Finest rule the batch tries for a series before leaving the point to the scalar path.
+MAX_ELASTIC_SERIES_SAMPLES = 256
 _CHECK_PSI = 2.0 * np.pi * np.array([0.1234567, 0.5772157, 0.8660254])
 
 
@@ -206,9 +208,10 @@ class BladeSeriesBatch:
     ----------
     damping_cos, damping_sin, stiffness_cos, stiffness_sin : ndarray, shape (P, H + 1, 2, 2)
         Harmonics 0…H of C(ψ) and K(ψ), period 2π (as :class:`FourierSeries`); H = 3,
-        or 15 with elastic coupling. With exact inertia the (constant) mass matrix M
-        of the constant trim is divided out: these are M⁻¹C and M⁻¹K, a unit-mass
-        system with the same transition matrix.
+        or up to 127 with elastic coupling (rounding-level harmonics dropped). With
+        exact inertia the (constant) mass matrix M of the constant trim is divided
+        out: these are M⁻¹C and M⁻¹K, a unit-mass system with the same transition
+        matrix.
     valid : ndarray of bool, shape (P,)
         The series reproduce direct Jacobians at check azimuths (to 1e-12 relative).
     """
@@ -239,7 +242,67 @@ def _jacobians(
 def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBatch:
     """Exact Fourier series of C(ψ), K(ψ) for every point of ``stack`` about its trim."""
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
-    psi, samples = (_PSI_E, ELASTIC_SAMPLES) if elastic else (_PSI, BLADE_SAMPLES)
+    if not elastic:
+        cos, sin, valid, _ = _sampled_series(stack, trim, _PSI)
+    else:
+        cos, sin, valid, scale = _elastic_series(stack, trim)
+        # Harmonics at rounding level would make the Chebyshev expansion resolve
+        # cos 15ψ for nothing: drop them (as exact_series does) and the trailing
+        # harmonics no point of the stack has.
+        noise = NOISE_RTOL * scale[:, None, None, None]
+        cos[np.abs(cos) <= noise] = 0.0
+        sin[np.abs(sin) <= noise] = 0.0
+        present = np.flatnonzero(np.any((cos != 0.0) | (sin != 0.0), axis=(0, 2, 3)))
+        top = int(present[-1]) + 1 if present.size else 1
+        cos, sin = cos[:, :top], sin[:, :top]
+    return BladeSeriesBatch(
+        damping_cos=cos[..., 2:4],
+        damping_sin=sin[..., 2:4],
+        stiffness_cos=cos[..., 0:2],
+        stiffness_sin=sin[..., 0:2],
+        valid=valid,
+    )
+
+
+def _elastic_series(
+    stack: ParameterStack, trim: TrimBatch
+) -> tuple[NDArray, NDArray, NDArray[np.bool_], NDArray]:
+    """The series of :func:`_sampled_series` on 32 azimuths, refined where needed.
+
+    Points whose check the 32-point rule fails (slowly decaying harmonics near p = 1,
+    where Δ(θ) has a pole close to the real axis) are sampled again on 64, 128, 256
+    azimuths, in the batch; the harmonics are padded to a common length. Points no
+    rule settles stay invalid (the scalar path then names them).
+    """
+    samples = ELASTIC_SAMPLES
+    cos, sin, valid, scale = _sampled_series(stack, trim, _PSI_E)
+    retry = np.flatnonzero(~valid)
+    while retry.size and samples < MAX_ELASTIC_SERIES_SAMPLES:
+        samples *= 2
+        psi = 2.0 * np.pi * np.arange(samples) / samples
+        sub = TrimBatch(*(getattr(trim, f.name)[retry] for f in fields(TrimBatch)))
+        c, s, ok, sc = _sampled_series(stack.take(retry), sub, psi)
+        width = c.shape[1]
+        if width > cos.shape[1]:
+            pad = ((0, 0), (0, width - cos.shape[1]), (0, 0), (0, 0))
+            cos, sin = np.pad(cos, pad), np.pad(sin, pad)
+        cos[retry], sin[retry] = 0.0, 0.0
+        cos[retry, :width], sin[retry, :width] = c, s
+        valid[retry], scale[retry] = ok, sc
+        retry = retry[~ok]
+    return cos, sin, valid, scale
+
+
+def _sampled_series(
+    stack: ParameterStack, trim: TrimBatch, psi: NDArray[np.float64]
+) -> tuple[NDArray, NDArray, NDArray[np.bool_], NDArray]:
+    """Harmonics 0…N/2 − 1 of (K, C) from N uniform samples, checked.
+
+    Returns cos, sin of shape (P, N/2, 2, 4) (columns Δβ, Δζ, Δβ', Δζ'), whether the
+    series reproduce direct Jacobians at incommensurate azimuths (to 1e-12
+    relative), and the scale of each point's samples.
+    """
+    samples = psi.size
     jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
     if stack.inertia != "second-degree":
         # About a constant trim M = ∂R/∂q'' is constant: M⁻¹(C, K) is the same system
@@ -264,20 +327,4 @@ def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBat
     scale = np.maximum(np.abs(jac).max(axis=(1, 2, 3)), 1.0)
     error = np.abs(series - direct).max(axis=(1, 2, 3))
     valid = np.isfinite(error) & (error <= 1e-12 * scale)
-    if elastic:
-        # Harmonics at rounding level would make the Chebyshev expansion resolve
-        # cos 15ψ for nothing: drop them (as exact_series does) and the trailing
-        # harmonics no point of the stack has.
-        noise = NOISE_RTOL * scale[:, None, None, None]
-        cos[np.abs(cos) <= noise] = 0.0
-        sin[np.abs(sin) <= noise] = 0.0
-        present = np.flatnonzero(np.any((cos != 0.0) | (sin != 0.0), axis=(0, 2, 3)))
-        top = int(present[-1]) + 1 if present.size else 1
-        cos, sin = cos[:, :top], sin[:, :top]
-    return BladeSeriesBatch(
-        damping_cos=cos[..., 2:4],
-        damping_sin=sin[..., 2:4],
-        stiffness_cos=cos[..., 0:2],
-        stiffness_sin=sin[..., 0:2],
-        valid=valid,
-    )
+    return cos[..., :4], sin[..., :4], valid, scale

@@ -27,7 +27,13 @@ from numpy.typing import NDArray
 
 from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.model.aerodynamics import aerodynamic_moments, pitch, thrust_integral
-from rotorstab.model.options import coupled_pitch, static_terms, uses_elastic_coupling
+from rotorstab.model.options import (
+    coupled_pitch,
+    inertia_terms,
+    spring_moments,
+    static_terms,
+    uses_elastic_coupling,
+)
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 
 __all__ = [
@@ -148,6 +154,8 @@ def trim_residual(
     th0, th1c, th1s, b0, z0 = (x[..., j, None] for j in range(5))
     if samples is None:
         samples = ELASTIC_SAMPLES if uses_elastic_coupling(params) else TRIM_SAMPLES
+    if samples != TRIM_SAMPLES and uses_elastic_coupling(params):
+        return _elastic_residual(params, inflow, samples, th0, th1c, th1s, b0, z0)
     psi, cos, sin = (_PSI, _COS, _SIN) if samples == TRIM_SAMPLES else _rule(samples)
     theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
     m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, psi, theta, inflow)
@@ -176,6 +184,52 @@ def trim_residual(
             (m_beta * _COS).mean(axis=-1, keepdims=True),
             (m_beta * _SIN).mean(axis=-1, keepdims=True),
             params.omega_zeta**2 * z0 - m_zeta.mean(axis=-1, keepdims=True),
+        ],
+        axis=-1,
+    )
+
+
+def _elastic_residual(
+    params: Any,
+    inflow: Any,
+    samples: int,
+    th0: NDArray,
+    th1c: NDArray,
+    th1s: NDArray,
+    b0: NDArray,
+    z0: NDArray,
+) -> NDArray:
+    """:func:`trim_residual` with elastic coupling, on the ``samples``-point rule.
+
+    Only the springs need the fine rule: at constant (β₀, ζ₀) the aerodynamic
+    integrands (and the inertia terms) are trigonometric polynomials of degree ≤ 4, so
+    the 8-point rule gives their averages exactly, and the same averages as every
+    finer rule (to rounding). The springs, which hold sin θ, cos θ and 1/Δ(θ), are
+    averaged on ``samples`` points.
+    """  # fmt: skip
+    theta = coupled_pitch(params, pitch(_PSI, th0, th1c, th1s), b0, z0)
+    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, _PSI, theta, inflow)
+    thrust = thrust_integral(params, b0, z0, _PSI, theta, inflow)
+    i_beta, i_zeta = inertia_terms(params, (b0, z0), (0.0, 0.0), (0.0, 0.0))
+    psi, cos, sin = _rule(samples)
+    theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
+    s_beta, s_zeta = spring_moments(params, b0, z0, theta)
+    # R = I + S − M at constant state (I is constant in ψ): the rows of trim_residual.
+    flap = i_beta + s_beta.mean(axis=-1, keepdims=True) - m_beta.mean(axis=-1, keepdims=True)
+    flap_cos = (s_beta * cos).mean(axis=-1, keepdims=True) - (m_beta * _COS).mean(
+        axis=-1, keepdims=True
+    )
+    flap_sin = (s_beta * sin).mean(axis=-1, keepdims=True) - (m_beta * _SIN).mean(
+        axis=-1, keepdims=True
+    )
+    lag = i_zeta + s_zeta.mean(axis=-1, keepdims=True) - m_zeta.mean(axis=-1, keepdims=True)
+    return np.concatenate(
+        [
+            thrust.mean(axis=-1, keepdims=True) - params.ct_sigma,
+            flap * np.ones_like(flap_cos),
+            -flap_cos,
+            -flap_sin,
+            lag * np.ones_like(flap_cos),
         ],
         axis=-1,
     )

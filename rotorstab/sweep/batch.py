@@ -152,12 +152,17 @@ def _evaluate_group(
     stack = ParameterStack.from_parameters([params for _, _, params in members])
     trim = trim_batch(stack)
     series = blade_series_batch(stack, trim)
+    # With elastic coupling the harmonics decay geometrically (to ~1e-13 by the 10th):
+    # those below the tolerance must not set the first number of terms (the tail test
+    # still accepts or refuses each solve). Without it the engine is unchanged.
+    elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
     result = direct_fourier_batch(
         (series.damping_cos, series.damping_sin),
         (series.stiffness_cos, series.stiffness_sin),
         2.0 * math.pi,
         tol,
         subintervals=SUBINTERVALS,
+        **({"bandwidth_rtol": tol} if elastic else {}),
     )
     healthy = (
         trim.converged
