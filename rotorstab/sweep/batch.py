@@ -56,6 +56,15 @@ BATCH_METHODS = ("cheb", "cheb-direct")
 #: Quarter periods: see :func:`rotorstab.floquet.batch.direct_fourier_batch`.
 SUBINTERVALS = 4
 
+#: Harmonics below this fraction of the system's scale do not count in the first
+#: number of Chebyshev terms of elastic-coupling points. Measured on 16 × 16 × 2 p–ω_ζ
+#: grids (R = 0.5, 1; μ = 0.3, 0.6, 0.9; tol 1e-6, 1e-9, 1e-11): with 1e-3 almost
+#: every point is accepted at its first rung, at the baseline's 18 terms for tol 1e-9
+#: (counting every harmonic above rounding: 28–36), its exponents within 1e-12 of the
+#: 36-term ones at tol 1e-9 (6e-10 at tol 1e-6); lower thresholds start higher, 1 starts
+#: too low (rejected solves).
+ELASTIC_BANDWIDTH_RTOL = 1e-3
+
 Item = tuple[int, dict[str, Any]]
 
 
@@ -152,9 +161,9 @@ def _evaluate_group(
     stack = ParameterStack.from_parameters([params for _, _, params in members])
     trim = trim_batch(stack)
     series = blade_series_batch(stack, trim)
-    # With elastic coupling the harmonics decay geometrically (to ~1e-13 by the 10th):
-    # those below the tolerance must not set the first number of terms (the tail test
-    # still accepts or refuses each solve). Without it the engine is unchanged.
+    # With elastic coupling the harmonics decay geometrically (1e-6 by the 4th, 1e-13
+    # by the 10th): the small ones must not set the first number of terms (the tail
+    # test still accepts or refuses each solve). Without it the engine is unchanged.
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
     result = direct_fourier_batch(
         (series.damping_cos, series.damping_sin),
@@ -162,7 +171,7 @@ def _evaluate_group(
         2.0 * math.pi,
         tol,
         subintervals=SUBINTERVALS,
-        **({"bandwidth_rtol": tol} if elastic else {}),
+        **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
     )
     healthy = (
         trim.converged
