@@ -93,11 +93,14 @@ def spring_moments(
         return w_beta2 * flap, w_zeta2 * zeta
     r = _option(params, "elastic_coupling")
     s, c = np.sin(theta), np.cos(theta)
+    s2 = s * s
     diff = w_zeta2 - w_beta2
-    delta = 1.0 + r * (1.0 - r) * diff * diff * s * s / (w_zeta2 * w_beta2)
-    k_bb = (w_beta2 + r * diff * s * s) / delta
-    k_zz = (w_zeta2 - r * diff * s * s) / delta
-    k_bz = r * diff * s * c / delta
+    r_diff = r * diff
+    # One (complex) division for the three: the real factors are formed first.
+    inv_delta = 1.0 / (1.0 + (r * (1.0 - r) * diff * diff / (w_zeta2 * w_beta2)) * s2)
+    k_bb = (w_beta2 + r_diff * s2) * inv_delta
+    k_zz = (w_zeta2 - r_diff * s2) * inv_delta
+    k_bz = r_diff * (s * c) * inv_delta
     return k_bb * flap + k_bz * zeta, k_bz * flap + k_zz * zeta
 
 
