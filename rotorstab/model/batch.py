@@ -23,7 +23,7 @@ from rotorstab.model.aerodynamics import pitch, residual
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 from rotorstab.model.perturbation import NOISE_RTOL
 from rotorstab.model.trim import ELASTIC_SAMPLES as ELASTIC_TRIM_SAMPLES
-from rotorstab.model.trim import inflow_ratio, linear_trim, trim_residual
+from rotorstab.model.trim import MAX_ELASTIC_SAMPLES, inflow_ratio, linear_trim, trim_residual
 
 __all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batch", "trim_batch"]
 
@@ -135,9 +135,40 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
 
     Newton with a complex-step Jacobian from the linear first guess, with the same
     step-halving safeguard; each point stops as soon as its residual is below ``tol``.
+    With elastic coupling, as the scalar trim, the averages are confirmed on a 4×
+    finer rule, and the points it does not confirm are solved again on that rule (in
+    the batch, up to :data:`~.trim.MAX_ELASTIC_SAMPLES`; beyond, they are left
+    unconverged for the scalar path, which names them).
     """
+    inflow = np.asarray(inflow_ratio(stack.shaped(1)))
+    out = _newton_batch(stack, inflow, tol, max_iter, None)
+    if not np.any(stack.values["elastic_coupling"] != 0.0):
+        return out
+    x, residual, iterations, converged = out.unknowns, out.residual, out.iterations, out.converged
+    samples = ELASTIC_TRIM_SAMPLES
+    pending = np.flatnonzero(converged)
+    while pending.size:
+        finer = trim_residual(x[pending, None, :], stack.take(pending).shaped(3),
+                              inflow[pending, None, None], 4 * samples)[:, 0, :]  # fmt: skip
+        check = np.max(np.abs(finer), axis=1)
+        residual[pending] = np.maximum(residual[pending], check)
+        pending = pending[~(check < tol)]
+        samples *= 4
+        if samples > MAX_ELASTIC_SAMPLES:
+            converged[pending] = False
+            break
+        again = _newton_batch(stack.take(pending), inflow[pending], tol, max_iter, samples)
+        x[pending], residual[pending] = again.unknowns, again.residual
+        iterations[pending], converged[pending] = again.iterations, again.converged
+        pending = pending[again.converged]
+    return TrimBatch(x, inflow, residual, iterations, converged)
+
+
+def _newton_batch(
+    stack: ParameterStack, inflow: NDArray, tol: float, max_iter: int, samples: int | None
+) -> TrimBatch:
+    """The Newton iteration of :func:`trim_batch` on the ``samples``-azimuth rule."""
     size = stack.size
-    inflow = inflow_ratio(stack.shaped(1))
     x = linear_trim(stack.shaped(1), inflow)
     x_prev = x.copy()
     norm = np.full(size, np.inf)
@@ -150,7 +181,7 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
         if idx.size == 0:
             break
         params = stack.take(idx).shaped(3)
-        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None])
+        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None], samples)
         res = f[:, 0, :].real
         new_norm = np.max(np.abs(res), axis=1)
         bad = ~np.isfinite(new_norm)
@@ -172,15 +203,7 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
         active[rows[~ok]] = False
         x_prev[rows] = x[rows]
         x[rows[ok]] = x[rows[ok]] + step[ok]
-    if np.any(stack.values["elastic_coupling"] != 0.0):
-        # As the scalar trim: confirm the averages on a 4× finer rule; points it does
-        # not confirm go to the scalar path (which refines further).
-        finer = trim_residual(x[:, None, :], stack.shaped(3), inflow[:, None, None],
-                              4 * ELASTIC_TRIM_SAMPLES)[:, 0, :]  # fmt: skip
-        check = np.max(np.abs(finer), axis=1)
-        residual_out = np.maximum(residual_out, check)
-        converged &= check < tol
-    return TrimBatch(x, np.asarray(inflow), residual_out, iterations, converged)
+    return TrimBatch(x, inflow, residual_out, iterations, converged)
 
 
 def _solve_each(
