@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.model.aerodynamics import pitch, residual
+from rotorstab.model.options import coupled_pitch, spring_moments
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 from rotorstab.model.perturbation import NOISE_RTOL
 from rotorstab.model.trim import ELASTIC_SAMPLES as ELASTIC_TRIM_SAMPLES
@@ -262,6 +263,45 @@ def _jacobians(
     return np.stack([r_beta.imag, r_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
 
 
+def _elastic_jacobians(
+    stack: ParameterStack, trim: TrimBatch, psi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """:func:`_jacobians` at N uniform azimuths (N a multiple of 8) with elastic coupling.
+
+    Only the springs need the N azimuths: the rest of the residual (inertia, damping,
+    aerodynamics; evaluated with R = 0, whose springs are linear) has Jacobians that
+    are trigonometric polynomials of degree 3, which 8 of the N azimuths give exactly
+    at all N by their Fourier series. The springs' Jacobian (columns β, ζ only: the
+    springs do not depend on the rates) is evaluated at all N, with the R = 0 springs'
+    constant Jacobian taken out.
+    """
+    samples = psi.size
+    rigid = ParameterStack(
+        stack.hinge,
+        {**stack.values, "elastic_coupling": np.zeros(stack.size)},
+        stack.inertia,
+    )
+    coarse = _jacobians(rigid, trim, _PSI)  # (P, 8, 2, 6)
+    spec = np.fft.rfft(coarse, axis=1)
+    spec[:, BLADE_SAMPLES // 2] = 0.0  # degree 3: nothing at the Nyquist harmonic
+    padded = np.zeros((stack.size, samples // 2 + 1, 2, 6), dtype=complex)
+    padded[:, : BLADE_SAMPLES // 2 + 1] = spec * (samples / BLADE_SAMPLES)
+    jac = np.fft.irfft(padded, n=samples, axis=1)
+    params = stack.shaped(3)
+    x = trim.unknowns
+    th0, th1c, th1s, b0, z0 = (x[:, j, None, None] for j in range(5))
+    d = _DIRECTIONS
+    beta, zeta = b0 + d[0, :2], z0 + d[1, :2]
+    theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), beta, zeta)
+    s_beta, s_zeta = spring_moments(params, beta, zeta, theta)  # (P, 2, N)
+    springs = np.stack([s_beta.imag, s_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+    linear = np.zeros((stack.size, 1, 2, 2))
+    linear[:, 0, 0, 0] = stack.values["p"] ** 2 - 1.0
+    linear[:, 0, 1, 1] = stack.values["omega_zeta"] ** 2
+    jac[..., :2] += springs - linear
+    return jac
+
+
 def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBatch:
     """Exact Fourier series of C(ψ), K(ψ) for every point of ``stack`` about its trim."""
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
@@ -326,7 +366,10 @@ def _sampled_series(
     relative), and the scale of each point's samples.
     """
     samples = psi.size
-    jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
+    if samples == BLADE_SAMPLES:
+        jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
+    else:
+        jac = _elastic_jacobians(stack, trim, psi)
     if stack.inertia != "second-degree":
         # About a constant trim M = ∂R/∂q'' is constant: M⁻¹(C, K) is the same system
         # with unit mass (a singular M makes the point non-finite: the scalar path).
