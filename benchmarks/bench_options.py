@@ -3,10 +3,13 @@
 Every configuration evaluates the same 16 × 16 single-blade p–ω_ζ grid at μ = 0.3
 (tol 1e-9, ``cheb``) through the sweep's batch entry point
 :func:`~rotorstab.sweep.batch.evaluate_items`, in-process (no workers), after one warm-up
-call, best of three: the baseline, each moment-trim option alone, all of them on, and
-the periodic-orbit trims (computed point by point on a 4 × 4 subset, they are slower).
-Ratios are against the baseline measured in the same process. Prints a Markdown
-table (for benchmarks/README.md, section "Model options").
+call: the baseline, each moment-trim option alone, all of them on, and the
+periodic-orbit trims (computed point by point on a 4 × 4 subset, they are slower). Seven
+rounds over all configurations, the best round of each. Ratios are against the baseline
+measured in the same process, for the wall-clock time and for the process (CPU) time,
+which a loaded machine disturbs less (BLAS is single-threaded here, so CPU time is the
+work done). Prints a Markdown table (for benchmarks/README.md, section "Model
+options").
 
     python benchmarks/bench_options.py
 """
@@ -21,6 +24,8 @@ from rotorstab.floquet import single_threaded_blas
 from rotorstab.model import RotorParameters
 from rotorstab.sweep.batch import evaluate_items
 
+ROUNDS = 7
+BASELINE = "baseline (options off)"
 CONFIGS = {
     "baseline (options off)": {},
     "precone 0.05": {"precone": 0.05},
@@ -46,27 +51,36 @@ def _items(options: dict, n: int) -> list:
     return list(enumerate(grid))
 
 
-def _per_point(items: list) -> float:
-    evaluate_items(items[:4], "cheb", 1e-9, {}, False)  # warm-up (caches)
-    best = np.inf
-    for _ in range(3):
-        start = time.perf_counter()
-        evaluate_items(items, "cheb", 1e-9, {}, False)
-        best = min(best, time.perf_counter() - start)
-    return best / len(items)
+def _timed(items: list) -> tuple[float, float]:
+    """Wall-clock and process (CPU) time of one call, seconds."""
+    start, start_cpu = time.perf_counter(), time.process_time()
+    evaluate_items(items, "cheb", 1e-9, {}, False)
+    return time.perf_counter() - start, time.process_time() - start_cpu
 
 
 def main() -> None:
-    rows = []
+    grids = {
+        name: _items(options, 4 if options.get("trim", "moment") != "moment" else 16)
+        for name, options in CONFIGS.items()
+    }
+    best = {name: (np.inf, np.inf) for name in CONFIGS}
     with single_threaded_blas():
-        for name, options in CONFIGS.items():
-            n = 4 if options.get("trim", "moment") != "moment" else 16
-            rows.append((name, n * n, _per_point(_items(options, n))))
-    base = rows[0][2]
-    print("| configuration | points | ms/point | × baseline |")
-    print("|---|---|---|---|")
-    for name, count, cost in rows:
-        print(f"| {name} | {count} | {1e3 * cost:.3f} | {cost / base:.2f} |")
+        for items in grids.values():
+            evaluate_items(items[:4], "cheb", 1e-9, {}, False)  # warm-up (caches)
+        # Rounds over all configurations, so that a change of the machine's load hits
+        # every configuration alike; the best round of each counts.
+        for _ in range(ROUNDS):
+            for name, items in grids.items():
+                wall, cpu = _timed(items)
+                best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
+    base, base_cpu = (t / len(grids[BASELINE]) for t in best[BASELINE])
+    print("| configuration | points | ms/point | × baseline | CPU ms/point | × baseline (CPU) |")
+    print("|---|---|---|---|---|---|")
+    for name, (wall, cpu) in best.items():
+        count = len(grids[name])
+        cost, cpu = wall / count, cpu / count
+        print(f"| {name} | {count} | {1e3 * cost:.3f} | {cost / base:.2f} "
+              f"| {1e3 * cpu:.3f} | {cpu / base_cpu:.2f} |")  # fmt: skip
 
 
 if __name__ == "__main__":
