@@ -213,9 +213,9 @@ def direct_fourier_batch(
         Harmonics below this fraction of the mean system's scale do not count in the
         bandwidth that sets the first q tried (they still enter the systems; the tail
         test decides as always). The default counts every harmonic above rounding;
-        series whose harmonics decay geometrically (the elastic-coupling springs)
-        pass about the target, so that a harmonic too small to matter does not make
-        the first solve resolve it.
+        for series whose harmonics decay geometrically (the elastic-coupling springs)
+        a larger value keeps the small harmonics from making the first solve far
+        larger than the one the tail test accepts (the sweep passes 1e-3 there).
 
     Returns
     -------
