@@ -13,17 +13,18 @@ that name them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.model.aerodynamics import pitch, residual
+from rotorstab.model.options import coupled_pitch, spring_moments
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 from rotorstab.model.perturbation import NOISE_RTOL
 from rotorstab.model.trim import ELASTIC_SAMPLES as ELASTIC_TRIM_SAMPLES
-from rotorstab.model.trim import inflow_ratio, linear_trim, trim_residual
+from rotorstab.model.trim import MAX_ELASTIC_SAMPLES, inflow_ratio, linear_trim, trim_residual
 
 __all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batch", "trim_batch"]
 
@@ -44,6 +45,8 @@ _PSI = 2.0 * np.pi * np.arange(BLADE_SAMPLES) / BLADE_SAMPLES
 #: to rounding for |θ| ≤ 0.8 rad, and the check below catches any point they do not.
 ELASTIC_SAMPLES = 32
 _PSI_E = 2.0 * np.pi * np.arange(ELASTIC_SAMPLES) / ELASTIC_SAMPLES
+#: Finest rule the batch tries for a series before leaving the point to the scalar path.
+MAX_ELASTIC_SERIES_SAMPLES = 256
 _CHECK_PSI = 2.0 * np.pi * np.array([0.1234567, 0.5772157, 0.8660254])
 
 
@@ -133,9 +136,40 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
 
     Newton with a complex-step Jacobian from the linear first guess, with the same
     step-halving safeguard; each point stops as soon as its residual is below ``tol``.
+    With elastic coupling, as the scalar trim, the averages are confirmed on a 4×
+    finer rule, and the points it does not confirm are solved again on that rule (in
+    the batch, up to :data:`~.trim.MAX_ELASTIC_SAMPLES`; beyond, they are left
+    unconverged for the scalar path, which names them).
     """
+    inflow = np.asarray(inflow_ratio(stack.shaped(1)))
+    out = _newton_batch(stack, inflow, tol, max_iter, None)
+    if not np.any(stack.values["elastic_coupling"] != 0.0):
+        return out
+    x, residual, iterations, converged = out.unknowns, out.residual, out.iterations, out.converged
+    samples = ELASTIC_TRIM_SAMPLES
+    pending = np.flatnonzero(converged)
+    while pending.size:
+        finer = trim_residual(x[pending, None, :], stack.take(pending).shaped(3),
+                              inflow[pending, None, None], 4 * samples)[:, 0, :]  # fmt: skip
+        check = np.max(np.abs(finer), axis=1)
+        residual[pending] = np.maximum(residual[pending], check)
+        pending = pending[~(check < tol)]
+        samples *= 4
+        if samples > MAX_ELASTIC_SAMPLES:
+            converged[pending] = False
+            break
+        again = _newton_batch(stack.take(pending), inflow[pending], tol, max_iter, samples)
+        x[pending], residual[pending] = again.unknowns, again.residual
+        iterations[pending], converged[pending] = again.iterations, again.converged
+        pending = pending[again.converged]
+    return TrimBatch(x, inflow, residual, iterations, converged)
+
+
+def _newton_batch(
+    stack: ParameterStack, inflow: NDArray, tol: float, max_iter: int, samples: int | None
+) -> TrimBatch:
+    """The Newton iteration of :func:`trim_batch` on the ``samples``-azimuth rule."""
     size = stack.size
-    inflow = inflow_ratio(stack.shaped(1))
     x = linear_trim(stack.shaped(1), inflow)
     x_prev = x.copy()
     norm = np.full(size, np.inf)
@@ -148,7 +182,7 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
         if idx.size == 0:
             break
         params = stack.take(idx).shaped(3)
-        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None])
+        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None], samples)
         res = f[:, 0, :].real
         new_norm = np.max(np.abs(res), axis=1)
         bad = ~np.isfinite(new_norm)
@@ -170,15 +204,7 @@ def trim_batch(stack: ParameterStack, *, tol: float = 1e-12, max_iter: int = 30)
         active[rows[~ok]] = False
         x_prev[rows] = x[rows]
         x[rows[ok]] = x[rows[ok]] + step[ok]
-    if np.any(stack.values["elastic_coupling"] != 0.0):
-        # As the scalar trim: confirm the averages on a 4× finer rule; points it does
-        # not confirm go to the scalar path (which refines further).
-        finer = trim_residual(x[:, None, :], stack.shaped(3), inflow[:, None, None],
-                              4 * ELASTIC_TRIM_SAMPLES)[:, 0, :]  # fmt: skip
-        check = np.max(np.abs(finer), axis=1)
-        residual_out = np.maximum(residual_out, check)
-        converged &= check < tol
-    return TrimBatch(x, np.asarray(inflow), residual_out, iterations, converged)
+    return TrimBatch(x, inflow, residual_out, iterations, converged)
 
 
 def _solve_each(
@@ -206,9 +232,10 @@ class BladeSeriesBatch:
     ----------
     damping_cos, damping_sin, stiffness_cos, stiffness_sin : ndarray, shape (P, H + 1, 2, 2)
         Harmonics 0…H of C(ψ) and K(ψ), period 2π (as :class:`FourierSeries`); H = 3,
-        or 15 with elastic coupling. With exact inertia the (constant) mass matrix M
-        of the constant trim is divided out: these are M⁻¹C and M⁻¹K, a unit-mass
-        system with the same transition matrix.
+        or up to 127 with elastic coupling (rounding-level harmonics dropped). With
+        exact inertia the (constant) mass matrix M of the constant trim is divided
+        out: these are M⁻¹C and M⁻¹K, a unit-mass system with the same transition
+        matrix.
     valid : ndarray of bool, shape (P,)
         The series reproduce direct Jacobians at check azimuths (to 1e-12 relative).
     """
@@ -236,11 +263,113 @@ def _jacobians(
     return np.stack([r_beta.imag, r_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
 
 
+def _elastic_jacobians(
+    stack: ParameterStack, trim: TrimBatch, psi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """:func:`_jacobians` at N uniform azimuths (N a multiple of 8) with elastic coupling.
+
+    Only the springs need the N azimuths: the rest of the residual (inertia, damping,
+    aerodynamics; evaluated with R = 0, whose springs are linear) has Jacobians that
+    are trigonometric polynomials of degree 3, which 8 of the N azimuths give exactly
+    at all N by their Fourier series. The springs' Jacobian (columns β, ζ only: the
+    springs do not depend on the rates) is evaluated at all N, with the R = 0 springs'
+    constant Jacobian taken out.
+    """
+    samples = psi.size
+    rigid = ParameterStack(
+        stack.hinge,
+        {**stack.values, "elastic_coupling": np.zeros(stack.size)},
+        stack.inertia,
+    )
+    coarse = _jacobians(rigid, trim, _PSI)  # (P, 8, 2, 6)
+    spec = np.fft.rfft(coarse, axis=1)
+    spec[:, BLADE_SAMPLES // 2] = 0.0  # degree 3: nothing at the Nyquist harmonic
+    padded = np.zeros((stack.size, samples // 2 + 1, 2, 6), dtype=complex)
+    padded[:, : BLADE_SAMPLES // 2 + 1] = spec * (samples / BLADE_SAMPLES)
+    jac = np.fft.irfft(padded, n=samples, axis=1)
+    params = stack.shaped(3)
+    x = trim.unknowns
+    th0, th1c, th1s, b0, z0 = (x[:, j, None, None] for j in range(5))
+    d = _DIRECTIONS
+    beta, zeta = b0 + d[0, :2], z0 + d[1, :2]
+    theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), beta, zeta)
+    s_beta, s_zeta = spring_moments(params, beta, zeta, theta)  # (P, 2, N)
+    springs = np.stack([s_beta.imag, s_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+    linear = np.zeros((stack.size, 1, 2, 2))
+    linear[:, 0, 0, 0] = stack.values["p"] ** 2 - 1.0
+    linear[:, 0, 1, 1] = stack.values["omega_zeta"] ** 2
+    jac[..., :2] += springs - linear
+    return jac
+
+
 def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBatch:
     """Exact Fourier series of C(ψ), K(ψ) for every point of ``stack`` about its trim."""
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
-    psi, samples = (_PSI_E, ELASTIC_SAMPLES) if elastic else (_PSI, BLADE_SAMPLES)
-    jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
+    if not elastic:
+        cos, sin, valid, _ = _sampled_series(stack, trim, _PSI)
+    else:
+        cos, sin, valid, scale = _elastic_series(stack, trim)
+        # Harmonics at rounding level would make the Chebyshev expansion resolve
+        # cos 15ψ for nothing: drop them (as exact_series does) and the trailing
+        # harmonics no point of the stack has.
+        noise = NOISE_RTOL * scale[:, None, None, None]
+        cos[np.abs(cos) <= noise] = 0.0
+        sin[np.abs(sin) <= noise] = 0.0
+        present = np.flatnonzero(np.any((cos != 0.0) | (sin != 0.0), axis=(0, 2, 3)))
+        top = int(present[-1]) + 1 if present.size else 1
+        cos, sin = cos[:, :top], sin[:, :top]
+    return BladeSeriesBatch(
+        damping_cos=cos[..., 2:4],
+        damping_sin=sin[..., 2:4],
+        stiffness_cos=cos[..., 0:2],
+        stiffness_sin=sin[..., 0:2],
+        valid=valid,
+    )
+
+
+def _elastic_series(
+    stack: ParameterStack, trim: TrimBatch
+) -> tuple[NDArray, NDArray, NDArray[np.bool_], NDArray]:
+    """The series of :func:`_sampled_series` on 32 azimuths, refined where needed.
+
+    Points whose check the 32-point rule fails (slowly decaying harmonics near p = 1,
+    where Δ(θ) has a pole close to the real axis) are sampled again on 64, 128, 256
+    azimuths, in the batch; the harmonics are padded to a common length. Points no
+    rule settles stay invalid (the scalar path then names them).
+    """
+    samples = ELASTIC_SAMPLES
+    cos, sin, valid, scale = _sampled_series(stack, trim, _PSI_E)
+    retry = np.flatnonzero(~valid)
+    while retry.size and samples < MAX_ELASTIC_SERIES_SAMPLES:
+        samples *= 2
+        psi = 2.0 * np.pi * np.arange(samples) / samples
+        sub = TrimBatch(*(getattr(trim, f.name)[retry] for f in fields(TrimBatch)))
+        c, s, ok, sc = _sampled_series(stack.take(retry), sub, psi)
+        width = c.shape[1]
+        if width > cos.shape[1]:
+            pad = ((0, 0), (0, width - cos.shape[1]), (0, 0), (0, 0))
+            cos, sin = np.pad(cos, pad), np.pad(sin, pad)
+        cos[retry], sin[retry] = 0.0, 0.0
+        cos[retry, :width], sin[retry, :width] = c, s
+        valid[retry], scale[retry] = ok, sc
+        retry = retry[~ok]
+    return cos, sin, valid, scale
+
+
+def _sampled_series(
+    stack: ParameterStack, trim: TrimBatch, psi: NDArray[np.float64]
+) -> tuple[NDArray, NDArray, NDArray[np.bool_], NDArray]:
+    """Harmonics 0…N/2 − 1 of (K, C) from N uniform samples, checked.
+
+    Returns cos, sin of shape (P, N/2, 2, 4) (columns Δβ, Δζ, Δβ', Δζ'), whether the
+    series reproduce direct Jacobians at incommensurate azimuths (to 1e-12
+    relative), and the scale of each point's samples.
+    """
+    samples = psi.size
+    if samples == BLADE_SAMPLES:
+        jac = _jacobians(stack, trim, psi)  # (P, N, 2, 6)
+    else:
+        jac = _elastic_jacobians(stack, trim, psi)
     if stack.inertia != "second-degree":
         # About a constant trim M = ∂R/∂q'' is constant: M⁻¹(C, K) is the same system
         # with unit mass (a singular M makes the point non-finite: the scalar path).
@@ -264,20 +393,4 @@ def blade_series_batch(stack: ParameterStack, trim: TrimBatch) -> BladeSeriesBat
     scale = np.maximum(np.abs(jac).max(axis=(1, 2, 3)), 1.0)
     error = np.abs(series - direct).max(axis=(1, 2, 3))
     valid = np.isfinite(error) & (error <= 1e-12 * scale)
-    if elastic:
-        # Harmonics at rounding level would make the Chebyshev expansion resolve
-        # cos 15ψ for nothing: drop them (as exact_series does) and the trailing
-        # harmonics no point of the stack has.
-        noise = NOISE_RTOL * scale[:, None, None, None]
-        cos[np.abs(cos) <= noise] = 0.0
-        sin[np.abs(sin) <= noise] = 0.0
-        present = np.flatnonzero(np.any((cos != 0.0) | (sin != 0.0), axis=(0, 2, 3)))
-        top = int(present[-1]) + 1 if present.size else 1
-        cos, sin = cos[:, :top], sin[:, :top]
-    return BladeSeriesBatch(
-        damping_cos=cos[..., 2:4],
-        damping_sin=sin[..., 2:4],
-        stiffness_cos=cos[..., 0:2],
-        stiffness_sin=sin[..., 0:2],
-        valid=valid,
-    )
+    return cos[..., :4], sin[..., :4], valid, scale
