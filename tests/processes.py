@@ -20,6 +20,8 @@ parameters:
 solver:
   method: rk45
   tol: 1.0e-7
+output:
+  refine: off   # the grid alone: these tests are about interrupting it (refinement: test_refine)
 """
 
 

@@ -141,7 +141,8 @@ def test_smoke_config_runs_and_resumes(tmp_path):
     first = runner.invoke(app, args)
     assert first.exit_code == 0, first.output
     points = _rows(out / "points.csv")
-    assert len(points) == 96
+    grid = [r for r in points if r["refined"] == "false"]  # then the refined points follow
+    assert len(grid) == 96 and [int(r["index"]) for r in grid] == list(range(96))
     assert {r["status"] for r in points} <= {"ok", "unstable", "suspect", "failed"}
     assert any(r["status"] == "unstable" for r in points)  # the band around omega_zeta ~ p
     assert (out / "boundary.png").stat().st_size > 20_000
@@ -265,7 +266,12 @@ def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
     # Once, SIGTERM killed the main process alone and its two loky workers (and the
     # resource tracker) lived on for minutes.
     proc, _command, _out, _journal = _start_long_sweep(tmp_path)
+    # The sweep computes in its own process while its pool starts: wait for the workers.
+    deadline = time.monotonic() + 60
     children = descendants(proc.pid)
+    while not children and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        children = descendants(proc.pid)
     if not children:
         proc.kill()
         pytest.fail("no worker processes were seen")

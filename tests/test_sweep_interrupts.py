@@ -400,7 +400,8 @@ def test_a_point_killed_by_the_oom_killer_is_computed_on_the_rerun(tmp_path):
     assert "(95 resumed)" in again.stdout
     sweep(clean)
     rows = _csv(wd / "points.csv")
-    assert len(rows) == 96 and not [r for r in rows if r["status"] == "failed"]
+    grid = [r for r in rows if r["refined"] == "false"]  # the refined points follow
+    assert len(grid) == 96 and not [r for r in rows if r["status"] == "failed"]
     assert rows == _csv(clean / "points.csv")
     for name in ("exponents.csv", "boundary.csv"):
         assert (wd / name).read_bytes() == (clean / name).read_bytes(), name
