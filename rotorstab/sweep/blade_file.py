@@ -35,7 +35,7 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from rotorstab.blade import ROOT_CONDITIONS, STATION_KEYS, Blade
 from rotorstab.errors import ConfigError
-from rotorstab.sweep.case import MAX_CASE_BYTES, CaseError, _line, _number, _Parser
+from rotorstab.sweep.case import CaseError, _line, _number, _Parser, read_yaml_text
 
 __all__ = ["DEFAULT_RPM_POINTS", "load_blade", "parse_blade", "rpm_values"]
 
@@ -73,28 +73,8 @@ def load_blade(path: str | Path) -> Blade:
     CaseError
         Missing, unreadable or invalid (one-line message with file, line and key).
     """
-    source = str(path)
-    try:
-        with Path(path).open("rb") as handle:
-            data = handle.read(MAX_CASE_BYTES + 1)
-        if len(data) > MAX_CASE_BYTES:
-            raise CaseError(source, None, None, "too large for a blade file", "a YAML blade file")
-        text = data.decode("utf-8")
-    except FileNotFoundError:
-        raise CaseError(
-            source, None, None, "blade file not found", "a path to a YAML file"
-        ) from None
-    except IsADirectoryError:
-        raise CaseError(source, None, None, "is a directory", "a path to a YAML file") from None
-    except UnicodeDecodeError as exc:
-        raise CaseError(
-            source, None, None, f"not UTF-8 text ({exc.reason})", "a UTF-8 YAML file"
-        ) from None
-    except OSError as exc:
-        raise CaseError(
-            source, None, None, f"cannot read: {exc.strerror or exc}", "a readable YAML file"
-        ) from None
-    return parse_blade(text, source, default_name=Path(path).stem)
+    text = read_yaml_text(path, "blade file")
+    return parse_blade(text, str(path), default_name=Path(path).stem)
 
 
 def parse_blade(text: str, source: str = "<string>", *, default_name: str = "blade") -> Blade:

@@ -307,27 +307,34 @@ def load_case(path: str | Path) -> Case:
     CaseError
         The file is missing, unreadable, or not a valid case (one-line message).
     """
+    text = read_yaml_text(path, "case file")
+    return parse_case(text, str(path), default_name=Path(path).stem)
+
+
+def read_yaml_text(path: str | Path, what: str) -> str:
+    """The text of a YAML file (a case or a blade file), or a one-line CaseError.
+
+    ``what`` names the file in the messages ("case file", "blade file"): missing, a
+    folder, over MAX_CASE_BYTES, not UTF-8, or unreadable.
+    """
     source = str(path)
-    p = Path(path)
     try:
-        with p.open("rb") as handle:
+        with Path(path).open("rb") as handle:
             data = handle.read(MAX_CASE_BYTES + 1)
         if len(data) > MAX_CASE_BYTES:
             raise CaseError(
                 source,
                 None,
                 None,
-                f"larger than {MAX_CASE_BYTES // 2**20} MiB, not a case file",
-                "a YAML case file",
+                f"larger than {MAX_CASE_BYTES // 2**20} MiB, not a {what}",
+                f"a YAML {what}",
             )
-        text = data.decode("utf-8")
+        return data.decode("utf-8")
     except FileNotFoundError:
-        raise CaseError(
-            source, None, None, "case file not found", "a path to a YAML file"
-        ) from None
+        raise CaseError(source, None, None, f"{what} not found", "a path to a YAML file") from None
     except IsADirectoryError:
         raise CaseError(
-            source, None, None, "is a directory, not a case file", "a path to a YAML file"
+            source, None, None, f"is a directory, not a {what}", "a path to a YAML file"
         ) from None
     except UnicodeDecodeError as exc:
         raise CaseError(
@@ -337,7 +344,6 @@ def load_case(path: str | Path) -> Case:
         raise CaseError(
             source, None, None, f"cannot read: {exc.strerror or exc}", "a readable YAML file"
         ) from None
-    return parse_case(text, source, default_name=p.stem)
 
 
 def parse_case(text: str, source: str = "<string>", *, default_name: str = "case") -> Case:
