@@ -48,7 +48,6 @@ _START_NODES = 9
 _START_NODES_FORWARD = 33
 _MAX_NODES = 513
 _MAX_ITER = 40
-_STEP = 1e-30
 _CHECK_PSI = TWO_PI * np.array([0.1234567, 0.5772157, 0.8660254])
 
 
@@ -153,34 +152,14 @@ def _equations(
 
 
 def _newton(x: NDArray, params: RotorParameters, kind: str, num: int) -> tuple[NDArray, float, int]:
+    from rotorstab.model.trim import complex_step_newton
+
     psi = TWO_PI * np.arange(num) / num
     d1 = _differentiation(num)
-    probe = 1j * _STEP * np.eye(x.size)
-    norm, x_prev = math.inf, x
-    for iteration in range(_MAX_ITER + 1):
-        f = _equations(x + probe, params, kind, psi, d1)
-        res = f[0].real
-        new_norm = float(np.max(np.abs(res)))
-        if not math.isfinite(new_norm):
-            break
-        if new_norm < _NEWTON_TOL:
-            return x, new_norm, iteration
-        if new_norm > norm:  # overshoot: halve the step back
-            if np.max(np.abs(x - x_prev)) < 1e-15:
-                break
-            x = x_prev + 0.5 * (x - x_prev)
-            continue
-        if new_norm > 0.5 * norm and norm < 1e3 * _NEWTON_TOL:
-            return x, new_norm, iteration  # at the rounding floor: no more progress
-        norm = new_norm
-        jac = f.imag.T / _STEP
-        try:
-            step = np.linalg.solve(jac, -res)
-        except np.linalg.LinAlgError:
-            break
-        x_prev = x
-        x = x + step
-    return x, norm, -1
+    return complex_step_newton(
+        lambda probes: _equations(probes, params, kind, psi, d1), x, _NEWTON_TOL, _MAX_ITER,
+        floor=True,
+    )  # fmt: skip
 
 
 def orbit_residual(

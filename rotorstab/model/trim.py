@@ -360,27 +360,42 @@ def _elastic_check(
         state = _newton(params, tol, max_iter, samples)
 
 
-def _newton(
-    params: RotorParameters, tol: float, max_iter: int, samples: int | None = None
-) -> TrimState:
-    inflow = float(inflow_ratio(params))
-    x = linear_trim(params, inflow)
-    probe = 1j * _STEP * np.eye(5)
-    norm = math.inf
-    x_prev = x
+def complex_step_newton(
+    equations: Any, x: NDArray, tol: float, max_iter: int, *, floor: bool = False
+) -> tuple[NDArray, float, int]:
+    """Newton's method on real equations with the Jacobian by complex steps.
+
+    ``equations(X)`` takes the rows of X = x + i h I (one unknown perturbed per row) and
+    returns the residuals row by row: their real part is the residual itself (the O(h²)
+    change is far below rounding), their imaginary part / h a column of the Jacobian. A
+    step that raises the residual is halved back towards the last point. With
+    ``floor``, a residual within 1e3 tol that no longer halves is the rounding floor:
+    the point is returned as it is.
+
+    Returns
+    -------
+    x, residual, iterations
+        The solution and its largest residual, or (last point, last accepted residual,
+        -1) when Newton fails (non-finite residual, singular Jacobian, no step left to
+        halve, or ``max_iter`` steps).
+    """
+    probe = 1j * _STEP * np.eye(x.size)
+    norm, x_prev = math.inf, x
     for iteration in range(max_iter + 1):
-        # Row j of f perturbs unknown j: its imaginary part is column j of the Jacobian,
-        # its real part the residual itself (the O(h²) change is far below rounding).
-        f = trim_residual(x + probe, params, inflow, samples)
+        f = equations(x + probe)
         res = f[0].real
         new_norm = float(np.max(np.abs(res)))
         if not math.isfinite(new_norm):
             break
         if new_norm < tol:
-            return TrimState(*map(float, x), inflow=inflow, residual=new_norm, iterations=iteration)
+            return x, new_norm, iteration
         if new_norm > norm:  # Newton overshot: halve the step back towards the last point
+            if np.max(np.abs(x - x_prev)) < 1e-15:
+                break
             x = x_prev + 0.5 * (x - x_prev)
             continue
+        if floor and new_norm > 0.5 * norm and norm < 1e3 * tol:
+            return x, new_norm, iteration  # at the rounding floor: no more progress
         norm = new_norm
         jac = f.imag.T / _STEP
         try:
@@ -389,6 +404,19 @@ def _newton(
             break
         x_prev = x
         x = x + step
+    return x, norm, -1
+
+
+def _newton(
+    params: RotorParameters, tol: float, max_iter: int, samples: int | None = None
+) -> TrimState:
+    inflow = float(inflow_ratio(params))
+    x, norm, iterations = complex_step_newton(
+        lambda probes: trim_residual(probes, params, inflow, samples),
+        linear_trim(params, inflow), tol, max_iter,
+    )  # fmt: skip
+    if iterations >= 0:
+        return TrimState(*map(float, x), inflow=inflow, residual=norm, iterations=iterations)
     raise ConvergenceError(
         f"trim did not converge to residual < {tol:g} in {max_iter} Newton iterations "
         f"(last residual {norm:.3g}) at {_describe(params)}"
