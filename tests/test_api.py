@@ -54,3 +54,23 @@ def test_single_threaded_blas_limits_scipy_s_own_blas_too():
         "assert len(blas) >= 1 and all(i['num_threads'] == 1 for i in blas), blas\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_help_on_the_callable_package_documents_the_call_not_every_class():
+    # help(rotorstab.floquet) rendered 29 kB, the function's documentation buried under
+    # the pages of every class the package re-exports.
+    import pydoc
+
+    import rotorstab
+    from rotorstab.floquet import FloquetResult, PeriodicSystem, floquet
+
+    text = pydoc.render_doc(rotorstab.floquet, renderer=pydoc.plaintext)
+    assert len(text) < 8000, len(text)
+    functions = text.index("\nFUNCTIONS\n")
+    assert text.index("floquet(system", functions) < text.index("method_names()", functions)
+    for line in floquet.__doc__.strip().splitlines()[:12]:
+        assert line.strip() in text
+    assert "class PeriodicSystem" not in text and "class FloquetResult" not in text
+    # The classes are still there, one help() away, and importable from the package.
+    assert "class PeriodicSystem" in pydoc.render_doc(PeriodicSystem, renderer=pydoc.plaintext)
+    assert FloquetResult is rotorstab.FloquetResult

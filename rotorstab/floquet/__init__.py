@@ -1,7 +1,11 @@
 """Generic numerics of linear periodic systems: transition matrices and Floquet exponents.
 
-This layer knows nothing of rotors. ``METHODS`` is the one registry of Floquet methods;
-:func:`floquet` is the driver every caller uses.
+Call it as ``rotorstab.floquet(system, method="cheb", tol=1e-10, **options)``: the
+package is callable as :func:`floquet`, the driver every caller uses, documented under
+FUNCTIONS below. This layer knows nothing of rotors; ``METHODS`` is the one registry of
+Floquet methods. The classes it re-exports (``PeriodicSystem``, ``FloquetResult``,
+``FloquetMethod``, ``Transition``, ``FourierSeries``) are documented in their modules:
+``help(rotorstab.floquet.PeriodicSystem)``.
 """
 
 from __future__ import annotations
@@ -21,21 +25,20 @@ from threadpoolctl import ThreadpoolController
 
 from rotorstab.errors import FloquetInputError
 from rotorstab.floquet.averaged import Averaged
-from rotorstab.floquet.base import FloquetMethod, FloquetResult, Transition, analyse
+from rotorstab.floquet.base import FloquetMethod, FloquetResult, analyse
+from rotorstab.floquet.base import Transition as Transition  # re-exported
 from rotorstab.floquet.cheb import ChebAuto, ChebDirect, ChebStateSpace
-from rotorstab.floquet.fourier import FourierSeries
+from rotorstab.floquet.fourier import FourierSeries as FourierSeries  # re-exported
 from rotorstab.floquet.hill import Hill
 from rotorstab.floquet.integrators import BDF, DOP853, LSODA, RK45, Radau, tolerances_for
 from rotorstab.floquet.system import PeriodicSystem
 
+# Only the call and the registries: pydoc documents every class named in __all__ in
+# full, which buried the function's documentation under 26 kB of class pages. The
+# classes stay importable from here (and from rotorstab itself).
 __all__ = [
     "APPROXIMATE_METHODS",
     "METHODS",
-    "FloquetMethod",
-    "FloquetResult",
-    "FourierSeries",
-    "PeriodicSystem",
-    "Transition",
     "floquet",
     "method_names",
     "single_threaded_blas",
