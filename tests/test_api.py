@@ -74,3 +74,27 @@ def test_help_on_the_callable_package_documents_the_call_not_every_class():
     # The classes are still there, one help() away, and importable from the package.
     assert "class PeriodicSystem" in pydoc.render_doc(PeriodicSystem, renderer=pydoc.plaintext)
     assert FloquetResult is rotorstab.FloquetResult
+
+
+def test_a_one_point_sweep_loads_neither_matplotlib_nor_the_blade_package(tmp_path):
+    # A one-point sweep draws no figure and has no blade: importing matplotlib and the
+    # finite-element package (scipy.sparse, scipy.optimize) cost it 1.2 s of its 1.8 s.
+    import subprocess
+    import sys
+
+    case = tmp_path / "one.yaml"
+    case.write_text("name: one\nparameters: {p: 1.2, omega_zeta: 1.2, mu: 0.4}\n")
+    code = (
+        "import sys\n"
+        "from rotorstab.cli import main\n"
+        f"sys.argv = ['rotorstab', 'sweep', {str(case)!r}, '--out', {str(tmp_path / 'o')!r},"
+        " '-q', '--no-cache']\n"
+        "try:\n"
+        "    main()\n"
+        "except SystemExit as exc:\n"
+        "    assert not exc.code, exc.code\n"
+        "loaded = [m for m in ('matplotlib', 'rotorstab.blade') if m in sys.modules]\n"
+        "assert not loaded, loaded\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+    assert (tmp_path / "o" / "points.csv").read_text().count("\n") == 2

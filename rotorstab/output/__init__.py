@@ -12,10 +12,7 @@ import datetime as _dt
 from collections.abc import Sequence
 from pathlib import Path
 
-from rotorstab.output.bladepath import plot_blade_path
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
-from rotorstab.output.modeplots import plot_modes
-from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
 from rotorstab.sweep.blade_case import point_columns
@@ -80,10 +77,18 @@ def write_outputs(
         constants = {k: v[0] for k, v in result.case.parameters.items() if len(v) == 1}
         rows = boundary_rows(result.boundaries, others, plane, constants)
         written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
+        # The figures import matplotlib (about half a second) only when one is drawn:
+        # a one-point sweep writes tables alone.
+        from rotorstab.output.plots import plot_boundary
+
         written.append(plot_boundary(result, out / "boundary.png"))
     elif swept:
+        from rotorstab.output.modeplots import plot_modes
+
         written.append(plot_modes(result, out / "exponents.png"))
     if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
+        from rotorstab.output.bladepath import plot_blade_path
+
         written.append(plot_blade_path(result, out / "path.png"))
     written += write_reports(result, out, written)  # junit.xml, summary.md: with expect:
     record = provenance(

@@ -31,13 +31,15 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
-from rotorstab.blade import DEFAULT_ELEMENTS, Blade, BladeModel, build_model, natural_modes
 from rotorstab.errors import ConfigError, ConvergenceError
+
+if TYPE_CHECKING:  # the finite-element package (scipy.sparse, scipy.optimize) loads on use
+    from rotorstab.blade import Blade, BladeModel
 
 __all__ = [
     "DERIVED_KEYS",
@@ -98,6 +100,8 @@ class BladeSweep:
         if rpm not in self._cache:
             speed = rpm * math.pi / 30.0
             count, size = _FIRST_COUNT, self.model.mass.shape[0]
+            from rotorstab.blade import natural_modes
+
             while True:
                 modes = natural_modes(self.model, rpm, count)
                 flap, lag = modes.first("flap"), modes.first("lag")
@@ -125,6 +129,8 @@ class BladeSweep:
 
     def resolved(self) -> dict[str, Any]:
         """What the results depend on, for run.json and the case digest."""
+        from rotorstab.blade import DEFAULT_ELEMENTS
+
         return {
             "file": self.path,
             "sha256": self.sha256,
@@ -247,6 +253,8 @@ def _load(parser: Any, bnode: Any, text: str) -> BladeSweep:
             parser.fail(bnode, "blade", f"{path}: {exc.problem}",
                         "a blade file's path, relative to the case file")  # fmt: skip
         raise  # a problem inside the blade file: its own file, line and key
+    from rotorstab.blade import build_model
+
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return BladeSweep(str(path), blade, build_model(blade), digest, blade.lock_number())
 
