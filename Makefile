@@ -14,6 +14,9 @@ $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# An editable install leaves the package uncompiled; where PYTHONDONTWRITEBYTECODE is
+	@# set, every command would compile its ~100 modules again (0.3 s of a small sweep).
+	$(BIN)/python -m compileall -q rotorstab
 	@rm -f $(VENV)/.installed-* && touch $@
 
 demo: $(STAMP)  ## create .venv, install, run a real sweep on configs/smoke.yaml
