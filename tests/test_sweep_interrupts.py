@@ -80,7 +80,7 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
             # A point is in, and the pool (started while the sweep computes) is up.
             if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
                 children = descendants(proc.pid)
-                workers = [p for p in children if _is_loky_worker(p)]
+                workers = [p for p in children if _is_worker(p, proc.pid)]
                 if len(workers) == 2:
                     break
             time.sleep(0.05)
@@ -99,9 +99,11 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         proc.communicate(timeout=30)
 
 
-def _is_loky_worker(pid: int) -> bool:
+def _is_worker(pid: int, sweep: int) -> bool:
+    """A loky worker, or a worker forked from the sweep (its command line is the sweep's)."""
     try:
-        return b"popen_loky" in Path(f"/proc/{pid}/cmdline").read_bytes()
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+        return b"popen_loky" in cmdline or cmdline == Path(f"/proc/{sweep}/cmdline").read_bytes()
     except OSError:
         return False
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from rotorstab.sweep import forkpool
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import (
@@ -71,13 +72,14 @@ def test_result_shape(case, reference):
     assert lines[0]["digest"] == case.digest() and len(lines) == 41 + r.refinement["added"]
 
 
+@pytest.mark.parametrize("start", ["fork", "loky"])
 @pytest.mark.parametrize(
     "head_start, pool_start_s",
     [(False, 0.0), (True, 0.0)],
     ids=["all-in-workers", "head-start-then-workers"],
 )
 def test_two_workers_give_exactly_the_same_rows(
-    case, reference, tmp_path, monkeypatch, head_start, pool_start_s
+    case, reference, tmp_path, monkeypatch, head_start, pool_start_s, start
 ):
     # Small batches, so that results do arrive out of order from the two workers; the
     # pool started at once, so that its workers (not only this process) compute.
@@ -86,6 +88,8 @@ def test_two_workers_give_exactly_the_same_rows(
     monkeypatch.setattr(workers_module, "MIN_VECTOR_BATCH", 3)
     monkeypatch.setattr(workers_module, "HEAD_START", head_start)
     monkeypatch.setattr(workers_module, "POOL_START_S", pool_start_s)
+    monkeypatch.setattr(workers_module, "FORK_START_S", pool_start_s)
+    _start_method(monkeypatch, start)
     seen = []
     result = run_sweep(case, tmp_path, workers=2, progress=lambda d, t: seen.append((d, t)))
     assert result.points == reference.points
@@ -216,19 +220,32 @@ def _pid(item: int) -> tuple[int, int]:
     return item, os.getpid()
 
 
-def test_a_small_stage_never_starts_a_pool(monkeypatch):
+def _start_method(monkeypatch: pytest.MonkeyPatch, start: str) -> None:
+    """Local pools forked from this process, or loky's (``ROTORSTAB_FORK=0``)."""
+    if start == "fork" and not forkpool.FORK_AVAILABLE:
+        pytest.skip("no fork start on this platform")
+    monkeypatch.setenv(forkpool.FORK_VARIABLE, "1" if start == "fork" else "0")
+
+
+@pytest.mark.parametrize("start", ["fork", "loky"])
+def test_a_small_stage_never_starts_a_pool(monkeypatch, start):
+    _start_method(monkeypatch, start)
     monkeypatch.setattr(workers_module, "_warming", {})
+    forkpool.discard_pool()
     out = [r for batch in workers_module.stream(_pid, list(range(50)), workers=2) for r in batch]
     assert sorted(i for i, _ in out) == list(range(50))
     assert {pid for _, pid in out} == {os.getpid()}
-    assert workers_module._warming == {}  # no pool was started for it
+    assert workers_module._warming == {} and forkpool._pool is None  # no pool was started
 
 
-def test_this_process_computes_while_the_pool_starts_and_hands_it_the_rest(monkeypatch):
+@pytest.mark.parametrize("start", ["fork", "loky"])
+def test_this_process_computes_while_the_pool_starts_and_hands_it_the_rest(monkeypatch, start):
     # Work that outweighs the pool's start-up at once: the pool starts, this process
     # computes the first chunks meanwhile, the workers take the rest once they are up.
+    _start_method(monkeypatch, start)
     monkeypatch.setattr(workers_module, "_warming", {})
     monkeypatch.setattr(workers_module, "POOL_START_S", 0.0)
+    monkeypatch.setattr(workers_module, "FORK_START_S", 0.0)
     monkeypatch.setattr(workers_module, "POOL_DISPATCH_S", 0.0)
     monkeypatch.setenv("ROTORSTAB_TEST_MAIN_PID", str(os.getpid()))
     items = list(range(400))

@@ -1,27 +1,32 @@
-"""The worker pool: batches of tasks to joblib worker processes, results streamed back.
+"""The worker pool: batches of tasks to local worker processes, results streamed back.
 
 Every sweep stage (grid points, boundary refinement) goes through :func:`stream`, so
 they share one policy:
 
 * ``workers == 1`` runs in this process, no pool (fast start, plain tracebacks).
-* ``workers >= 2`` (loky) also starts in this process, and starts the pool only when
-  the work left outweighs its start-up (:data:`POOL_START_S`); this process computes
-  until the workers are up and hands them only the rest. A stage is thus never slower
-  than ``workers == 1`` by more than the pool costs, and a small one never starts it.
-* ``workers >= 2`` uses ``joblib.Parallel(return_as="generator_unordered")`` with the
-  loky backend; each task is a *batch* of items, so the per-task overhead (pickling,
-  scheduling) is amortized over many points. Batches are cut from the items lazily,
-  as joblib asks for them, so a 10⁶-point sweep never holds its work list.
+* ``workers >= 2`` also starts in this process, and starts the pool only when the
+  work left outweighs its start-up (:data:`FORK_START_S`, :data:`POOL_START_S`); this
+  process computes until the workers are up and hands them only the rest. A stage is
+  thus never slower than ``workers == 1`` by more than the pool costs, and a small
+  one never starts it.
+* Local workers are forked from this process where that is safe (Linux, CPython
+  < 3.12: :mod:`rotorstab.sweep.forkpool`): they start in milliseconds with every
+  module and table already loaded. Elsewhere (or with ``ROTORSTAB_FORK=0``) they are
+  loky's, through ``joblib.Parallel(return_as="generator_unordered")``, and each
+  imports numpy, scipy and rotorstab first (about a second). Either way each task is
+  a *batch* of items, so the per-task overhead (pickling, scheduling) is amortized
+  over many points; batches are cut from the items lazily, as the pool asks for
+  them, so a 10⁶-point sweep never holds its work list.
 * ``backend="dask"`` sends the same batches to a dask.distributed cluster through
   joblib's dask backend (:func:`backend_session` connects to a scheduler, or starts a
   LocalCluster).
 * A worker process that dies (killed, out of memory) does not stop the stage: its
   batches are rerun once, then item by item in isolated processes, and only an item
   that kills its process again is given up (see :func:`stream`).
-* A loky worker process ends itself when the sweep's process is gone (killed with
-  ``kill -9``, so it could not stop its workers): a daemon thread, started by the first
-  task the worker runs, polls its parent pid (see :func:`_watch_parent`). Otherwise
-  the orphaned workers (and through them loky's resource trackers) would live on,
+* A local worker process ends itself when the sweep's process is gone (killed with
+  ``kill -9``, so it could not stop its workers): a daemon thread, started when the
+  worker starts, polls its parent pid (see :func:`_watch_parent`). Otherwise the
+  orphaned workers (and through them loky's resource trackers) would live on,
   holding the terminal's stdout/stderr open.
 * BLAS runs single-threaded in every worker (and in-process while a stage runs): the
   matrices are small, so threads only add overhead and oversubscribe the cores — and
@@ -38,12 +43,12 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
-
-from joblib import Parallel, delayed, parallel_config
 
 from rotorstab.errors import ConfigError
 from rotorstab.floquet import single_threaded_blas
+from rotorstab.sweep import forkpool
 
 __all__ = [
     "BACKENDS",
@@ -342,6 +347,8 @@ def _loky_config(main_pid: int) -> Any:
     Each worker starts watching ``main_pid`` as soon as it starts, before any task:
     a sweep killed while its pool still starts leaves no worker behind.
     """
+    from joblib import parallel_config
+
     return parallel_config(
         backend="loky", inner_max_num_threads=1, initializer=_watch_parent, initargs=(main_pid,)
     )
@@ -361,6 +368,8 @@ def _pool_pass(
     Raises ``_PoolBrokenError`` (carrying the chunks that were in flight and those never
     dispatched) when a worker dies.
     """
+    from joblib import Parallel, delayed, parallel_config  # (0.15 s: only for a pool)
+
     dispatched: list[int] = []
     done: set[int] = set()
     # Local workers end themselves if this process dies (dask's nannies manage theirs).
@@ -400,6 +409,40 @@ def _pool_pass(
         raise _PoolBrokenError(in_flight, rest, _death_reason(exc)) from exc
 
 
+def _fork_pass(
+    runner: Callable[..., list[R]],
+    func: Callable[..., Any],
+    chunk_of: Callable[[int], list[Any]],
+    ids: Sequence[int],
+    args: tuple,
+    workers: int,
+) -> Iterator[tuple[int, list[R]]]:
+    """:func:`_pool_pass` on the pool forked from this process (same contract)."""
+    pool = forkpool.fork_pool(workers, (os.environ.get(KILL_INDEX_VARIABLE),))
+    dispatched: list[int] = []
+    done: set[int] = set()
+
+    def tasks() -> Iterator[tuple[int, tuple]]:
+        for k in ids:
+            dispatched.append(k)
+            yield k, (func, chunk_of(k), args)
+
+    try:
+        for k, out in pool.imap_unordered(runner, tasks()):
+            done.add(k)
+            yield k, out
+    except BrokenProcessPool as exc:
+        reason = pool.death_reason()
+        forkpool.discard_pool()
+        sent = set(dispatched)
+        in_flight = [k for k in dispatched if k not in done]
+        rest = [k for k in ids if k not in sent]
+        raise _PoolBrokenError(in_flight, rest, reason) from exc
+    except BaseException:  # Ctrl-C, SIGTERM, an error: no child goes on computing
+        forkpool.discard_pool()
+        raise
+
+
 class _PoolBrokenError(Exception):
     """A worker died during a pass: which chunks to redo, and how it died."""
 
@@ -422,6 +465,9 @@ HEAD_START = True
 #: In-process work (seconds, estimated from the chunks done) beyond which a stage starts
 #: its pool: about what two workers' start-up costs on a 2-core machine.
 POOL_START_S = 1.0
+#: The same for a pool forked from this process (:mod:`rotorstab.sweep.forkpool`): its
+#: workers start in milliseconds, with everything this process has imported.
+FORK_START_S = 0.05
 #: In-process work left below which a stage does not hand its rest to a running pool.
 POOL_DISPATCH_S = 0.1
 
@@ -450,6 +496,8 @@ def _warming_pool(func: Callable[..., Any], workers: int) -> threading.Event:
     main_pid = os.getpid()
 
     def start() -> None:
+        from joblib import Parallel, delayed
+
         try:
             with _loky_config(main_pid):
                 Parallel(n_jobs=workers)(delayed(_warm)(func, main_pid) for _ in range(workers))
@@ -536,22 +584,31 @@ def stream(
             yield runner(func, chunk_of(k), args)
         return
     first = 0
+    forked = backend == "loky" and forkpool.use_fork()
     if backend == "loky" and HEAD_START and KILL_INDEX_VARIABLE not in os.environ:
-        # Starting a worker costs it the imports of numpy, scipy and rotorstab (about a
-        # second of CPU): compute here meanwhile, start the pool only once the work left
-        # (timed on the chunks done) outweighs that, and hand it only what is left once
-        # its workers are up. A small stage never starts a pool at all.
-        pool = _warming.get(workers)  # started by an earlier stage, or None
+        # A loky worker costs its imports of numpy, scipy and rotorstab (about a second
+        # of CPU), a forked one a few milliseconds: compute here meanwhile, start the
+        # pool only once the work left (timed on the chunks done) outweighs that, and
+        # hand it only what is left once its workers are up. A small stage never starts
+        # a pool at all.
+        start_cost = FORK_START_S if forked else POOL_START_S
+        pool = None if forked else _warming.get(workers)  # a loky pool started earlier
         spent = 0.0
         while first < n_chunks:
             left = spent / first * (n_chunks - first) if first else 0.0
-            if pool is None and left > POOL_START_S:
-                pool = _warming_pool(func, workers)
-            # A warm pool takes over only work it can share out (two chunks or more)
-            # that is worth more than dispatching it costs.
-            warm = pool is not None and pool.is_set()
-            if warm and n_chunks - first >= 2 and left > POOL_DISPATCH_S:
-                break
+            if forked:
+                if n_chunks - first >= 2 and (
+                    left > start_cost or (left > POOL_DISPATCH_S and forkpool.started(workers))
+                ):
+                    break
+            else:
+                if pool is None and left > start_cost:
+                    pool = _warming_pool(func, workers)
+                # A warm pool takes over only work it can share out (two chunks or
+                # more) that is worth more than dispatching it costs.
+                warm = pool is not None and pool.is_set()
+                if warm and n_chunks - first >= 2 and left > POOL_DISPATCH_S:
+                    break
             started = time.perf_counter()
             out = runner(func, chunk_of(first), args)
             spent += time.perf_counter() - started
@@ -565,7 +622,10 @@ def stream(
         reasons: dict[int, str] = {}
         todo: Sequence[int] = range(first, n_chunks)
         while todo:
-            passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
+            if forked:
+                passing = _fork_pass(runner, func, chunk_of, todo, args, workers)
+            else:
+                passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
             try:
                 for _, out in passing:
                     yield out

@@ -1,0 +1,193 @@
+"""Local worker processes forked from the sweep's own process: nothing to import again.
+
+A loky worker is a fresh interpreter: before its first point it imports numpy, scipy
+and rotorstab (about a second of CPU, on a 2-core machine taken from the sweep it is
+meant to speed up). A forked child starts with every module, table and cache the
+parent has already loaded, in a few milliseconds. :func:`rotorstab.sweep.workers.stream`
+therefore runs local pools as forked children wherever that is safe
+(:data:`FORK_AVAILABLE`) and falls back to loky elsewhere; dask is unchanged.
+
+Safety of fork here:
+
+* Linux only, and CPython < 3.12. Later versions warn (DeprecationWarning) that a
+  process with several OS threads may deadlock after ``fork()``; BLAS's idle threads
+  count. The children use no lock another parent thread could hold: they compute and
+  send results back through the executor's pipe.
+* The processes are forked when the pool is created, before the executor starts its
+  management thread (``ProcessPoolExecutor`` launches every process of a ``fork``
+  context at the first submit), so no parent thread exists in them.
+* Each child ignores SIGINT (Ctrl-C in the terminal goes to the whole process group;
+  the parent handles it and ends the children) and ends itself once the parent is
+  gone (:func:`rotorstab.sweep.workers._watch_parent`).
+* A child leaves through ``os._exit``: the parent's journal buffers, SQLite connection
+  and atexit handlers, copied into it, are never flushed, closed or run there.
+
+The pool is kept for later stages and sweeps of the same process (a refinement round
+costs no fork) and rebuilt when a worker dies, when the worker count changes or when
+the environment a worker reads at start (the worker-death test hook) changed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+__all__ = ["FORK_AVAILABLE", "FORK_VARIABLE", "ForkPool", "fork_pool", "use_fork"]
+
+#: Setting this environment variable to ``0`` makes local pools use loky even where
+#: forking is available (e.g. to rule the start method out when chasing a problem).
+FORK_VARIABLE = "ROTORSTAB_FORK"
+
+FORK_AVAILABLE = (
+    sys.platform == "linux"
+    and sys.version_info < (3, 12)
+    and "fork" in multiprocessing.get_all_start_methods()
+)
+
+#: Chunks kept in flight per worker: enough that a worker never waits for the next
+#: one, few enough that a 10⁶-point stage never holds its work list.
+IN_FLIGHT_PER_WORKER = 2
+
+
+def use_fork() -> bool:
+    """Whether local pools are forked from this process (else loky)."""
+    return FORK_AVAILABLE and os.environ.get(FORK_VARIABLE, "1") != "0"
+
+
+def _child_start(main_pid: int) -> None:
+    """Initializer of every forked worker: leave Ctrl-C to the parent, watch it."""
+    from rotorstab.sweep.workers import _watch_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _watch_parent(main_pid)
+
+
+class ForkPool:
+    """``workers`` processes forked from this one, fed chunks, results in any order.
+
+    Parameters
+    ----------
+    workers : int
+        Number of child processes (≥ 1).
+    environment : tuple
+        What of ``os.environ`` the children were forked with that matters to them;
+        :func:`fork_pool` replaces a pool whose environment is no longer current.
+    """
+
+    def __init__(self, workers: int, environment: tuple = ()) -> None:
+        self.workers = workers
+        self.environment = environment
+        self.broken = False
+        self._executor = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("fork"),
+            initializer=_child_start,
+            initargs=(os.getpid(),),
+        )
+
+    def imap_unordered(
+        self, fn: Callable[..., Any], tasks: Iterable[tuple[int, tuple]]
+    ) -> Iterator[tuple[int, Any]]:
+        """``(k, fn(*args))`` for every ``(k, args)`` of ``tasks``, as they finish.
+
+        Tasks are taken from ``tasks`` lazily, :data:`IN_FLIGHT_PER_WORKER` per worker
+        at a time. Raises :class:`BrokenProcessPool` when a worker dies (the pool is
+        then marked broken); closing the iterator early cancels the tasks not started.
+        """
+        source = iter(tasks)
+        pending: dict[Future, int] = {}
+
+        def submit_next() -> bool:
+            for k, args in source:
+                pending[self._executor.submit(fn, *args)] = k
+                return True
+            return False
+
+        try:
+            for _ in range(IN_FLIGHT_PER_WORKER * self.workers):
+                if not submit_next():
+                    break
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    k = pending.pop(future)
+                    try:
+                        out = future.result()
+                    except BrokenProcessPool:
+                        self.broken = True
+                        raise
+                    submit_next()
+                    yield k, out
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def exit_codes(self) -> list[int]:
+        """Exit codes of the children that have ended (negative: killed by a signal)."""
+        processes = getattr(self._executor, "_processes", None) or {}
+        codes = [p.exitcode for p in list(processes.values())]
+        return [c for c in codes if c is not None]
+
+    def death_reason(self) -> str:
+        """``worker died: terminated (SIGKILL(-9))``-style text of a broken pool."""
+        names = []
+        for code in self.exit_codes():
+            if code < 0:
+                with contextlib.suppress(ValueError):
+                    names.append(f"{signal.Signals(-code).name}({code})")
+                    continue
+            if code != 0:
+                names.append(str(code))
+        how = f"terminated ({', '.join(names)})" if names else "a worker process ended abruptly"
+        return f"worker died: {how}"
+
+    def terminate(self) -> None:
+        """End the children now (Ctrl-C, an error, a broken pool) and drop the executor."""
+        processes = getattr(self._executor, "_processes", None) or {}
+        for process in list(processes.values()):
+            with contextlib.suppress(Exception):
+                process.terminate()
+        with contextlib.suppress(Exception):
+            self._executor.shutdown(wait=False, cancel_futures=True)
+
+
+_lock = threading.Lock()
+_pool: ForkPool | None = None
+
+
+def fork_pool(workers: int, environment: tuple = ()) -> ForkPool:
+    """The process's fork pool of ``workers`` children, (re)started if need be."""
+    global _pool
+    with _lock:
+        pool = _pool
+        if pool is not None and (
+            pool.broken or pool.workers != workers or pool.environment != environment
+        ):
+            pool.terminate()
+            pool = None
+        if pool is None:
+            pool = _pool = ForkPool(workers, environment)
+        return pool
+
+
+def discard_pool() -> None:
+    """End the process's fork pool, if any (after an interruption or a death)."""
+    global _pool
+    with _lock:
+        pool, _pool = _pool, None
+    if pool is not None:
+        pool.terminate()
+
+
+def started(workers: int) -> bool:
+    """Whether a usable fork pool of ``workers`` children is running."""
+    pool = _pool
+    return pool is not None and not pool.broken and pool.workers == workers
