@@ -473,12 +473,20 @@ def sweep(
 
                 # Looked up at call time (not imported by name) so that tests can patch it.
                 pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
+                if workers > 1:  # import matplotlib while the workers compute
+                    from rotorstab.output.beside import prefetch
+                    from rotorstab.sweep.forkpool import when_started
+
+                    when_started(prefetch)
                 result = runner.run_sweep(
                     case, out_dir, workers=workers, progress=progress, lock=lock,
                     cache=not no_cache, **pool,
                 )  # fmt: skip
-            files = write_outputs(result, command=command, started=started)
+            files = write_outputs(result, command=command, started=started, beside=workers > 1)
     except KeyboardInterrupt:
+        from rotorstab.sweep.forkpool import discard_pool
+
+        discard_pool()  # now, not at the interpreter's exit (whose join races its wake-up)
         journal = out_dir / JOURNAL_NAME
         if journal.is_file():
             saved = f"{seen['done']} points saved in {journal}; rerun the same command to resume"

@@ -9,12 +9,15 @@ imports matplotlib.
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Sequence
+import importlib
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from rotorstab.output.beside import Beside, Figure, draw_all
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.sweep import forkpool
 from rotorstab.sweep.blade_case import point_columns
 from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.refined import exponent_rows, point_rows
@@ -31,6 +34,7 @@ def write_outputs(
     *,
     command: Sequence[str],
     started: _dt.datetime | None = None,
+    beside: bool = False,
 ) -> list[Path]:
     """Write the result files of a sweep into ``result.out_dir``.
 
@@ -43,6 +47,10 @@ def write_outputs(
     started : datetime, optional
         Wall-clock start of the run, for run.json (default: now less the sweep's
         total time).
+    beside : bool
+        Draw the figures in a child process forked beside this one while it writes
+        the tables (:mod:`rotorstab.output.beside`; where forking is available): for a
+        run given a second core. The files are the same.
 
     Returns
     -------
@@ -56,43 +64,65 @@ def write_outputs(
     """
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = [
-        # points.csv: the grid rows, then the points refinement added (``refined``).
-        write_csv(
-            out / "points.csv",
-            point_rows(result),
-            point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
-        ),
-        write_csv(
-            out / "exponents.csv",
-            exponent_rows(result, PARAMETER_COLUMNS),
-            exponent_columns(result.case),
-        ),
-    ]
-    swept = list(result.case.swept())
-    if result.plane_axes is not None:
-        plane = tuple(result.plane_axes)
-        # Every parameter but the plane's, swept or fixed: a row is a whole operating point.
-        others = [k for k in PARAMETER_COLUMNS if k in result.case.parameters and k not in plane]
-        constants = {k: v[0] for k, v in result.case.parameters.items() if len(v) == 1}
-        rows = boundary_rows(result.boundaries, others, plane, constants)
-        written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
-        # The figures import matplotlib (about half a second) only when one is drawn:
-        # a one-point sweep writes tables alone.
-        from rotorstab.output.plots import plot_boundary
-
-        written.append(plot_boundary(result, out / "boundary.png"))
-    elif swept:
-        from rotorstab.output.modeplots import plot_modes
-
-        written.append(plot_modes(result, out / "exponents.png"))
-    if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
-        from rotorstab.output.bladepath import plot_blade_path
-
-        written.append(plot_blade_path(result, out / "path.png"))
+    figures = _figures(result, out)
+    drawing = Beside(result, figures) if beside and figures and forkpool.use_fork() else None
+    try:
+        written = [
+            # points.csv: the grid rows, then the points refinement added (``refined``).
+            write_csv(
+                out / "points.csv",
+                point_rows(result),
+                point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
+            ),
+            write_csv(
+                out / "exponents.csv",
+                exponent_rows(result, PARAMETER_COLUMNS),
+                exponent_columns(result.case),
+            ),
+        ]
+        if result.plane_axes is not None:
+            plane = tuple(result.plane_axes)
+            # Every parameter but the plane's, swept or fixed: a row is a whole operating point.
+            others = [
+                k for k in PARAMETER_COLUMNS if k in result.case.parameters and k not in plane
+            ]
+            constants = {k: v[0] for k, v in result.case.parameters.items() if len(v) == 1}
+            rows = boundary_rows(result.boundaries, others, plane, constants)
+            written.append(write_csv(out / "boundary.csv", rows, boundary_columns(others, plane)))
+    except BaseException:
+        if drawing is not None:
+            drawing.cancel()
+        raise
+    written += drawing.result() if drawing is not None else draw_all(result, figures)
     written += write_reports(result, out, written)  # junit.xml, summary.md: with expect:
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
     )
     written.append(write_run_json(out / "run.json", record))
     return written
+
+
+def _figures(result: SweepResult, out: Path) -> list[Figure]:
+    """The figures of ``result``: boundary.png or exponents.png, and path.png.
+
+    Their modules import matplotlib (about half a second) when a figure is drawn, in
+    the process that draws it: a one-point sweep writes tables alone.
+    """
+    figures: list[Figure] = []
+    swept = list(result.case.swept())
+    if result.plane_axes is not None:
+        figures.append((_lazy("plots", "plot_boundary"), out / "boundary.png"))
+    elif swept:
+        figures.append((_lazy("modeplots", "plot_modes"), out / "exponents.png"))
+    if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
+        figures.append((_lazy("bladepath", "plot_blade_path"), out / "path.png"))
+    return figures
+
+
+def _lazy(module: str, name: str) -> Callable[[SweepResult, Path], Path]:
+    """``rotorstab.output.<module>.<name>``, imported when first called."""
+
+    def draw(result: SweepResult, path: Path) -> Path:
+        return getattr(importlib.import_module(f"rotorstab.output.{module}"), name)(result, path)
+
+    return draw

@@ -17,8 +17,9 @@ Safety of fork here:
   management thread (``ProcessPoolExecutor`` launches every process of a ``fork``
   context at the first submit), so no parent thread exists in them.
 * Each child ignores SIGINT (Ctrl-C in the terminal goes to the whole process group;
-  the parent handles it and ends the children) and ends itself once the parent is
-  gone (:func:`rotorstab.sweep.workers._watch_parent`).
+  the parent handles it and ends the children), dies of SIGTERM without a word
+  (:func:`child_signals`) and ends itself once the parent is gone
+  (:func:`rotorstab.sweep.workers._watch_parent`).
 * A child leaves through ``os._exit``: the parent's journal buffers, SQLite connection
   and atexit handlers, copied into it, are never flushed, closed or run there.
 
@@ -40,7 +41,16 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-__all__ = ["FORK_AVAILABLE", "FORK_VARIABLE", "ForkPool", "fork_pool", "use_fork"]
+__all__ = [
+    "FORK_AVAILABLE",
+    "FORK_VARIABLE",
+    "ForkPool",
+    "before_fork",
+    "fork_pool",
+    "prepare_fork",
+    "use_fork",
+    "when_started",
+]
 
 #: Setting this environment variable to ``0`` makes local pools use loky even where
 #: forking is available (e.g. to rule the start method out when chasing a problem).
@@ -55,6 +65,8 @@ FORK_AVAILABLE = (
 #: Chunks kept in flight per worker: enough that a worker never waits for the next
 #: one, few enough that a 10⁶-point stage never holds its work list.
 IN_FLIGHT_PER_WORKER = 2
+#: How often a wait for results wakes to let this process's signal handlers run.
+WAKE_S = 0.1
 
 
 def use_fork() -> bool:
@@ -62,12 +74,73 @@ def use_fork() -> bool:
     return FORK_AVAILABLE and os.environ.get(FORK_VARIABLE, "1") != "0"
 
 
+_before_fork: list[Callable[[], None]] = []
+_when_started: list[Callable[[], None]] = []
+
+
+def before_fork(callback: Callable[[], None]) -> None:
+    """Have ``callback`` run before every fork from this process.
+
+    E.g. to join a thread that imports modules: a child forked mid-import could
+    deadlock on the module's import lock.
+    """
+    _before_fork.append(callback)
+
+
+def prepare_fork() -> None:
+    """Run the :func:`before_fork` callbacks; call it right before forking."""
+    for callback in list(_before_fork):
+        callback()
+
+
+def when_started(callback: Callable[[], None]) -> None:
+    """Run ``callback`` once, as soon as a fork pool's processes exist (now if one runs).
+
+    This process then mostly waits for results: it has time to spare.
+    """
+    if started_any():
+        callback()
+    else:
+        _when_started.append(callback)
+
+
 def _child_start(main_pid: int) -> None:
     """Initializer of every forked worker: leave Ctrl-C to the parent, watch it."""
     from rotorstab.sweep.workers import _watch_parent
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    child_signals()
     _watch_parent(main_pid)
+
+
+def child_signals() -> None:
+    """Signals in a forked child: Ctrl-C is the parent's, SIGTERM ends it at once.
+
+    The child inherits the parent's handlers, which turn both into KeyboardInterrupt:
+    raised inside a worker they would print a traceback over the parent's last words.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)  # held by the parent's fork
+
+
+#: The signals held while this process forks (:func:`signals_held`).
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM while forking; they are delivered right after.
+
+    A signal whose handler raised during ``fork()`` hit Python's at-fork hooks: the
+    KeyboardInterrupt was lost (printed as unraisable) and the logging module's lock,
+    taken before the fork, was never released. The children inherit the held mask and
+    release it once their own handlers are set (:func:`child_signals`).
+    """
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class ForkPool:
@@ -86,12 +159,17 @@ class ForkPool:
         self.workers = workers
         self.environment = environment
         self.broken = False
+        prepare_fork()
         self._executor = ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context("fork"),
             initializer=_child_start,
             initargs=(os.getpid(),),
         )
+        # A fork context launches every process at the first submit, before the
+        # executor's management thread exists: fork them now, while no thread runs.
+        # (:func:`fork_pool` holds Ctrl-C and SIGTERM meanwhile.)
+        self._executor.submit(os.getpid)
 
     def imap_unordered(
         self, fn: Callable[..., Any], tasks: Iterable[tuple[int, tuple]]
@@ -101,6 +179,9 @@ class ForkPool:
         Tasks are taken from ``tasks`` lazily, :data:`IN_FLIGHT_PER_WORKER` per worker
         at a time. Raises :class:`BrokenProcessPool` when a worker dies (the pool is
         then marked broken); closing the iterator early cancels the tasks not started.
+        Other exceptions (Ctrl-C) leave the tasks to :meth:`terminate`: cancelled
+        futures of a pool that then breaks make Python 3.11's executor raise
+        InvalidStateError in its thread.
         """
         source = iter(tasks)
         pending: dict[Future, int] = {}
@@ -116,7 +197,9 @@ class ForkPool:
                 if not submit_next():
                     break
             while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                # With a timeout: a signal delivered to one of the executor's threads
+                # does not interrupt an untimed wait here, and Ctrl-C would go unheard.
+                finished, _ = wait(pending, timeout=WAKE_S, return_when=FIRST_COMPLETED)
                 for future in finished:
                     k = pending.pop(future)
                     try:
@@ -126,9 +209,10 @@ class ForkPool:
                         raise
                     submit_next()
                     yield k, out
-        finally:
+        except GeneratorExit:  # closed early: the pool stays, the tasks not begun go
             for future in pending:
                 future.cancel()
+            raise
 
     def exit_codes(self) -> list[int]:
         """Exit codes of the children that have ended (negative: killed by a signal)."""
@@ -150,13 +234,29 @@ class ForkPool:
         return f"worker died: {how}"
 
     def terminate(self) -> None:
-        """End the children now (Ctrl-C, an error, a broken pool) and drop the executor."""
-        processes = getattr(self._executor, "_processes", None) or {}
-        for process in list(processes.values()):
+        """End the children now (Ctrl-C, an error, a broken pool) and the executor.
+
+        The executor's threads are joined here: left to the interpreter's exit, the
+        wake-up of a manager thread that is closing its pipe raced with it (EBADF).
+        """
+        with signals_held():  # a Ctrl-C in the middle would leave the threads running
+            self._terminate()
+
+    def _terminate(self) -> None:
+        executor = self._executor
+        for process in list((getattr(executor, "_processes", None) or {}).values()):
             with contextlib.suppress(Exception):
                 process.terminate()
+        call_queue = getattr(executor, "_call_queue", None)
+        if call_queue is not None:  # tasks no child will read must not block the exit
+            call_queue.cancel_join_thread()
+        # The manager thread sees its children die and closes its pipes: wait for it
+        # before waking it (a wake-up while it closes them fails with EBADF).
+        manager = getattr(executor, "_executor_manager_thread", None)
+        if manager is not None:
+            manager.join(timeout=30)
         with contextlib.suppress(Exception):
-            self._executor.shutdown(wait=False, cancel_futures=True)
+            executor.shutdown(wait=True, cancel_futures=True)
 
 
 _lock = threading.Lock()
@@ -166,6 +266,7 @@ _pool: ForkPool | None = None
 def fork_pool(workers: int, environment: tuple = ()) -> ForkPool:
     """The process's fork pool of ``workers`` children, (re)started if need be."""
     global _pool
+    callbacks: list[Callable[[], None]] = []
     with _lock:
         pool = _pool
         if pool is not None and (
@@ -174,8 +275,14 @@ def fork_pool(workers: int, environment: tuple = ()) -> ForkPool:
             pool.terminate()
             pool = None
         if pool is None:
-            pool = _pool = ForkPool(workers, environment)
-        return pool
+            # Signals held until the pool is registered: a Ctrl-C delivered in between
+            # would leave a pool nobody ends (and its threads racing the exit).
+            with signals_held():
+                pool = _pool = ForkPool(workers, environment)
+            callbacks, _when_started[:] = list(_when_started), []
+    for callback in callbacks:
+        callback()
+    return pool
 
 
 def discard_pool() -> None:
@@ -191,3 +298,9 @@ def started(workers: int) -> bool:
     """Whether a usable fork pool of ``workers`` children is running."""
     pool = _pool
     return pool is not None and not pool.broken and pool.workers == workers
+
+
+def started_any() -> bool:
+    """Whether a usable fork pool is running."""
+    pool = _pool
+    return pool is not None and not pool.broken

@@ -438,6 +438,8 @@ def _fork_pass(
         in_flight = [k for k in dispatched if k not in done]
         rest = [k for k in ids if k not in sent]
         raise _PoolBrokenError(in_flight, rest, reason) from exc
+    except GeneratorExit:  # the caller stopped early: the pool stays for later stages
+        raise
     except BaseException:  # Ctrl-C, SIGTERM, an error: no child goes on computing
         forkpool.discard_pool()
         raise

@@ -1,0 +1,122 @@
+"""The figures of a sweep, drawn beside its tables: in a forked child, matplotlib preloaded.
+
+A figure costs matplotlib's import (about half a second) and the drawing itself (as much
+again for a 10⁴-point map), all of it Python in one process. With a second core to
+spare (``--workers 2`` or more), two things take that off the critical path:
+
+* :func:`prefetch` imports the figure modules on a daemon thread while the sweep's
+  worker processes compute and this one mostly waits for their results;
+* :class:`Beside` draws the figures in a child forked once the results are in, while
+  this process writes points.csv and exponents.csv, then waits for it. A child that
+  fails (for any reason) is not trusted: the figures are drawn again here, so that an
+  error is this process's, reported as without the child.
+
+Both need a fork start (:func:`rotorstab.sweep.forkpool.use_fork`); elsewhere the
+figures are drawn in turn, as before. The files are the same either way: the same code
+draws them from the same results, and each is written atomically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import signal
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from rotorstab.sweep import forkpool
+
+__all__ = ["Beside", "Figure", "draw_all", "prefetch"]
+
+#: The modules a figure needs; importing them imports matplotlib.
+FIGURE_MODULES = ("rotorstab.output.plots", "rotorstab.output.modeplots")
+
+_prefetching: threading.Thread | None = None
+
+
+def prefetch() -> None:
+    """Import :data:`FIGURE_MODULES` on a daemon thread (once per process).
+
+    Every later fork waits for the thread first (:func:`forkpool.before_fork`): a child
+    forked in the middle of an import could deadlock on that module's lock.
+    """
+    global _prefetching
+    if _prefetching is not None:
+        return
+
+    def run() -> None:
+        for name in FIGURE_MODULES:
+            with contextlib.suppress(Exception):  # drawing the figure will say what failed
+                importlib.import_module(name)
+
+    _prefetching = threading.Thread(target=run, name="rotorstab-figure-imports", daemon=True)
+    _prefetching.start()
+    forkpool.before_fork(_prefetching.join)
+
+
+#: A figure: the function that draws it, ``draw(result, path) -> path``, and its path.
+Figure = tuple[Callable[[Any, Path], Path], Path]
+
+
+class Beside:
+    """The figures of ``result`` drawn in a forked child; :meth:`result` waits for it.
+
+    Parameters
+    ----------
+    result : SweepResult
+        What to draw (the child has it already: it is a copy of this process).
+    figures : list of (draw, path)
+        Each figure's function and file (written atomically).
+    """
+
+    def __init__(self, result: Any, figures: list[Figure]) -> None:
+        self._result, self._figures = result, figures
+        forkpool.prepare_fork()
+        with forkpool.signals_held():
+            self._pid: int | None = os.fork()
+            if self._pid == 0:  # the child: draw, then leave at once, without running
+                self._child()  # the parent's atexit handlers or flushing its buffers
+
+    def _child(self) -> None:
+        code = 1
+        try:
+            forkpool.child_signals()  # Ctrl-C is the parent's; SIGTERM ends it
+            self._draw()
+            code = 0
+        except BaseException:  # the parent draws again, and reports what failed
+            pass
+        finally:
+            os._exit(code)
+
+    def result(self) -> list[Path]:
+        """The figures' paths once the child has drawn them (drawn here if it failed)."""
+        pid = self._pid
+        if pid is not None:
+            try:
+                _, status = os.waitpid(pid, 0)
+            except BaseException:  # Ctrl-C while it draws: it goes too
+                self.cancel()
+                raise
+            self._pid = None
+            if os.waitstatus_to_exitcode(status) == 0:
+                return [Path(path) for _, path in self._figures]
+        return self._draw()
+
+    def cancel(self) -> None:
+        """End the child (the tables failed, or Ctrl-C): no figure without its tables."""
+        pid, self._pid = self._pid, None
+        if pid is not None:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+
+    def _draw(self) -> list[Path]:
+        return [draw(self._result, path) for draw, path in self._figures]
+
+
+def draw_all(result: Any, figures: list[Figure]) -> list[Path]:
+    """The figures drawn in this process, in turn."""
+    return [draw(result, path) for draw, path in figures]
