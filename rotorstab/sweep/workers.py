@@ -416,8 +416,13 @@ def _fork_pass(
     ids: Sequence[int],
     args: tuple,
     workers: int,
+    own: int | None = None,
 ) -> Iterator[tuple[int, list[R]]]:
-    """:func:`_pool_pass` on the pool forked from this process (same contract)."""
+    """:func:`_pool_pass` on the pool forked from this process (same contract).
+
+    ``own``: a chunk (not in ``ids``) this process computes while the workers take
+    the first of ``ids``; it comes first.
+    """
     pool = forkpool.fork_pool(workers, (os.environ.get(KILL_INDEX_VARIABLE),))
     dispatched: list[int] = []
     done: set[int] = set()
@@ -427,8 +432,9 @@ def _fork_pass(
             dispatched.append(k)
             yield k, (func, chunk_of(k), args)
 
+    here = None if own is None else (own, lambda: runner(func, chunk_of(own), args))
     try:
-        for k, out in pool.imap_unordered(runner, tasks()):
+        for k, out in pool.imap_unordered(runner, tasks(), here):
             done.add(k)
             yield k, out
     except BrokenProcessPool as exc:
@@ -586,6 +592,7 @@ def stream(
             yield runner(func, chunk_of(k), args)
         return
     first = 0
+    own: int | None = None  # a chunk this process computes beside a running fork pool
     forked = backend == "loky" and forkpool.use_fork()
     if backend == "loky" and HEAD_START and KILL_INDEX_VARIABLE not in os.environ:
         # A loky worker costs its imports of numpy, scipy and rotorstab (about a second
@@ -599,9 +606,14 @@ def stream(
         while first < n_chunks:
             left = spent / first * (n_chunks - first) if first else 0.0
             if forked:
-                if n_chunks - first >= 2 and (
-                    left > start_cost or (left > POOL_DISPATCH_S and forkpool.started(workers))
-                ):
+                if n_chunks - first >= 2 and forkpool.started(workers):
+                    # A running fork pool costs a millisecond a chunk: share even a
+                    # small stage (a refinement round) with it, computing one chunk
+                    # here meanwhile.
+                    own = first
+                    first += 1
+                    break
+                if n_chunks - first >= 2 and left > start_cost:
                     break
             else:
                 if pool is None and left > start_cost:
@@ -625,7 +637,8 @@ def stream(
         todo: Sequence[int] = range(first, n_chunks)
         while todo:
             if forked:
-                passing = _fork_pass(runner, func, chunk_of, todo, args, workers)
+                passing = _fork_pass(runner, func, chunk_of, todo, args, workers, own)
+                own = None
             else:
                 passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
             try:
