@@ -44,6 +44,18 @@ solver:
 """
 
 
+#: Speed-ups (``--workers 1`` wall over ``--workers 2`` wall) measured before, beside
+#: which each run prints its own: the issue's report (a user's 2-core machine, loky
+#: workers started at once) and the head start of 2026-12-18 (loky workers started
+#: once the timed work outweighs them; benchmarks/README.md).
+BEFORE = {
+    1: ("–", "1.01×"),
+    96: ("0.83× (smoke)", "0.95×"),
+    1600: ("0.72×", "0.99×"),
+    10000: ("1.3×", "1.11×"),
+}
+
+
 def _grid(points: int) -> str:
     """A p–ω_ζ grid of about ``points`` points (square), or one point."""
     if points == 1:
@@ -97,8 +109,9 @@ def main() -> None:
     floor = statistics.median(times[next(iter(fixed))])
     lines += [
         "",
-        "| points | --workers 1 | --workers 2 | speed-up (medians) |",
-        "|---|---|---|---|",
+        "| points | --workers 1 | --workers 2 | speed-up (medians) | before: reported |"
+        " before: head start |",
+        "|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for size in sizes:
@@ -111,14 +124,19 @@ def main() -> None:
                     command = [*ROTORSTAB, "sweep", str(case), "--out", str(out), "-q", "-j"]
                     runs[workers].append(_wall([*command, str(workers)]))
             ratio = statistics.median(runs[1]) / statistics.median(runs[2])
-            lines.append(f"| {size} | {_stats(runs[1])} | {_stats(runs[2])} | {ratio:.2f}× |")
+            reported, head_start = BEFORE.get(size, ("", ""))
+            lines.append(
+                f"| {size} | {_stats(runs[1])} | {_stats(runs[2])} | {ratio:.2f}× | {reported}"
+                f" | {head_start} |"
+            )
             print(lines[-1], flush=True)
             if size == 1:
                 one = statistics.median(runs[2])
     if 1 in sizes:
         lines += [
             "",
-            f"A 1-point sweep (default 2 workers) takes {one / floor:.2f}× the bare imports.",
+            f"A 1-point sweep (default 2 workers) takes {one / floor:.2f}× the bare imports"
+            " (1.76× before, 2026-12-18; the target is ≤ 1.5×).",
         ]
     out = HERE / "out"
     out.mkdir(exist_ok=True)
