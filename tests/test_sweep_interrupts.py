@@ -3,7 +3,7 @@ start at the same time, points whose worker was killed, and temporary files of a
 killed write.
 
 * ``kill -9`` of the sweep's process (not its group): its loky workers end themselves
-  (:func:`rotorstab.sweep.workers._watch_parent`), so nothing keeps the terminal's
+  (:func:`rotorstab.sweep.parentwatch.watch_parent`), so nothing keeps the terminal's
   pipes open.
 * :class:`~rotorstab.sweep.journal.RunLock` holds an ``flock``: of many runs that start
   at once, on a fresh folder or one with a dead run's lock, exactly one wins; and two
@@ -31,6 +31,7 @@ from pathlib import Path
 import pytest
 from processes import LONG_CASE, alive, descendants, wait_gone
 
+from rotorstab.sweep import parentwatch
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import (
@@ -110,8 +111,8 @@ def _is_worker(pid: int, sweep: int) -> bool:
 
 WATCHED_CHILD = """
 import os, sys, time
-from rotorstab.sweep.workers import _watch_parent
-_watch_parent(int(sys.argv[1]))
+from rotorstab.sweep.parentwatch import watch_parent
+watch_parent(int(sys.argv[1]))
 print("watching", flush=True)
 time.sleep(60)
 """
@@ -151,8 +152,8 @@ def _watchers() -> list[threading.Thread]:
 
 def test_no_watch_thread_in_the_main_process():
     assert _watchers() == []
-    workers_module._watch_parent(os.getpid())  # a task run in the sweep's own process
-    workers_module._watch_parent(None)  # a dask worker
+    parentwatch.watch_parent(os.getpid())  # a task run in the sweep's own process
+    parentwatch.watch_parent(None)  # a dask worker
     out = list(workers_module.stream(abs, [-1, -2, -3], workers=1))
     assert out == [[1], [2], [3]] and _watchers() == []
 

@@ -19,7 +19,7 @@ Safety of fork here:
 * Each child ignores SIGINT (Ctrl-C in the terminal goes to the whole process group;
   the parent handles it and ends the children), dies of SIGTERM without a word
   (:func:`child_signals`) and ends itself once the parent is gone
-  (:func:`rotorstab.sweep.workers._watch_parent`).
+  (:func:`rotorstab.sweep.parentwatch.watch_parent`).
 * A child leaves through ``os._exit``: the parent's journal buffers, SQLite connection
   and atexit handlers, copied into it, are never flushed, closed or run there.
 
@@ -40,6 +40,8 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
+
+from rotorstab.sweep.parentwatch import watch_parent
 
 __all__ = [
     "FORK_AVAILABLE",
@@ -106,10 +108,8 @@ def when_started(callback: Callable[[], None]) -> None:
 
 def _child_start(main_pid: int) -> None:
     """Initializer of every forked worker: leave Ctrl-C to the parent, watch it."""
-    from rotorstab.sweep.workers import _watch_parent
-
     child_signals()
-    _watch_parent(main_pid)
+    watch_parent(main_pid)
 
 
 def child_signals() -> None:

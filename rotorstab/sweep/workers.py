@@ -25,7 +25,7 @@ they share one policy:
   that kills its process again is given up (see :func:`stream`).
 * A local worker process ends itself when the sweep's process is gone (killed with
   ``kill -9``, so it could not stop its workers): a daemon thread, started when the
-  worker starts, polls its parent pid (see :func:`_watch_parent`). Otherwise the
+  worker starts, polls its parent pid (:mod:`rotorstab.sweep.parentwatch`). Otherwise the
   orphaned workers (and through them loky's resource trackers) would live on,
   holding the terminal's stdout/stderr open.
 * BLAS runs single-threaded in every worker (and in-process while a stage runs): the
@@ -49,6 +49,14 @@ from typing import Any, TypeVar
 from rotorstab.errors import ConfigError
 from rotorstab.floquet import single_threaded_blas
 from rotorstab.sweep import forkpool
+from rotorstab.sweep.backends import (
+    BACKENDS,
+    _has_dask_client,
+    backend_session,
+    check_backend,
+    require_distributed,
+)
+from rotorstab.sweep.parentwatch import watch_parent
 
 __all__ = [
     "BACKENDS",
@@ -116,149 +124,12 @@ def vector_batch_size(num_items: int, workers: int) -> int:
     return max(MIN_VECTOR_BATCH, min(MAX_VECTOR_BATCH, target))
 
 
-# ----------------------------------------------------------------------------- backends
-#: The pools :func:`stream` can use.
-BACKENDS = ("loky", "dask")
-
-
-def check_backend(backend: str, scheduler: str | None = None) -> str:
-    """Validate a backend name (and that ``scheduler`` goes with ``dask`` only)."""
-    if backend not in BACKENDS:
-        raise ConfigError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
-    if scheduler is not None and backend != "dask":
-        raise ConfigError("a scheduler address needs the dask backend (--backend dask)")
-    return backend
-
-
-def require_distributed() -> Any:
-    """The ``distributed`` module, or a ConfigError saying how to install it."""
-    try:
-        import distributed
-    except ImportError:
-        raise ConfigError(
-            "the dask backend needs dask.distributed, which is not installed; install it"
-            " with: pip install 'rotorstab[dask]'"
-        ) from None
-    return distributed
-
-
-@contextlib.contextmanager
-def backend_session(
-    backend: str, workers: int, scheduler: str | None = None
-) -> Iterator[Any | None]:
-    """What a backend needs while a sweep runs: for ``dask``, a distributed Client.
-
-    Parameters
-    ----------
-    backend : str
-        ``"loky"`` (nothing to start) or ``"dask"``.
-    workers : int
-        Worker processes of the LocalCluster started when no ``scheduler`` is given.
-    scheduler : str, optional
-        Address of a running dask scheduler (``tcp://host:8786``).
-
-    Yields
-    ------
-    distributed.Client or None
-        The client, set as dask's default while the block runs (joblib's dask backend
-        uses it); closed, with its LocalCluster, afterwards.
-    """
-    check_backend(backend, scheduler)
-    if backend == "loky":
-        yield None
-        return
-    distributed = require_distributed()
-    with contextlib.ExitStack() as stack:
-        if scheduler is None:
-            cluster = stack.enter_context(
-                distributed.LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                )
-            )
-            address = cluster
-        else:
-            address = scheduler
-        try:
-            client = stack.enter_context(distributed.Client(address))
-        except OSError as exc:  # unreachable scheduler (distributed raises OSError)
-            raise ConfigError(f"cannot connect to the dask scheduler {scheduler}: {exc}") from None
-        yield client
-
-
-def _has_dask_client() -> bool:
-    try:
-        require_distributed().get_client()
-    except ValueError:
-        return False
-    return True
-
-
-# ----------------------------------------------------------------------------- orphans
-#: How often a worker process checks that the sweep's process still exists (seconds).
-PARENT_POLL_S = 0.5
-#: Exit status of a worker that ended itself because the sweep's process was gone.
-ORPHAN_EXIT_CODE = 70
-
-_watch_lock = threading.Lock()
-_watching_pid: int | None = None
-
-
-def _watch_parent(main_pid: int | None) -> None:
-    """Worker side: make this process end itself once its parent process is gone.
-
-    ``main_pid`` is the pid of the process that submitted the task (None: do not
-    watch, e.g. on dask workers, whose lifetime the nanny manages). Run in that process
-    itself (``workers == 1``) this does nothing. Otherwise, once per process, a daemon
-    thread notes ``os.getppid()`` — the sweep's process: loky forks its workers from it
-    — and polls it every :data:`PARENT_POLL_S`; when it changes (the parent died and
-    the worker was re-parented to init or a subreaper) the worker leaves with
-    :func:`os._exit`, as the pool would have stopped it. A worker blocked writing a
-    result to the dead parent's pipe is ended too: the thread does not need the pipe.
-    """
-    global _watching_pid
-    pid = os.getpid()
-    if main_pid is None or pid == main_pid or _watching_pid == pid:
-        return
-    with _watch_lock:
-        if _watching_pid == pid:
-            return
-        parent = os.getppid()
-        if parent != main_pid:
-            if not _exists(main_pid):
-                os._exit(ORPHAN_EXIT_CODE)  # the sweep died before this task started
-            return  # not a direct child of the sweep (an unusual start method): leave it
-        thread = threading.Thread(
-            target=_orphan_watch, args=(parent,), name="rotorstab-parent-watch", daemon=True
-        )
-        thread.start()
-        _watching_pid = pid  # per process: a forked child starts its own thread
-
-
-def _exists(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # exists, but not ours to signal
-        return True
-    return True
-
-
-def _orphan_watch(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(PARENT_POLL_S)
-    os._exit(ORPHAN_EXIT_CODE)
-
-
 def _isolated(
     runner: Callable[..., list[R]], func: Callable[..., Any], chunk: list[Any], args: tuple,
     main_pid: int | None,
 ) -> list[R]:  # fmt: skip
     """Worker side of :func:`_isolate`: one item's batch, watching the parent."""
-    _watch_parent(main_pid)
+    watch_parent(main_pid)
     return runner(func, chunk, args)
 
 
@@ -335,9 +206,10 @@ def _tagged(
 ) -> tuple[int, list[R]]:  # fmt: skip
     """Worker side: a chunk's results with its number (to know which chunks came back).
 
-    ``main_pid``: the sweep's pid, for :func:`_watch_parent` (None on dask workers).
+    ``main_pid``: the sweep's pid, for :func:`~rotorstab.sweep.parentwatch.watch_parent`
+    (None on dask workers).
     """
-    _watch_parent(main_pid)
+    watch_parent(main_pid)
     return k, runner(func, chunk, args)
 
 
@@ -350,7 +222,7 @@ def _loky_config(main_pid: int) -> Any:
     from joblib import parallel_config
 
     return parallel_config(
-        backend="loky", inner_max_num_threads=1, initializer=_watch_parent, initargs=(main_pid,)
+        backend="loky", inner_max_num_threads=1, initializer=watch_parent, initargs=(main_pid,)
     )
 
 
@@ -480,11 +352,12 @@ FORK_START_S = 0.05
 POOL_DISPATCH_S = 0.1
 
 _warming: dict[int, threading.Event] = {}
+_warming_lock = threading.Lock()
 
 
 def _warm(func: Callable[..., Any], main_pid: int) -> int:
     """Worker side of :func:`_warming_pool`: ``func`` arrived, so its module is imported."""
-    _watch_parent(main_pid)
+    watch_parent(main_pid)
     return os.getpid()
 
 
@@ -496,7 +369,7 @@ def _warming_pool(func: Callable[..., Any], workers: int) -> threading.Event:
     the same configuration reuse the running processes. A pool that fails to start
     sets the event too: the pool pass that follows meets (and handles) the failure.
     """
-    with _watch_lock:
+    with _warming_lock:
         event = _warming.get(workers)
         if event is not None:
             return event
@@ -510,7 +383,7 @@ def _warming_pool(func: Callable[..., Any], workers: int) -> threading.Event:
             with _loky_config(main_pid):
                 Parallel(n_jobs=workers)(delayed(_warm)(func, main_pid) for _ in range(workers))
         except Exception:  # the pool pass that follows meets it again, and reports it
-            with _watch_lock:
+            with _warming_lock:
                 _warming.pop(workers, None)
         finally:
             event.set()
