@@ -275,10 +275,7 @@ def _pool_pass(
                         warnings.filterwarnings("ignore", message=".*have been cancelled")
                         close()
     except _death_errors() as exc:
-        sent = set(dispatched)
-        in_flight = [k for k in dispatched if k not in done]
-        rest = [k for k in ids if k not in sent]
-        raise _PoolBrokenError(in_flight, rest, _death_reason(exc)) from exc
+        raise _PoolBrokenError.of(ids, dispatched, done, _death_reason(exc)) from exc
 
 
 def _fork_pass(
@@ -312,10 +309,7 @@ def _fork_pass(
     except BrokenProcessPool as exc:
         reason = pool.death_reason()
         forkpool.discard_pool()
-        sent = set(dispatched)
-        in_flight = [k for k in dispatched if k not in done]
-        rest = [k for k in ids if k not in sent]
-        raise _PoolBrokenError(in_flight, rest, reason) from exc
+        raise _PoolBrokenError.of(ids, dispatched, done, reason) from exc
     except GeneratorExit:  # the caller stopped early: the pool stays for later stages
         raise
     except BaseException:  # Ctrl-C, SIGTERM, an error: no child goes on computing
@@ -329,6 +323,15 @@ class _PoolBrokenError(Exception):
     def __init__(self, in_flight: list[int], rest: list[int], reason: str) -> None:
         super().__init__(reason)
         self.in_flight, self.rest, self.reason = in_flight, rest, reason
+
+    @classmethod
+    def of(
+        cls, ids: Sequence[int], dispatched: list[int], done: set[int], reason: str
+    ) -> _PoolBrokenError:
+        """The error of a pass over ``ids`` that had sent ``dispatched``, got ``done``."""
+        sent = set(dispatched)
+        in_flight = [k for k in dispatched if k not in done]
+        return cls(in_flight, [k for k in ids if k not in sent], reason)
 
 
 #: Test hook: when this environment variable holds a grid index, the process that
