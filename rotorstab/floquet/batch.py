@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,8 +30,13 @@ from rotorstab.floquet.cheb_control import (
     SAFETY,
     _terms_for,
 )
-from rotorstab.floquet.cheb_solve import direct_solve
-from rotorstab.floquet.chebyshev import fourier_coefficients
+from rotorstab.floquet.cheb_solve import initial_rhs
+from rotorstab.floquet.chebyshev import (
+    endpoint_weights,
+    fourier_coefficients,
+    integration_matrix,
+    product_matrices,
+)
 from rotorstab.floquet.estimates import RESOLVED
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
@@ -41,6 +47,11 @@ _EPS = float(np.finfo(float).eps)
 _START_EXTRA = 4
 
 Array = NDArray[np.float64]
+
+
+def _readonly(a: Array) -> Array:
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True)
@@ -79,22 +90,6 @@ class BatchFloquet:
     vectors: NDArray[np.complex128] | None = None
 
 
-def _chebyshev_of_fourier(
-    cos: Array, sin: Array, omega: float, starts: Array, h: float, L: int
-) -> Array:
-    """Chebyshev coefficients on [t0, t0 + h] of stacked series.
-
-    (P, H+1, n, p) series and m starts → (P, m, n, p, L): the P series are laid side by
-    side as one (H+1, P·n, p) series for :func:`~rotorstab.floquet.chebyshev.fourier_coefficients`.
-    """
-    P, H1, n, p = cos.shape
-    side = (1, 0, 2, 3)
-    flat_c = cos.transpose(side).reshape(H1, P * n, p)
-    flat_s = sin.transpose(side).reshape(H1, P * n, p)
-    coef = fourier_coefficients(flat_c, flat_s, omega, starts, h, L)  # (m, P·n, p, L)
-    return coef.reshape(len(starts), P, n, p, L).transpose(1, 0, 2, 3, 4)
-
-
 def _values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
     """Series values at times t (m,): (P, H+1, n, n) → (P, m, n, n)."""
     k = np.multiply.outer(t, np.arange(cos.shape[1]) * omega)
@@ -109,34 +104,49 @@ def _derivative(cos: Array, sin: Array, omega: float) -> tuple[Array, Array]:
 def _solve_at(
     q: int, m: int, C: tuple[Array, Array], K: tuple[Array, Array], omega: float, T: float
 ) -> tuple[Array, Array, Array]:
-    """Φ(T) of P unit-mass systems with q terms on each of m equal subintervals.
+    r"""Φ(T) of P unit-mass systems with q terms on each of m equal subintervals.
+
+    The direct formulation of :func:`~rotorstab.floquet.cheb_solve.direct_solve` with
+    M = I (so P = C and R = K − C'): its matrix :math:`I + hGQ(C) + h^2G^2Q(R)` and
+    the row :math:`wQ(R)` of :math:`\int_0^1 R y\,d\tau` are linear in the
+    coefficients, so each block is a weighted sum of a few cached q × q operators
+    (as :mod:`rotorstab.floquet.cheb_fourier` does for one system): those of the
+    basis functions cos kωt, sin kωt when the harmonics are few, else those of the
+    Chebyshev polynomials T*_l weighted by the coefficients' expansions.
 
     Returns Φ (P, N, N), the per-system tail estimate ‖δΦ‖ and the decay slope of the
     solution coefficients (see :func:`_tail_and_slope`).
     """
     cc, cs = C
     kc, ks = K
-    P, n = cc.shape[0], cc.shape[2]
+    P, H1, n = cc.shape[0], cc.shape[1], cc.shape[2]
     h = T / m
-    starts = np.arange(m) * h
+    size = n * q
     L = 2 * q - 1
     dc, ds = _derivative(cc, cs, omega)
-    # Unit mass: M = I, M' = M'' = 0, so the direct formulation's P = C and R = K − C'.
-    coef = _chebyshev_of_fourier(
-        np.concatenate([cc, kc - dc], axis=2),
-        np.concatenate([cs, ks - ds], axis=2),
-        omega, starts, h, L,
-    ).reshape(P * m, 2 * n, n, L)  # fmt: skip
-    Pc, Rc = coef[:, :n], coef[:, n:]
-    Mc = np.zeros_like(Pc)
-    Mc[..., 0] = np.eye(n)
-    eye = np.broadcast_to(np.eye(n), (P * m, n, n))
-    zero = np.zeros((P * m, n, n))
+    amp = np.concatenate([cc, cs, kc - dc, ks - ds], axis=1)  # (P, 4(H+1), n, n)
+    if 2 * H1 <= L:
+        ops, ends = _harmonic_operators(q, m, H1, omega, T)
+    else:
+        # Many harmonics (elastic coupling): first the Chebyshev coefficients of C and
+        # R on each subinterval, one product per system, then their operators.
+        basis = _harmonic_basis(m, H1, omega, T, L).transpose(1, 0, 2).reshape(2 * H1, m * L)
+        rows = amp.transpose(0, 2, 3, 1).reshape(P, n * n, 2, 2 * H1).transpose(0, 2, 1, 3)
+        coef = (rows @ basis).reshape(P, 2, n, n, m, L)
+        amp = coef.transpose(0, 4, 1, 5, 2, 3).reshape(P * m, 2 * L, n, n)
+        ops, ends = _chebyshev_operators(q, h)
+    W, u = _blocks(amp, ops, ends, n, q)
     damp = _values(cc, cs, omega, np.arange(m + 1) * h)  # (P, m+1, n, n)
-    start = (eye, zero, damp[:, :-1].reshape(P * m, n, n))
-    end = (eye, zero, damp[:, 1:].reshape(P * m, n, n))
-    phis, alpha = direct_solve(Mc, Pc, Rc, start, end, h, q)
-    phis = phis.reshape(P, m, 2 * n, 2 * n)
+    c0 = damp[:, :-1].reshape(P * m, n, n)
+    c1 = damp[:, 1:].reshape(P * m, n, n)
+    V, F = initial_rhs(np.broadcast_to(np.eye(n), (P * m, n, n)), 0.0, c0, h, q)
+    alpha = np.linalg.solve(W, F.reshape(P * m, size, 2 * n))
+    Z = u @ alpha  # ∫₀¹ R y dτ
+    alpha = alpha.reshape(P * m, n, q, 2 * n)
+    Y1 = alpha.sum(axis=2)
+    # y'(t1) from eq. 2 with M = I: V − C1 Y1 − h ∫ R y (M1⁻¹ = I: nothing to solve).
+    Yd = V - c1 @ Y1 - h * Z
+    phis = np.concatenate([Y1, Yd], axis=1).reshape(P, m, 2 * n, 2 * n)
     phi = phis[:, 0]
     for j in range(1, m):
         phi = phis[:, j] @ phi
@@ -144,6 +154,92 @@ def _solve_at(
     tail = np.maximum(tail, floor).reshape(P, m).sum(axis=1)
     slope = slope.reshape(P, m).max(axis=1)  # the slowest-decaying subinterval decides
     return phi, tail, slope
+
+
+def _blocks(amp: Array, ops: Array, ends: Array, n: int, q: int) -> tuple[Array, Array]:
+    """W = I + Σ_r amp_r ⊗ ops_r and u = Σ_r amp_r ⊗ ends_r of S stacked systems.
+
+    Parameters
+    ----------
+    amp : ndarray, shape (S, 2R, n, n)
+        The weights of the operators: R for the damping's, then R for R = K − C'.
+    ops : ndarray, shape (2R, J·q·q)
+        The operators' (q, q) blocks on J subintervals, flat.
+    ends : ndarray, shape (R, J·q)
+        The rows w Q(·) of the last R operators.
+
+    Returns
+    -------
+    W : ndarray, shape (S·J, n·q, n·q)
+    u : ndarray, shape (S·J, n, n·q)
+    """
+    S, R2 = amp.shape[:2]
+    J = ops.shape[1] // (q * q)
+    W = np.empty((S, J, n, q, n, q))
+    u = np.empty((S, J, n, n, q))
+    for i in range(n):
+        for c in range(n):
+            # One vector-matrix product per system (a stack of (1, ·) @ (·, ·)), not one
+            # matrix product over the stack: BLAS may sum a row in an order that depends
+            # on how many rows it is given, and a row must not depend on its batch-mates.
+            a = amp[:, None, :, i, c]  # (S, 1, 2R)
+            W[:, :, i, :, c, :] = (a @ ops).reshape(S, J, q, q)
+            u[:, :, i, c, :] = (a[:, :, R2 // 2 :] @ ends).reshape(S, J, q)
+    size = n * q
+    W = W.reshape(S * J, size, size)
+    W[:, np.arange(size), np.arange(size)] += 1.0
+    return W, u.reshape(S * J, n, size)
+
+
+@lru_cache(maxsize=16)
+def _harmonic_basis(m: int, H1: int, omega: float, T: float, L: int) -> Array:
+    """Chebyshev coefficients of cos kωt, then sin kωt (k < H1) on m subintervals.
+
+    Shape (m, 2·H1, L), read-only (:func:`fourier_coefficients` of unit amplitudes).
+    """
+    h = T / m
+    unit = np.eye(2 * H1)
+    basis = fourier_coefficients(unit[:H1, :, None], unit[H1:, :, None], omega,
+                                 np.arange(m) * h, h, L)  # fmt: skip
+    return _readonly(basis[:, :, 0, :])
+
+
+@lru_cache(maxsize=64)
+def _operator_tables(q: int) -> tuple[Array, Array, Array]:
+    """G Q(T*_l), G² Q(T*_l) and w Q(T*_l) for l < 2q − 1: (L, q, q), (L, q, q), (L, q)."""
+    Q = product_matrices(np.eye(2 * q - 1), q)
+    G = integration_matrix(q)
+    GQ = G @ Q
+    return _readonly(GQ), _readonly(G @ GQ), _readonly(endpoint_weights(q) @ Q)
+
+
+@lru_cache(maxsize=16)
+def _harmonic_operators(q: int, m: int, H1: int, omega: float, T: float) -> tuple[Array, Array]:
+    """:func:`_blocks`' operators of the basis functions cos kωt, sin kωt (k < H1).
+
+    ``ops`` (4·H1, m·q·q): h G Q(b) for the damping, then h² G² Q(b) for R; ``ends``
+    (2·H1, m·q): w Q(b); each row the m subintervals' blocks side by side.
+    """
+    h = T / m
+    L = 2 * q - 1
+    GQ, GGQ, wQ = _operator_tables(q)
+    flat = _harmonic_basis(m, H1, omega, T, L).reshape(m * 2 * H1, L)
+
+    def by_harmonic(X: Array) -> Array:  # (m·2H1, w) → (2H1, m·w)
+        return X.reshape(m, 2 * H1, -1).transpose(1, 0, 2).reshape(2 * H1, -1)
+
+    damping = by_harmonic(h * (flat @ GQ.reshape(L, q * q)))
+    restoring = by_harmonic((h * h) * (flat @ GGQ.reshape(L, q * q)))
+    return _readonly(np.concatenate([damping, restoring])), _readonly(by_harmonic(flat @ wQ))
+
+
+@lru_cache(maxsize=64)
+def _chebyshev_operators(q: int, h: float) -> tuple[Array, Array]:
+    """:func:`_blocks`' operators of T*_l (l < 2q − 1): [h G Q, h² G² Q] and w Q."""
+    GQ, GGQ, wQ = _operator_tables(q)
+    L = 2 * q - 1
+    ops = np.concatenate([h * GQ.reshape(L, q * q), (h * h) * GGQ.reshape(L, q * q)])
+    return _readonly(ops), wQ
 
 
 def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
