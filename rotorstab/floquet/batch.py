@@ -360,18 +360,17 @@ def direct_fourier_batch(
 
     periodic = np.flatnonzero(~constant)
     if periodic.size:
-        top = np.array([np.flatnonzero(h > counted * s).max(initial=0) for h, s in
-                        zip(harmonic[periodic], scale[periodic], strict=True)]) + 1  # fmt: skip
+        # The highest harmonic that counts (0 if none), plus one.
+        above = harmonic[periodic] > counted * scale[periodic, None]
+        last = above.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1)
+        top = np.where(above.any(axis=1), last, 0) + 1
         radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
         h = T / subintervals
         # The Bessel estimate of _terms_for is tuned for a comparison solve; the tail
         # test here asks about four terms more (measured on single-blade maps, where
         # this start makes one solve per point the rule).
-        start = [
-            _terms_for(r + k * omega, h, target * h) + _START_EXTRA
-            for r, k in zip(radius, top, strict=True)
-        ]
-        rung = np.array([_rung_at_least(q) for q in start], dtype=np.intp)
+        start = [_terms_for(b, h, target * h) + _START_EXTRA for b in radius + top * omega]
+        rung = np.minimum(np.searchsorted(TERM_LADDER, start), len(TERM_LADDER) - 1)
         pending = periodic
         while pending.size:
             next_pending = []

@@ -347,8 +347,14 @@ class RotorParameters:
     inflow: str = "uniform"
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            object.__setattr__(self, f.name, PARAMETERS[f.name].validate(getattr(self, f.name)))
+        # Normalized in place (the instance is frozen to its users, not to itself).
+        values, valid = self.__dict__, _VALID
+        for name in _FIELD_NAMES:
+            value = values[name]
+            try:
+                values[name] = valid[name, type(value), value]
+            except (KeyError, TypeError):
+                values[name] = _validated(name, value)
         if self.elastic_coupling > 0.0 and not self.p > 1.0:
             raise ConfigError(
                 f"elastic_coupling = {self.elastic_coupling} needs p > 1 (a flap spring), "
@@ -408,3 +414,32 @@ class RotorParameters:
     def as_dict(self) -> dict[str, float | int | str | None]:
         """The fields as an ordered ``{key: value}`` dict (the order of PARAMETERS)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+#: The field names of :class:`RotorParameters`, in order (``fields()`` per object is slow).
+_FIELD_NAMES = tuple(f.name for f in fields(RotorParameters))
+#: Values already validated, by (key, type, value): a sweep's points repeat most of
+#: their values, and validating each again was most of the cost of building a point's
+#: parameters (28 µs of a 0.3 ms batched point). Bounded: cleared when full.
+_VALID: dict[tuple[str, type, Any], Any] = {}
+_VALID_SIZE = 4096
+
+
+def _validated(key: str, value: Any) -> Any:
+    """``PARAMETERS[key].validate(value)``, remembered for values that passed.
+
+    The type is part of the key: 1 and 1.0 are equal, but only one is a valid ``blades``
+    (and -0.0, equal to 0.0, validates to 0.0 either way).
+    """
+    memo = (key, type(value), value)
+    try:
+        return _VALID[memo]
+    except KeyError:
+        pass
+    except TypeError:  # an unhashable value: validate refuses it below
+        return PARAMETERS[key].validate(value)
+    result = PARAMETERS[key].validate(value)
+    if len(_VALID) >= _VALID_SIZE:
+        _VALID.clear()
+    _VALID[memo] = result
+    return result
