@@ -73,15 +73,19 @@ def one(method: str, n: int, workers: int) -> dict:
 LAPACK = ("solve", "inv", "eig", "eigvals", "eigh", "svd", "slogdet", "det", "lstsq")
 
 
-def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
+def lapack_floor(n: int = 32, repeats: int = 7) -> dict:
     """Per-point cost of the ``cheb`` batch path against its LAPACK calls alone.
 
-    On an n × n subset of the map's ranges, in this process: the batch evaluator on
-    the sweep's batches (warm, best of ``repeats``); then the same batches once more
-    with every numpy.linalg LAPACK call recorded (its arguments copied); then the
-    recorded calls alone, replayed on the same stacks (best of ``repeats``). The
-    ratio says how far the per-point cost is from what LAPACK itself needs.
+    On an n × n subset of the map's ranges, in this process and with one BLAS thread
+    (as the sweep runs its batches: :func:`rotorstab.floquet.single_threaded_blas`):
+    the batch evaluator on the sweep's batches, once to fill the caches and once with
+    every numpy.linalg LAPACK call recorded (its arguments copied); then, ``repeats``
+    times in turn, the batch evaluator and the recorded calls alone replayed on the
+    same stacks, the best of each. Interleaving them lets both see the same load of a
+    busy machine. The ratio says how far the per-point cost is from what LAPACK itself
+    needs.
     """
+    from rotorstab.floquet import single_threaded_blas
     from rotorstab.sweep.batch import evaluate_items
     from rotorstab.sweep.case import parse_case
     from rotorstab.sweep.lazygrid import Grid
@@ -93,12 +97,6 @@ def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
     size = vector_batch_size(len(items), 1)
     batches = [items[k : k + size] for k in range(0, len(items), size)]
     args = (case.method, case.tol, dict(case.options), case.full_mbc)
-    best = np.inf
-    for _ in range(repeats + 1):  # the first fills the caches
-        t0 = time.perf_counter()
-        for batch in batches:
-            evaluate_items(batch, *args)
-        best = min(best, time.perf_counter() - t0)
     originals = {name: getattr(np.linalg, name) for name in LAPACK}
     calls: list[tuple[str, list, dict]] = []
 
@@ -110,20 +108,27 @@ def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
 
         return call
 
-    for name in LAPACK:
-        setattr(np.linalg, name, recorder(name))
-    try:
-        for batch in batches:
+    best = floor = np.inf
+    with single_threaded_blas():
+        for batch in batches:  # fills the caches
             evaluate_items(batch, *args)
-    finally:
-        for name, function in originals.items():
-            setattr(np.linalg, name, function)
-    floor = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for name, a, k in calls:
-            originals[name](*a, **k)
-        floor = min(floor, time.perf_counter() - t0)
+        for name in LAPACK:
+            setattr(np.linalg, name, recorder(name))
+        try:
+            for batch in batches:
+                evaluate_items(batch, *args)
+        finally:
+            for name, function in originals.items():
+                setattr(np.linalg, name, function)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for batch in batches:
+                evaluate_items(batch, *args)
+            best = min(best, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for name, a, k in calls:
+                originals[name](*a, **k)
+            floor = min(floor, time.perf_counter() - t0)
     counts: dict[str, int] = {}
     for name, _, _ in calls:
         counts[name] = counts.get(name, 0) + 1

@@ -193,51 +193,58 @@ def _evaluate_group(
         & _inside_model(stack, trim)
     )
     # The mode analysis of the healthy systems, stacked like the Floquet analysis.
+    entries: list[dict[str, Any] | None] = [None] * len(members)
     chosen = np.flatnonzero(healthy)
-    at = {int(j): k for k, j in enumerate(chosen)}
-    if chosen.size:
-        modes = fourier_modes(
-            (series.damping_cos[chosen], series.damping_sin[chosen]),
-            (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
-            2.0 * math.pi,
-            result.exponents[chosen],
-            result.vectors[chosen],
-        )
-        names = mode_names(BLADE_COORDINATES, modes)
-        shapes = shape_rows(modes.shape)
-    entries: list[dict[str, Any] | None] = []
-    for j, (_, (index, point), _) in enumerate(members):
-        if not healthy[j]:
-            entries.append(None)
-            continue
-        k = at[j]
-        frequency, damping = modes.frequency[k], modes.damping_ratio[k]
+    if not chosen.size:
+        return entries
+    modes = fourier_modes(
+        (series.damping_cos[chosen], series.damping_sin[chosen]),
+        (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
+        2.0 * math.pi,
+        result.exponents[chosen],
+        result.vectors[chosen],
+    )
+    names = mode_names(BLADE_COORDINATES, modes)
+    # The exponent rows of all chosen points in one call, then cut per point; the
+    # per-point numbers as Python floats in one conversion each (the same values as
+    # float() of each element).
+    count = result.exponents.shape[1]
+    flat = exponent_entries(
+        result.exponents[chosen].ravel(), result.multipliers[chosen].ravel(),
+        modes.frequency.ravel(), modes.damping_ratio.ravel(),
+        [name for row in names for name in row],
+        [shape for rows in shape_rows(modes.shape) for shape in rows],
+    )  # fmt: skip
+    unknowns = trim.unknowns[chosen].tolist()
+    inflow, residual = trim.inflow[chosen].tolist(), trim.residual[chosen].tolist()
+    iterations = trim.iterations[chosen].tolist()
+    nus, terms = result.max_real_exponent[chosen].tolist(), result.terms[chosen].tolist()
+    errors, liouville = result.error_estimate[chosen].tolist(), result.liouville[chosen].tolist()
+    frequency = np.abs(modes.frequency[:, 0]).tolist()
+    damping = modes.damping_ratio[:, 0].tolist()
+    for k, j in enumerate(chosen.tolist()):
+        _, (index, point), _ = members[j]
         row = empty_row(index, point, method)
-        x = trim.unknowns[j]
         _fill_trim(
             row,
-            TrimState(*map(float, x), inflow=float(trim.inflow[j]),
-                      residual=float(trim.residual[j]), iterations=int(trim.iterations[j])),
+            TrimState(*unknowns[k], inflow=inflow[k], residual=residual[k],
+                      iterations=iterations[k]),
         )  # fmt: skip
-        nu = float(result.max_real_exponent[j])
+        nu = nus[k]
         stable = nu < 0.0
-        terms = int(result.terms[j])
         row.update(
             max_real_exponent=nu,
-            critical_frequency=_finite(abs(frequency[0])),
-            critical_damping_ratio=_finite(damping[0]),
+            critical_frequency=_finite(frequency[k]),
+            critical_damping_ratio=_finite(damping[k]),
             critical_mode=names[k][0] or None,
             stable=stable,
             status="ok" if stable else "unstable",
-            method=method_that_ran(method, {"terms": terms}),
-            work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
-            error_estimate=_finite(result.error_estimate[j]),
-            liouville=_finite(result.liouville[j]),
+            method=method_that_ran(method, {"terms": terms[k]}),
+            work=f"subintervals={SUBINTERVALS if terms[k] else 1};terms={terms[k]}",
+            error_estimate=_finite(errors[k]),
+            liouville=_finite(liouville[k]),
         )
-        exponents = exponent_entries(
-            result.exponents[j], result.multipliers[j], frequency, damping, names[k], shapes[k],
-        )  # fmt: skip
-        entries.append(_entry(index, row, exponents))
+        entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
     return entries
 
 
