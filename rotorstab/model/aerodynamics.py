@@ -35,6 +35,7 @@ __all__ = [
     "aerodynamic_moments",
     "coupled_pitch",
     "force_integrals",
+    "moments_and_thrust",
     "pitch",
     "residual",
     "thrust_integral",
@@ -110,9 +111,25 @@ def velocity_coefficients(
     return a_t, b_t, a_p, b_p
 
 
-def _span(k: int, a1: Array, b1: Array, a2: Array, b2: Array) -> Array:
-    """∫₀¹ r^k (a1 r + b1)(a2 r + b2) dr, exact."""
-    return a1 * a2 / (k + 3) + (a1 * b2 + b1 * a2) / (k + 2) + b1 * b2 / (k + 1)
+def _span_products(a1: Array, b1: Array, a2: Array, b2: Array) -> tuple[Array, Array, Array]:
+    """The coefficients (r², r, 1) of (a1 r + b1)(a2 r + b2)."""
+    return a1 * a2, a1 * b2 + b1 * a2, b1 * b2
+
+
+def _span(k: int, products: tuple[Array, Array, Array]) -> Array:
+    """∫₀¹ r^k (a1 r + b1)(a2 r + b2) dr, exact, from :func:`_span_products`."""
+    c2, c1, c0 = products
+    return c2 / (k + 3) + c1 / (k + 2) + c0 / (k + 1)
+
+
+def _force_products(coefficients: tuple[Array, Array, Array, Array]) -> tuple[tuple, tuple, tuple]:
+    """The span products of U_T², U_T U_P and U_P², shared by every weight r^k."""
+    a_t, b_t, a_p, b_p = coefficients
+    return (
+        _span_products(a_t, b_t, a_t, b_t),
+        _span_products(a_t, b_t, a_p, b_p),
+        _span_products(a_p, b_p, a_p, b_p),
+    )
 
 
 def force_integrals(
@@ -142,10 +159,7 @@ def force_integrals(
     fz, fy : ndarray
         The two integrals, broadcast shape.
     """
-    a_t, b_t, a_p, b_p = coefficients
-    tt = _span(k, a_t, b_t, a_t, b_t)
-    tp = _span(k, a_t, b_t, a_p, b_p)
-    pp = _span(k, a_p, b_p, a_p, b_p)
+    tt, tp, pp = (_span(k, x) for x in _force_products(coefficients))
     fz = theta * tt - (1.0 - drag_ratio) * tp
     fy = pp - theta * tp - drag_ratio * tt
     return fz, fy
@@ -187,6 +201,10 @@ def aerodynamic_moments(
         params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow, inflow_slope
     )
     fz, fy = force_integrals(1, theta, params.drag_ratio, coeffs)
+    return _hinge_moments(params, beta, zeta, fz, fy)
+
+
+def _hinge_moments(params: Any, beta: ArrayLike, zeta: ArrayLike, fz: Array, fy: Array):
     half_gamma = 0.5 * params.gamma
     if params.hinge == "flap-lag":
         return half_gamma * np.cos(zeta) * fz, half_gamma * fy
@@ -211,6 +229,31 @@ def thrust_integral(
     coeffs = velocity_coefficients(params.hinge, beta, zeta, dbeta, dzeta, psi, params.mu, inflow)
     fz, _ = force_integrals(0, theta, params.drag_ratio, coeffs)
     return 0.5 * LIFT_SLOPE * fz
+
+
+def moments_and_thrust(
+    params: Any,
+    beta: ArrayLike,
+    zeta: ArrayLike,
+    psi: ArrayLike,
+    theta: ArrayLike,
+    inflow: ArrayLike,
+) -> tuple[Array, Array, Array]:
+    """M_β, M_ζ and the thrust integrand of a constant state (zero rates), together.
+
+    The numbers of ``aerodynamic_moments(params, beta, zeta, 0, 0, psi, theta, inflow)``
+    and ``thrust_integral(params, beta, zeta, psi, theta, inflow)`` to the bit, with
+    the kinematics and the span products computed once for both (the trim equations
+    need all three at every Newton step).
+    """  # fmt: skip
+    coeffs = velocity_coefficients(params.hinge, beta, zeta, 0.0, 0.0, psi, params.mu, inflow)
+    tt, tp, pp = _force_products(coeffs)
+    d = params.drag_ratio
+    tt1, tp1 = _span(1, tt), _span(1, tp)
+    fz = theta * tt1 - (1.0 - d) * tp1
+    fy = _span(1, pp) - theta * tp1 - d * tt1
+    thrust = 0.5 * LIFT_SLOPE * (theta * _span(0, tt) - (1.0 - d) * _span(0, tp))
+    return (*_hinge_moments(params, beta, zeta, fz, fy), thrust)
 
 
 def residual(

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.errors import ConfigError, ConvergenceError
-from rotorstab.model.aerodynamics import aerodynamic_moments, pitch, thrust_integral
+from rotorstab.model.aerodynamics import moments_and_thrust, pitch
 from rotorstab.model.options import (
     coupled_pitch,
     inertia_terms,
@@ -158,8 +158,7 @@ def trim_residual(
         return _elastic_residual(params, inflow, samples, th0, th1c, th1s, b0, z0)
     psi, cos, sin = (_PSI, _COS, _SIN) if samples == TRIM_SAMPLES else _rule(samples)
     theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
-    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, psi, theta, inflow)
-    thrust = thrust_integral(params, b0, z0, psi, theta, inflow)
+    m_beta, m_zeta, thrust = moments_and_thrust(params, b0, z0, psi, theta, inflow)
     static = static_terms(params, b0, z0, theta)
     if static is not None:
         # General form (docs/model-options.md, "Moment trim, general form"): ⟨R_β⟩, −⟨R_β cos ψ⟩,
@@ -208,8 +207,7 @@ def _elastic_residual(
     averaged on ``samples`` points.
     """  # fmt: skip
     theta = coupled_pitch(params, pitch(_PSI, th0, th1c, th1s), b0, z0)
-    m_beta, m_zeta = aerodynamic_moments(params, b0, z0, 0.0, 0.0, _PSI, theta, inflow)
-    thrust = thrust_integral(params, b0, z0, _PSI, theta, inflow)
+    m_beta, m_zeta, thrust = moments_and_thrust(params, b0, z0, _PSI, theta, inflow)
     i_beta, i_zeta = inertia_terms(params, (b0, z0), (0.0, 0.0), (0.0, 0.0))
     psi, cos, sin = _rule(samples)
     theta = coupled_pitch(params, pitch(psi, th0, th1c, th1s), b0, z0)
