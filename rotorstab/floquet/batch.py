@@ -245,16 +245,24 @@ def _chebyshev_operators(q: int, h: float) -> tuple[Array, Array]:
 def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
     """Per system: tail ‖last two coefficients‖_F, rounding floor, decay slope."""
     a = np.abs(alpha)  # (P, n, q, 2n)
-    q = a.shape[2]
+    P, n, q, r = a.shape
     last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)
     tail = np.sqrt((last**2).sum(axis=(1, 2)))
-    floor = 32.0 * _EPS * q * a.max(axis=(1, 2, 3))
-    envelope = np.maximum(a.max(axis=(1, 3)), 1e-300)  # (P, q)
+    # The envelope max over (n, 2n) of each coefficient, as elementwise maxima of the
+    # slices: numpy's reduction over such short axes is ten times slower (max is exact:
+    # the same numbers).
+    peak = a[:, 0, :, 0].copy()  # (P, q)
+    for i in range(n):
+        for j in range(r):
+            np.maximum(peak, a[:, i, :, j], out=peak)
+    floor = 32.0 * _EPS * q * peak.max(axis=1)
     if q < 8:
-        return tail, floor, np.zeros(len(a))
-    pair = np.maximum(envelope[:, :-1], envelope[:, 1:])
+        return tail, floor, np.zeros(P)
+    envelope = np.maximum(peak, 1e-300)
     lo, hi = q // 2, q - 2
-    slope = (np.log(pair[:, hi]) - np.log(pair[:, lo])) / (hi - lo)
+    pair_lo = np.maximum(envelope[:, lo], envelope[:, lo + 1])
+    pair_hi = np.maximum(envelope[:, hi], envelope[:, hi + 1])
+    slope = (np.log(pair_hi) - np.log(pair_lo)) / (hi - lo)
     return tail, floor, slope
 
 
