@@ -58,6 +58,10 @@ SAMPLES = 16
 #: accuracy: on single-blade points at μ = 0.2–0.8 this step moves the energy fractions
 #: by at most 1.2e-4 from those of steps 8 times smaller, and no harmonic choice.
 _STEP = 1.0
+#: Largest state dimension whose stacked Runge–Kutta products go by planes
+#: (:func:`_plane_product`): for N = 4 four times faster than stacked matmul
+#: (measured, 8192 matrices); by N = 8 the N² plane operations cost more.
+_PLANE_STATES = 4
 #: Multipliers closer than this (relative to the largest) form one cluster.
 _CLUSTER = 1e-7
 
@@ -93,7 +97,12 @@ class FloquetModes:
 
 
 def sampled_transitions(
-    state_matrix: Callable[[Array], Array], period: float, samples: int | None, scale: Array
+    state_matrix: Callable[[Array], Array],
+    period: float,
+    samples: int | None,
+    scale: Array,
+    *,
+    planes: bool = False,
 ) -> Array:
     """Φ(t_k), t_k = kT/samples (k = 0 … samples − 1), of P systems by classical RK4.
 
@@ -113,6 +122,10 @@ def sampled_transitions(
     scale : ndarray, shape (P,)
         A bound of the eigenvalues of A(t) per system; the step is chosen so that
         h·scale ≤ 1.
+    planes : bool
+        Multiply entry by entry over whole (time, system) planes (:func:`_plane_product`)
+        instead of numpy's stacked matmul: several times faster for many small systems
+        (N ≤ 4), slower for large N. The same products up to rounding.
 
     Returns
     -------
@@ -126,24 +139,54 @@ def sampled_transitions(
     h = period / steps
     a = state_matrix(np.arange(2 * steps + 1) * (0.5 * h))  # (P, 2 steps + 1, N, N)
     P, _, N, _ = a.shape
-    a0, a1, a2 = a[:, 0:-1:2], a[:, 1::2], a[:, 2::2]
-    eye = np.eye(N)
+    if planes:
+        # Entries first: (N, N, time, P), every product below over (time, P) planes.
+        a = np.ascontiguousarray(a.transpose(2, 3, 1, 0))
+        eye = np.eye(N)[:, :, None, None]
+        mul, time_axis = _plane_product, 2
+    else:
+        eye = np.eye(N)
+        mul, time_axis = np.matmul, 1
+
+    def at(x: Array, index: slice) -> Array:  # a slice of the time axis
+        return x[(slice(None),) * time_axis + (index,)]
+
+    a0, a1, a2 = at(a, slice(0, -1, 2)), at(a, slice(1, None, 2)), at(a, slice(2, None, 2))
     m1 = a0
-    m2 = a1 @ (eye + 0.5 * h * m1)
-    m3 = a1 @ (eye + 0.5 * h * m2)
-    m4 = a2 @ (eye + h * m3)
-    step = eye + (h / 6.0) * (m1 + 2.0 * (m2 + m3) + m4)  # (P, steps, N, N)
-    while step.shape[1] > samples:  # later step on the left
-        step = step[:, 1::2] @ step[:, 0::2]
+    m2 = mul(a1, eye + 0.5 * h * m1)
+    m3 = mul(a1, eye + 0.5 * h * m2)
+    m4 = mul(a2, eye + h * m3)
+    step = eye + (h / 6.0) * (m1 + 2.0 * (m2 + m3) + m4)  # steps along time_axis
+    while step.shape[time_axis] > samples:  # later step on the left
+        step = mul(at(step, slice(1, None, 2)), at(step, slice(0, None, 2)))
     # Prefix products: out[k] = step[k-1] ⋯ step[0], out[0] = I (Hillis–Steele scan).
     scan = step.copy()
     shift = 1
     while shift < samples:
-        scan[:, shift:] = scan[:, shift:] @ scan[:, :-shift].copy()
+        later = at(scan, slice(shift, None))
+        later[...] = mul(later, at(scan, slice(None, -shift)).copy())
         shift *= 2
     out = np.empty((P, samples, N, N))
-    out[:, 0] = eye
-    out[:, 1:] = scan[:, :-1]
+    out[:, 0] = np.eye(N)
+    last = at(scan, slice(None, -1))
+    out[:, 1:] = last.transpose(3, 2, 0, 1) if planes else last
+    return out
+
+
+def _plane_product(x: Array, y: Array) -> Array:
+    """Matrix products of (N, N, …) arrays whose leading axes are the matrix entries.
+
+    out[i, k] = Σ_j x[i, j] y[j, k], each term a product of whole planes (the trailing
+    axes): N² numpy operations on large operands instead of one small BLAS call per
+    matrix.
+    """
+    N = x.shape[0]
+    out = np.empty((N, y.shape[1], *np.broadcast_shapes(x.shape[2:], y.shape[2:])))
+    for i in range(N):
+        row = out[i]
+        np.multiply(x[i, 0][None], y[0], out=row)
+        for j in range(1, N):
+            row += x[i, j][None] * y[j]
     return out
 
 
@@ -495,7 +538,11 @@ def fourier_modes(
     for key in dict.fromkeys(keys):
         which = np.array([i for i, k in enumerate(keys) if k == key], dtype=np.intp)
         phis = sampled_transitions(
-            lambda times, which=which: state_matrix(times, which), period, key[0], scale[which]
+            lambda times, which=which: state_matrix(times, which),
+            period,
+            key[0],
+            scale[which],
+            planes=2 * n <= _PLANE_STATES,
         )
         parts.append(
             (which, modes_from_samples(exponents[which], vectors[which], phis, period, n, groups))
