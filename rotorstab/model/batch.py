@@ -12,6 +12,7 @@ that name them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
@@ -181,9 +182,26 @@ def _newton_batch(
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        params = stack.take(idx).shaped(3)
-        f = trim_residual(x[idx, None, :] + _PROBE, params, inflow[idx, None, None], samples)
-        res = f[:, 0, :].real
+        res = np.empty((idx.size, 5))
+        jac_rows = np.ones(idx.size, dtype=bool)
+        # Near the root (the last residual below √tol: Newton's next is below tol, as a
+        # rule) the residual alone usually settles the point: only the first of the
+        # five complex steps is evaluated (its real part is the residual, to the bit
+        # that of the scalar trim), and the whole Jacobian for the points it does not.
+        near = np.flatnonzero(norm[idx] < math.sqrt(tol))
+        if near.size:
+            rows = idx[near]
+            value = trim_residual(x[rows, None, :] + _PROBE[:1], stack.take(rows).shaped(3),
+                                  inflow[rows, None, None], samples)[:, 0, :].real  # fmt: skip
+            res[near] = value
+            jac_rows[near] = ~(np.max(np.abs(value), axis=1) < tol)
+        probe = np.flatnonzero(jac_rows)
+        f = np.empty((idx.size, 5, 5), dtype=complex)
+        if probe.size:
+            rows = idx[probe]
+            f[probe] = trim_residual(x[rows, None, :] + _PROBE, stack.take(rows).shaped(3),
+                                     inflow[rows, None, None], samples)  # fmt: skip
+            res[probe] = f[probe, 0, :].real
         new_norm = np.max(np.abs(res), axis=1)
         bad = ~np.isfinite(new_norm)
         done = ~bad & (new_norm < tol)
