@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.model.aerodynamics import pitch, residual
-from rotorstab.model.options import coupled_pitch, spring_moments
+from rotorstab.model.options import coupled_pitch, inertia_terms, spring_moments
 from rotorstab.model.parameters import LIFT_SLOPE, RotorParameters
 from rotorstab.model.perturbation import NOISE_RTOL
 from rotorstab.model.trim import ELASTIC_SAMPLES as ELASTIC_TRIM_SAMPLES
@@ -272,13 +272,27 @@ def _jacobians(
     params = stack.shaped(3)
     x = trim.unknowns
     th0, th1c, th1s, b0, z0 = (x[:, j, None, None] for j in range(5))
-    d = _DIRECTIONS
+    d = _DIRECTIONS[:, :4]  # the directions β, ζ, β', ζ' through the whole residual
     theta = pitch(psi, th0, th1c, th1s)
     r_beta, r_zeta = residual(
         params, (b0 + d[0], z0 + d[1]), (d[2], d[3]), (d[4], d[5]), psi, theta,
         trim.inflow[:, None, None],
     )  # fmt: skip
-    return np.stack([r_beta.imag, r_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+    # Laid out (P, 2, 6, N) in memory as before (the series' FFT over ψ gives other
+    # rounding on another layout).
+    out = np.empty((stack.size, 2, 6, psi.size)).transpose(0, 3, 1, 2)
+    out[..., :4] = np.stack([r_beta.imag, r_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+    # β'', ζ'' enter only the inertia terms (the moments, springs and damping hold
+    # q, q'): ∂R/∂q'' is the imaginary part of I alone, to the bit that of the whole
+    # residual — the identity for second-degree inertia.
+    if stack.inertia == "second-degree":
+        out[..., 4:] = np.eye(2)
+    else:
+        d = _DIRECTIONS[:, 4:]
+        i_beta, i_zeta = inertia_terms(params, (b0 + d[0], z0 + d[1]), (d[2], d[3]), (d[4], d[5]))
+        mass = np.stack([i_beta.imag, i_zeta.imag], axis=1).transpose(0, 3, 1, 2) / _STEP
+        out[..., 4:] = mass  # constant in ψ (a constant trim): broadcast over N
+    return out
 
 
 def _elastic_jacobians(
