@@ -108,7 +108,7 @@ def lapack_floor(n: int = 32, repeats: int = 7) -> dict:
 
         return call
 
-    best = floor = np.inf
+    best = floor = best_cpu = floor_cpu = np.inf
     with single_threaded_blas():
         for batch in batches:  # fills the caches
             evaluate_items(batch, *args)
@@ -121,21 +121,27 @@ def lapack_floor(n: int = 32, repeats: int = 7) -> dict:
             for name, function in originals.items():
                 setattr(np.linalg, name, function)
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             for batch in batches:
                 evaluate_items(batch, *args)
             best = min(best, time.perf_counter() - t0)
-            t0 = time.perf_counter()
+            best_cpu = min(best_cpu, time.process_time() - c0)
+            t0, c0 = time.perf_counter(), time.process_time()
             for name, a, k in calls:
                 originals[name](*a, **k)
             floor = min(floor, time.perf_counter() - t0)
+            floor_cpu = min(floor_cpu, time.process_time() - c0)
     counts: dict[str, int] = {}
     for name, _, _ in calls:
         counts[name] = counts.get(name, 0) + 1
     points = len(items)
     return {
         "points": points, "batch": size, "point_ms": best / points * 1e3,
-        "floor_ms": floor / points * 1e3, "ratio": best / floor, "calls": counts,
+        "floor_ms": floor / points * 1e3, "ratio": best / floor,
+        # CPU time of this process (one BLAS thread): what other jobs on a loaded
+        # machine take of the wall time is not in it.
+        "point_cpu_ms": best_cpu / points * 1e3, "floor_cpu_ms": floor_cpu / points * 1e3,
+        "ratio_cpu": best_cpu / floor_cpu, "calls": counts,
     }  # fmt: skip
 
 
