@@ -103,6 +103,7 @@ def sampled_transitions(
     scale: Array,
     *,
     planes: bool = False,
+    companion: int = 0,
 ) -> Array:
     """Φ(t_k), t_k = kT/samples (k = 0 … samples − 1), of P systems by classical RK4.
 
@@ -125,7 +126,11 @@ def sampled_transitions(
     planes : bool
         Multiply entry by entry over whole (time, system) planes (:func:`_plane_product`)
         instead of numpy's stacked matmul: several times faster for many small systems
-        (N ≤ 4), slower for large N. The same products up to rounding.
+        (N ≤ 4), slower for large N. The same products up to rounding. ``state_matrix``
+        then returns A(t) laid out entries first, shape (N, N, S, P).
+    companion : int
+        With ``planes``: n > 0 when the first n rows of A(t) are [0, I] (a second-order
+        system in first-order form), whose products with A are copies of rows.
 
     Returns
     -------
@@ -138,24 +143,32 @@ def sampled_transitions(
     steps = samples * sub
     h = period / steps
     a = state_matrix(np.arange(2 * steps + 1) * (0.5 * h))  # (P, 2 steps + 1, N, N)
-    P, _, N, _ = a.shape
     if planes:
         # Entries first: (N, N, time, P), every product below over (time, P) planes.
-        a = np.ascontiguousarray(a.transpose(2, 3, 1, 0))
+        N, _, _, P = a.shape
         eye = np.eye(N)[:, :, None, None]
         mul, time_axis = _plane_product, 2
     else:
+        P, _, N, _ = a.shape
         eye = np.eye(N)
         mul, time_axis = np.matmul, 1
+    stage = mul
+    if planes and companion:
+
+        def stage(x: Array, y: Array) -> Array:  # x = A(t): rows [0, I] copy rows of y
+            out = np.empty(y.shape)
+            out[:companion] = y[N - companion :]
+            out[companion:] = _plane_product(x[companion:], y)
+            return out
 
     def at(x: Array, index: slice) -> Array:  # a slice of the time axis
         return x[(slice(None),) * time_axis + (index,)]
 
     a0, a1, a2 = at(a, slice(0, -1, 2)), at(a, slice(1, None, 2)), at(a, slice(2, None, 2))
     m1 = a0
-    m2 = mul(a1, eye + 0.5 * h * m1)
-    m3 = mul(a1, eye + 0.5 * h * m2)
-    m4 = mul(a2, eye + h * m3)
+    m2 = stage(a1, eye + 0.5 * h * m1)
+    m3 = stage(a1, eye + 0.5 * h * m2)
+    m4 = stage(a2, eye + h * m3)
     step = eye + (h / 6.0) * (m1 + 2.0 * (m2 + m3) + m4)  # steps along time_axis
     while step.shape[time_axis] > samples:  # later step on the left
         step = mul(at(step, slice(1, None, 2)), at(step, slice(0, None, 2)))
@@ -174,18 +187,18 @@ def sampled_transitions(
 
 
 def _plane_product(x: Array, y: Array) -> Array:
-    """Matrix products of (N, N, …) arrays whose leading axes are the matrix entries.
+    """Matrix products of (I, J, …) and (J, K, …) arrays whose leading axes are the entries.
 
     out[i, k] = Σ_j x[i, j] y[j, k], each term a product of whole planes (the trailing
-    axes): N² numpy operations on large operands instead of one small BLAS call per
+    axes): I·J numpy operations on large operands instead of one small BLAS call per
     matrix.
     """
-    N = x.shape[0]
-    out = np.empty((N, y.shape[1], *np.broadcast_shapes(x.shape[2:], y.shape[2:])))
-    for i in range(N):
+    rows, inner = x.shape[:2]
+    out = np.empty((rows, y.shape[1], *np.broadcast_shapes(x.shape[2:], y.shape[2:])))
+    for i in range(rows):
         row = out[i]
         np.multiply(x[i, 0][None], y[0], out=row)
-        for j in range(1, N):
+        for j in range(1, inner):
             row += x[i, j][None] * y[j]
     return out
 
@@ -513,10 +526,17 @@ def fourier_modes(
     rows_s = -np.concatenate([ks, cs], axis=3)
     rows = np.concatenate([rows_c, rows_s], axis=1).reshape(P, 2 * H1, 2 * n * n)
 
+    planes = 2 * n <= _PLANE_STATES
+
     def state_matrix(times: Array, which: NDArray[np.intp]) -> Array:
         angle = np.multiply.outer(times, np.arange(H1) * omega)
         trig = np.concatenate([np.cos(angle), np.sin(angle)], axis=1)  # (S, 2(H+1))
         lower = trig @ rows[which]  # (P', S, n·2n)
+        if planes:  # entries first (sampled_transitions' planes)
+            a = np.zeros((2 * n, 2 * n, len(times), len(which)))
+            a[:n, n:] = np.eye(n)[:, :, None, None]
+            a[n:] = lower.transpose(2, 1, 0).reshape(n, 2 * n, len(times), len(which))
+            return a
         a = np.zeros((len(which), len(times), 2 * n, 2 * n))
         a[:, :, :n, n:] = np.eye(n)
         a[:, :, n:, :] = lower.reshape(len(which), len(times), n, 2 * n)
@@ -542,7 +562,8 @@ def fourier_modes(
             period,
             key[0],
             scale[which],
-            planes=2 * n <= _PLANE_STATES,
+            planes=planes,
+            companion=n,
         )
         parts.append(
             (which, modes_from_samples(exponents[which], vectors[which], phis, period, n, groups))
