@@ -272,7 +272,9 @@ def modes_from_samples(
         for (p, cluster), v in zip(jobs, new, strict=True):
             vectors[p][:, cluster] = v
     # p_j(t_k) = Φ(t_k) v_j e^{-s_j t_k}, displacement rows only: (P, K, n, N)
-    shapes = phis[:, :, :n, :] @ vectors[:, None]
+    # One product per system over all its samples (K·n rows), not one per sample.
+    P = phis.shape[0]
+    shapes = (phis[:, :, :n, :].reshape(P, K * n, N) @ vectors).reshape(P, K, n, N)
     decay = np.exp(-np.where(finite, exponents, 0.0)[:, None, :] * t[None, :, None])
     shapes = shapes * decay[:, :, None, :]
     coef = np.fft.fft(shapes, axis=1) / K  # harmonic m at index m mod K
