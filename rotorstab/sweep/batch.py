@@ -27,13 +27,12 @@ from rotorstab.floquet.modes import fourier_modes
 from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
-from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT, TrimState
+from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
     MODEL_KEYS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
-    _fill_trim,
     _finite,
     empty_row,
     evaluate_point_full,
@@ -67,6 +66,8 @@ SUBINTERVALS = 4
 ELASTIC_BANDWIDTH_RTOL = 1e-3
 
 Item = tuple[int, dict[str, Any]]
+#: The row's trim columns, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀), λ, residual.
+_TRIM_COLUMNS = ("theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual")
 
 
 def _test_kill_hook(items: list[Item]) -> None:
@@ -215,21 +216,24 @@ def _evaluate_group(
         [name for row in names for name in row],
         [shape for rows in shape_rows(modes.shape) for shape in rows],
     )  # fmt: skip
-    unknowns = trim.unknowns[chosen].tolist()
-    inflow, residual = trim.inflow[chosen].tolist(), trim.residual[chosen].tolist()
-    iterations = trim.iterations[chosen].tolist()
+    # The trim columns as _fill_trim fills them for a moment trim (no orbit, the thrust
+    # given), without a TrimState per point.
+    trims = np.column_stack(
+        [trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen]]
+    ).tolist()
     nus, terms = result.max_real_exponent[chosen].tolist(), result.terms[chosen].tolist()
     errors, liouville = result.error_estimate[chosen].tolist(), result.liouville[chosen].tolist()
     frequency = np.abs(modes.frequency[:, 0]).tolist()
     damping = modes.damping_ratio[:, 0].tolist()
+    ran = {  # the method and work columns of each number of terms
+        q: (method_that_ran(method, {"terms": q}), f"subintervals={SUBINTERVALS if q else 1};"
+            f"terms={q}")
+        for q in set(terms)
+    }  # fmt: skip
     for k, j in enumerate(chosen.tolist()):
         _, (index, point), _ = members[j]
         row = empty_row(index, point, method)
-        _fill_trim(
-            row,
-            TrimState(*unknowns[k], inflow=inflow[k], residual=residual[k],
-                      iterations=iterations[k]),
-        )  # fmt: skip
+        row.update(zip(_TRIM_COLUMNS, map(_finite, trims[k]), strict=True))
         nu = nus[k]
         stable = nu < 0.0
         row.update(
@@ -239,8 +243,8 @@ def _evaluate_group(
             critical_mode=names[k][0] or None,
             stable=stable,
             status="ok" if stable else "unstable",
-            method=method_that_ran(method, {"terms": terms[k]}),
-            work=f"subintervals={SUBINTERVALS if terms[k] else 1};terms={terms[k]}",
+            method=ran[terms[k]][0],
+            work=ran[terms[k]][1],
             error_estimate=_finite(errors[k]),
             liouville=_finite(liouville[k]),
         )
