@@ -143,7 +143,11 @@ def _solve_at(
     alpha = np.linalg.solve(W, F.reshape(P * m, size, 2 * n))
     Z = u @ alpha  # ∫₀¹ R y dτ
     alpha = alpha.reshape(P * m, n, q, 2 * n)
-    Y1 = alpha.sum(axis=2)
+    # y(t1) = Σ_k α_k (T*_k(1) = 1), summed term after term: the order of numpy's sum
+    # over this outer axis, at a third of its cost for these short rows.
+    Y1 = alpha[:, :, 0].copy()
+    for k in range(1, q):
+        Y1 += alpha[:, :, k]
     # y'(t1) from eq. 2 with M = I: V − C1 Y1 − h ∫ R y (M1⁻¹ = I: nothing to solve).
     Yd = V - c1 @ Y1 - h * Z
     phis = np.concatenate([Y1, Yd], axis=1).reshape(P, m, 2 * n, 2 * n)
@@ -246,7 +250,7 @@ def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
     """Per system: tail ‖last two coefficients‖_F, rounding floor, decay slope."""
     a = np.abs(alpha)  # (P, n, q, 2n)
     P, n, q, r = a.shape
-    last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)
+    last = a[:, :, q - 2] + a[:, :, q - 1] if q >= 2 else a[:, :, 0]
     tail = np.sqrt((last**2).sum(axis=(1, 2)))
     # The envelope max over (n, 2n) of each coefficient, as elementwise maxima of the
     # slices: numpy's reduction over such short axes is ten times slower (max is exact:

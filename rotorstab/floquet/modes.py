@@ -186,6 +186,19 @@ def sampled_transitions(
     return out
 
 
+def _outer_sum(x: Array, axis: int) -> Array:
+    """``x.sum(axis)`` over an axis that is not the innermost, term after term.
+
+    The order numpy sums such an axis in (so the same numbers), at a fraction of its
+    cost when the rows are short.
+    """
+    x = np.moveaxis(x, axis, 0)
+    out = x[0].copy()
+    for term in x[1:]:
+        out += term
+    return out
+
+
 def _plane_product(x: Array, y: Array) -> Array:
     """Matrix products of (I, J, …) and (J, K, …) arrays whose leading axes are the entries.
 
@@ -278,7 +291,7 @@ def modes_from_samples(
     decay = np.exp(-np.where(finite, exponents, 0.0)[:, None, :] * t[None, :, None])
     shapes = shapes * decay[:, :, None, :]
     coef = np.fft.fft(shapes, axis=1) / K  # harmonic m at index m mod K
-    power = (np.abs(coef) ** 2).sum(axis=2)  # (P, K, N)
+    power = _outer_sum(np.abs(coef) ** 2, axis=2)  # (P, K, N)
     harmonics = np.rint(np.fft.fftfreq(K) * K).astype(np.int64)
     # The largest harmonic; harmonics within 1e-6 of it tie (a real negative multiplier's
     # mode has equal energy at ω = ±Ω/2 by symmetry): the tie goes to the smallest |ω|,
@@ -292,7 +305,7 @@ def modes_from_samples(
     nu = exponents.real
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = -nu / np.hypot(nu, frequency)
-    mean_square = (np.abs(shapes) ** 2).mean(axis=1)  # (P, n, N)
+    mean_square = _outer_sum(np.abs(shapes) ** 2, axis=1) / K  # (P, n, N): the mean
     total = mean_square.sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
         energy = np.transpose(mean_square / total, (0, 2, 1))
