@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from dataclasses import replace as _dc_replace
 from typing import Any, Literal
@@ -373,6 +374,27 @@ class RotorParameters:
                 "computes the controls"
             )
 
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> RotorParameters:
+        """``RotorParameters(**{k: values[k] for k in PARAMETERS if k in values})``.
+
+        The same object, validated the same way (other keys are ignored), without the
+        keyword call: the batch path builds one per grid point.
+
+        Raises
+        ------
+        ConfigError
+            When a value is of the wrong type or out of range.
+        """
+        obj = object.__new__(cls)
+        state = obj.__dict__
+        state.update(_DEFAULTS)
+        for name in _FIELD_NAMES:
+            if name in values:
+                state[name] = values[name]
+        obj.__post_init__()
+        return obj
+
     @property
     def drag_ratio(self) -> float:
         """The drag ratio d = C_d0 / a of the section forces."""
@@ -418,6 +440,7 @@ class RotorParameters:
 
 #: The field names of :class:`RotorParameters`, in order (``fields()`` per object is slow).
 _FIELD_NAMES = tuple(f.name for f in fields(RotorParameters))
+_DEFAULTS = {f.name: f.default for f in fields(RotorParameters)}
 #: Values already validated, by (key, type, value): a sweep's points repeat most of
 #: their values, and validating each again was most of the cost of building a point's
 #: parameters (28 µs of a 0.3 ms batched point). Bounded: cleared when full.

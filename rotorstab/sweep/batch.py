@@ -30,7 +30,6 @@ from rotorstab.model.modes import BLADE_COORDINATES, mode_names
 from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
-    MODEL_KEYS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     _finite,
@@ -117,7 +116,7 @@ def evaluate_items(
         params = None
         if vectorizable(method, options):
             try:
-                params = RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
+                params = RotorParameters.from_mapping(point)
             except RotorstabError:
                 params = None
         if params is None or params.trim != "moment" or params.inflow != "uniform":

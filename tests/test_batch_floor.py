@@ -1,0 +1,107 @@
+"""The faster pieces of the batched single-blade path against the ones they replace.
+
+Each is checked against an independent computation: the Fourier-operator assembly of
+the batch Floquet stage against the entry-by-entry direct formulation of
+:mod:`rotorstab.floquet.cheb_solve`, the plane products of the stacked mode analysis
+against numpy's matmul, and the batch's parameter constructor against the keyword one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rotorstab.errors import ConfigError
+from rotorstab.floquet import batch
+from rotorstab.floquet.cheb_solve import direct_solve
+from rotorstab.floquet.chebyshev import fourier_coefficients
+from rotorstab.floquet.modes import _plane_product, sampled_transitions
+from rotorstab.model import RotorParameters
+
+TWO_PI = 2.0 * math.pi
+
+
+def _series(rng, systems, harmonics, n=2):
+    cos = rng.standard_normal((systems, harmonics, n, n)) * 0.3
+    sin = rng.standard_normal((systems, harmonics, n, n)) * 0.3
+    sin[:, 0] = 0.0
+    return cos, sin
+
+
+@pytest.mark.parametrize("harmonics", [4, 24])  # harmonic operators; Chebyshev operators
+def test_batch_transition_matrices_match_the_entrywise_direct_formulation(harmonics):
+    rng = np.random.default_rng(7)
+    C, K = _series(rng, 3, harmonics), _series(rng, 3, harmonics)
+    q, m, omega = 16, 4, 1.0
+    phi, _, _ = batch._solve_at(q, m, C, K, omega, TWO_PI)
+    h = TWO_PI / m
+    starts = np.arange(m) * h
+    dc, ds = batch._derivative(*C, omega)
+    n = 2
+    for p in range(3):
+        # Unit mass: P = C, R = K − C', each entry expanded on its own.
+        Pc = fourier_coefficients(C[0][p], C[1][p], omega, starts, h, 2 * q - 1)
+        Rc = fourier_coefficients(K[0][p] - dc[p], K[1][p] - ds[p], omega, starts, h, 2 * q - 1)
+        Mc = np.zeros_like(Pc)
+        Mc[..., 0] = np.eye(n)
+        eye, zero = np.broadcast_to(np.eye(n), (m, n, n)), np.zeros((m, n, n))
+        damp = batch._values(C[0][p : p + 1], C[1][p : p + 1], omega, np.arange(m + 1) * h)[0]
+        phis, _ = direct_solve(Mc, Pc, Rc, (eye, zero, damp[:-1]), (eye, zero, damp[1:]), h, q)
+        ref = phis[0]
+        for j in range(1, m):
+            ref = phis[j] @ ref
+        assert np.allclose(phi[p], ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_batch_rows_of_a_system_do_not_depend_on_the_stack():
+    rng = np.random.default_rng(3)
+    C, K = _series(rng, 9, 4), _series(rng, 9, 4)
+    whole = batch._solve_at(16, 4, C, K, 1.0, TWO_PI)
+    alone = batch._solve_at(16, 4, (C[0][4:5], C[1][4:5]), (K[0][4:5], K[1][4:5]), 1.0, TWO_PI)
+    for a, b in zip(whole, alone, strict=True):
+        assert np.array_equal(a[4:5], b)
+
+
+def test_plane_products_are_matrix_products():
+    rng = np.random.default_rng(1)
+    x, y = rng.standard_normal((2, 4, 3, 5)), rng.standard_normal((4, 4, 3, 5))
+    got = _plane_product(x, y)
+    ref = np.einsum("ijtp,jktp->iktp", x, y)
+    assert np.allclose(got, ref, rtol=1e-14, atol=1e-14)
+
+
+def test_sampled_transitions_by_planes_match_the_stacked_matmul():
+    rng = np.random.default_rng(2)
+    P, n = 6, 2
+    L = rng.standard_normal((P, n, 2 * n))
+
+    def state(times):
+        a = np.zeros((P, len(times), 2 * n, 2 * n))
+        a[:, :, :n, n:] = np.eye(n)
+        a[:, :, n:, :] = L[:, None] * (1.0 + 0.3 * np.cos(times))[None, :, None, None]
+        return a
+
+    def planes(times):
+        return np.ascontiguousarray(state(times).transpose(2, 3, 1, 0))
+
+    scale = np.full(P, 3.0)
+    ref = sampled_transitions(state, TWO_PI, 16, scale)
+    got = sampled_transitions(planes, TWO_PI, 16, scale, planes=True, companion=n)
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_parameters_from_a_mapping_are_those_of_the_keyword_constructor():
+    point = {**RotorParameters(p=1.3, omega_zeta=0.8, precone=0.02).as_dict(), "index": 5}
+    keys = {k: v for k, v in point.items() if k != "index"}
+    assert RotorParameters.from_mapping(point) == RotorParameters(**keys)
+    assert RotorParameters.from_mapping({"trim": "fixed", "theta0": 0.1}) == RotorParameters(
+        trim="fixed", theta0=0.1
+    )
+    for bad in ({"p": "1.2"}, {"blades": 2.0}, {"mu": True}, {"elastic_coupling": 0.5, "p": 1.0}):
+        with pytest.raises(ConfigError) as want:
+            RotorParameters(**bad)
+        with pytest.raises(ConfigError) as got:
+            RotorParameters.from_mapping(bad)
+        assert str(got.value) == str(want.value)
