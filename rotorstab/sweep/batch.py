@@ -209,7 +209,7 @@ def _evaluate_group(
     # per-point numbers as Python floats in one conversion each (the same values as
     # float() of each element).
     count = result.exponents.shape[1]
-    flat = exponent_entries(
+    flat = _exponent_rows(
         result.exponents[chosen].ravel(), result.multipliers[chosen].ravel(),
         modes.frequency.ravel(), modes.damping_ratio.ravel(),
         [name for row in names for name in row],
@@ -249,6 +249,30 @@ def _evaluate_group(
         )
         entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
     return entries
+
+
+def _exponent_rows(
+    exponents: np.ndarray,
+    multipliers: np.ndarray,
+    frequency: np.ndarray,
+    damping: np.ndarray,
+    names: list[str],
+    shapes: list[list[float]],
+) -> list[list[Any]]:
+    """:func:`~rotorstab.sweep.point.exponent_entries` of many exponents (shapes (M,)).
+
+    When every number is finite (the rule for healthy points) the rows are its rows
+    without a finiteness test per number; otherwise it makes them.
+    """
+    columns = np.stack(
+        [exponents.real, exponents.imag, np.abs(multipliers), frequency, damping], axis=1
+    )
+    if not np.all(np.isfinite(columns)):
+        return exponent_entries(exponents, multipliers, frequency, damping, names, shapes)
+    return [
+        [*values, name or None, shape]
+        for values, name, shape in zip(columns.tolist(), names, shapes, strict=True)
+    ]
 
 
 def _inside_model(stack: ParameterStack, trim: TrimBatch) -> np.ndarray:
