@@ -105,3 +105,18 @@ def test_parameters_from_a_mapping_are_those_of_the_keyword_constructor():
         with pytest.raises(ConfigError) as got:
             RotorParameters.from_mapping(bad)
         assert str(got.value) == str(want.value)
+
+
+@pytest.mark.parametrize("samples", [None, 32])
+def test_sampling_keys_are_those_of_the_scalar_functions(samples):
+    from rotorstab.floquet import modes
+
+    rng = np.random.default_rng(5)
+    # Random scales and scales at (and one ulp above) the powers of two of both rules.
+    edges = 2.0 ** np.arange(0, 8) * TWO_PI / 4.0
+    scale = np.concatenate([rng.uniform(1.0, 100.0, 2000), edges, np.nextafter(edges, 1e9)])
+    got = modes._sampling_keys(TWO_PI, samples, scale)
+    counts = [samples or modes.sample_count(TWO_PI, float(x)) for x in scale]
+    pairs = zip(counts, scale, strict=True)
+    want = [k * modes._KEY + modes._substeps(TWO_PI, k, float(x)) for k, x in pairs]
+    assert got.tolist() == want

@@ -567,15 +567,14 @@ def fourier_modes(
     scale = np.maximum(1.0, radius + harmonics.max(axis=1))
     # Systems are integrated in sets that share their own sample count and step, so
     # that a system's modes do not depend on which systems share its stack.
-    counts = [samples or sample_count(period, float(x)) for x in scale]
-    keys = [(k, _substeps(period, k, float(x))) for k, x in zip(counts, scale, strict=True)]
+    keys = _sampling_keys(period, samples, scale)  # (samples, substeps) per system
     parts = []
-    for key in dict.fromkeys(keys):
-        which = np.array([i for i, k in enumerate(keys) if k == key], dtype=np.intp)
+    for key in dict.fromkeys(keys.tolist()):
+        which = np.flatnonzero(keys == key)
         phis = sampled_transitions(
             lambda times, which=which: state_matrix(times, which),
             period,
-            key[0],
+            key // _KEY,
             scale[which],
             planes=planes,
             companion=n,
@@ -593,6 +592,43 @@ def fourier_modes(
             out[which] = getattr(part, name)
         fields[name] = out
     return FloquetModes(**fields)
+
+
+#: :func:`_sampling_keys` codes (samples, substeps) as samples · _KEY + substeps.
+_KEY = 1 << 32
+
+
+def _sampling_keys(period: float, samples: int | None, scale: Array) -> NDArray[np.int64]:
+    """sample_count and _substeps of each system, coded as samples · _KEY + substeps.
+
+    The same integers as the scalar functions: their ⌈log₂⌉ is taken with numpy and,
+    where numpy's log₂ is within 1e-6 of an integer (the only places where it and
+    math.log2 may round to different sides), with math.log2 itself.
+    """
+    scale = np.asarray(scale, dtype=float)
+    if not np.all(np.isfinite(scale)):  # the scalar functions say what is wrong
+        counts = [samples or sample_count(period, float(x)) for x in scale]
+        return np.array(
+            [k * _KEY + _substeps(period, k, float(x)) for k, x in zip(counts, scale, strict=True)],
+            dtype=np.int64,
+        )
+    if samples:
+        counts = np.full(scale.shape, int(samples), dtype=np.int64)
+    else:
+        wanted = 4.0 * scale * period / (2.0 * math.pi)
+        counts = np.maximum(SAMPLES, np.left_shift(1, _ceil_log2(wanted)))
+    subs = np.left_shift(1, _ceil_log2(period / counts * scale / _STEP))
+    return counts * _KEY + subs
+
+
+def _ceil_log2(x: Array) -> NDArray[np.int64]:
+    """max(0, ⌈log₂ max(x, 1)⌉) elementwise, as math.ceil(math.log2(...)) gives it."""
+    x = np.maximum(x, 1.0)
+    log = np.log2(x)
+    out = np.ceil(log)
+    for i in np.flatnonzero(np.abs(log - np.rint(log)) < 1e-6):
+        out[i] = math.ceil(math.log2(float(x[i])))
+    return np.maximum(out, 0).astype(np.int64)
 
 
 def _substeps(period: float, samples: int, scale: float) -> int:
