@@ -180,18 +180,20 @@ def mode_names(coordinates: list[str], modes: FloquetModes) -> list[list[str]]:
             with np.errstate(invalid="ignore"):
                 best = np.where(family_energy[..., c] >= INFLOW_SHARE, c, best)
     out: list[list[str]] = []
+    # Python lists: the loop below reads single elements, which numpy makes slow.
+    finite_rows, best_rows, flap_rows = finite.tolist(), best.tolist(), is_flap.tolist()
     for p in range(P):
         row = []
         for j in range(N):
-            if not finite[p, j]:
+            if not finite_rows[p][j]:
                 row.append("")
                 continue
-            cell = cells[best[p, j]]
+            cell = cells[best_rows[p][j]]
             family, dof, order = info[cell[0]]
             if dof is None:  # a coordinate the rotor does not name (e.g. an inflow state)
                 row.append(family)
                 continue
-            dof = "flap" if is_flap[p, j] else "lag"
+            dof = "flap" if flap_rows[p][j] else "lag"
             if family == "blade":
                 row.append(dof)
                 continue
