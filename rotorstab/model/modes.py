@@ -179,6 +179,9 @@ def mode_names(coordinates: list[str], modes: FloquetModes) -> list[list[str]]:
         if info[cell[0]][0] == "inflow":
             with np.errstate(invalid="ignore"):
                 best = np.where(family_energy[..., c] >= INFLOW_SHARE, c, best)
+    if all(family == "blade" and dof is not None for family, dof, _ in info):
+        # A single blade's coordinates: one family, the name is the dominant dof.
+        return np.where(finite, np.where(is_flap, "flap", "lag"), "").tolist()
     out: list[list[str]] = []
     # Python lists: the loop below reads single elements, which numpy makes slow.
     finite_rows, best_rows, flap_rows = finite.tolist(), best.tolist(), is_flap.tolist()
