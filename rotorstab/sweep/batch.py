@@ -157,7 +157,10 @@ def _group_key(params: RotorParameters) -> tuple:
     return (
         params.hinge,
         params.inertia,
-        *(getattr(params, k) != 0.0 for k in ("precone", "kp_beta", "kp_zeta", "elastic_coupling")),
+        params.precone != 0.0,
+        params.kp_beta != 0.0,
+        params.kp_zeta != 0.0,
+        params.elastic_coupling != 0.0,
     )
 
 
