@@ -120,3 +120,19 @@ def test_sampling_keys_are_those_of_the_scalar_functions(samples):
     pairs = zip(counts, scale, strict=True)
     want = [k * modes._KEY + modes._substeps(TWO_PI, k, float(x)) for k, x in pairs]
     assert got.tolist() == want
+
+
+def test_bessel_terms_of_many_arguments_are_the_scalar_ones():
+    from rotorstab.floquet.chebyshev import bessel_terms, bessel_terms_many
+
+    rng = np.random.default_rng(11)
+    # Ordinary arguments, decades apart, and the 3-digit rounding's ties and decades.
+    z = np.concatenate(
+        [
+            rng.uniform(0.0, 10.0, 3000),
+            10.0 ** rng.uniform(-8.0, 8.0, 3000),
+            [0.0, 1.0, 10.0, 9.995, 9.9951, 1.005, 1.0049999999, 123.5, 1e-30, 1e30],
+        ]
+    )
+    for eps in (1e-6, 3e-9, 1e-13):
+        assert bessel_terms_many(z, eps) == [bessel_terms(x, eps) for x in z]

@@ -28,7 +28,7 @@ from rotorstab.floquet.cheb_control import (
     _TAIL_SAFETY,
     _TAIL_SLOPE,
     SAFETY,
-    _terms_for,
+    _terms_for_many,
 )
 from rotorstab.floquet.cheb_solve import initial_rhs
 from rotorstab.floquet.chebyshev import (
@@ -381,7 +381,7 @@ def direct_fourier_batch(
         # The Bessel estimate of _terms_for is tuned for a comparison solve; the tail
         # test here asks about four terms more (measured on single-blade maps, where
         # this start makes one solve per point the rule).
-        start = [_terms_for(b, h, target * h) + _START_EXTRA for b in radius + top * omega]
+        start = [q + _START_EXTRA for q in _terms_for_many(radius + top * omega, h, target * h)]
         rung = np.minimum(np.searchsorted(TERM_LADDER, start), len(TERM_LADDER) - 1)
         pending = periodic
         while pending.size:

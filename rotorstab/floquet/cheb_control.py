@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from rotorstab.errors import ConvergenceError
 from rotorstab.floquet.base import Transition
 from rotorstab.floquet.cheb_solve import chain
-from rotorstab.floquet.chebyshev import bessel_terms
+from rotorstab.floquet.chebyshev import bessel_terms, bessel_terms_many
 from rotorstab.floquet.estimates import (
     RESOLVED,
     change_of,
@@ -127,6 +127,11 @@ def _terms_for(bandwidth: float, h: float, target: float) -> int:
     # The Bessel bound is pessimistic for the solution (measured: by ~6 terms on the
     # trig-polynomial and Mathieu cases); the control loop adds terms when needed.
     return max(bessel_terms(bandwidth * h / 2.0, target) - 4, _MIN_TERMS)
+
+
+def _terms_for_many(bandwidth: NDArray[np.float64], h: float, target: float) -> list[int]:
+    """:func:`_terms_for` of every bandwidth (the same integers)."""
+    return [max(k - 4, _MIN_TERMS) for k in bessel_terms_many(bandwidth * h / 2.0, target)]
 
 
 def _comparison_terms(q: int) -> int:

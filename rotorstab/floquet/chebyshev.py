@@ -417,6 +417,39 @@ def bessel_terms(z: float, eps: float) -> int:
     return _bessel_terms(zr, digits)
 
 
+def bessel_terms_many(z: NDArray[np.float64], eps: float) -> list[int]:
+    """:func:`bessel_terms` of every z (the same integers), for stacks of systems.
+
+    The 3-digit rounding of z is done with numpy: N = rint(z / 10^(e−2)) and
+    N / 10^(2−e) (or N · 10^(e−2)), both exact operations on exact powers of ten, so
+    the nearest double to the decimal N·10^(e−2) as the scalar's float(f"{z:.2e}")
+    gives it; values near a rounding tie or a decade, and the extremes, go through
+    the scalar function.
+    """
+    z = np.abs(np.asarray(z, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = np.floor(np.log10(z))
+        k = 2.0 - e
+        small = (k >= 0) & (k <= 22)
+        large = (k < 0) & (k >= -22)
+        scaled = np.where(
+            small, z * 10.0 ** np.where(small, k, 0.0), z / 10.0 ** np.where(large, -k, 0.0)
+        )
+        count = np.rint(scaled)
+        rounded = np.where(
+            small, count / 10.0 ** np.where(small, k, 0.0), count * 10.0 ** np.where(large, -k, 0.0)
+        )
+    frac = np.abs(scaled - np.floor(scaled) - 0.5)
+    sure = (
+        (small | large) & (z > 0) & np.isfinite(z) & (count >= 100) & (count <= 999) & (frac > 1e-6)
+    )
+    digits = math.ceil(-math.log10(min(max(eps, 1e-300), 0.5)))
+    return [
+        _bessel_terms(r * (1 + 1e-2), digits) if ok else bessel_terms(x, eps)
+        for x, r, ok in zip(z.tolist(), rounded.tolist(), sure.tolist(), strict=True)
+    ]
+
+
 @lru_cache(maxsize=4096)
 def _bessel_terms(z: float, digits: int) -> int:
     k = np.arange(1, 4000, dtype=float)
