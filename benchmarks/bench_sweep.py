@@ -221,10 +221,13 @@ Imports of the parent process: {cheb2["imports_s"]:.2f} s (not in any number abo
 ## Per-point cost against the LAPACK floor
 
 The `cheb` batch path on a {floor["points"]}-point subset of the same ranges, batches of
-{floor["batch"]} as a 1-worker sweep makes them, in one process: {floor["point_ms"]:.3f} ms
-a point; the numpy.linalg LAPACK calls it makes (recorded, then replayed alone on the
-same stacks: {", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take
-{floor["floor_ms"]:.3f} ms a point: **{floor["ratio"]:.1f}×** the floor (target ≤ 3×).
+{floor["batch"]} as a 1-worker sweep makes them, one BLAS thread, in one process:
+{floor["point_ms"]:.3f} ms a point; the numpy.linalg LAPACK calls it makes (recorded, then
+replayed alone on the same stacks, alternating with the evaluator, best of 7 each:
+{", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take {floor["floor_ms"]:.3f} ms a
+point: **{floor["ratio"]:.2f}×** the floor (target ≤ 3×). In CPU time of the process (what
+other jobs take of a loaded machine is not in it): {floor["point_cpu_ms"]:.3f} against
+{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**.
 
 ## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
 
