@@ -17,7 +17,7 @@ from rotorstab.errors import ConfigError
 from rotorstab.floquet import batch
 from rotorstab.floquet.cheb_solve import direct_solve
 from rotorstab.floquet.chebyshev import fourier_coefficients
-from rotorstab.floquet.modes import _plane_product, sampled_transitions
+from rotorstab.floquet.mode_samples import _plane_product, sampled_transitions
 from rotorstab.model import RotorParameters
 
 TWO_PI = 2.0 * math.pi
@@ -109,16 +109,16 @@ def test_parameters_from_a_mapping_are_those_of_the_keyword_constructor():
 
 @pytest.mark.parametrize("samples", [None, 32])
 def test_sampling_keys_are_those_of_the_scalar_functions(samples):
-    from rotorstab.floquet import modes
+    from rotorstab.floquet import mode_samples as modes
 
     rng = np.random.default_rng(5)
     # Random scales and scales at (and one ulp above) the powers of two of both rules.
     edges = 2.0 ** np.arange(0, 8) * TWO_PI / 4.0
     scale = np.concatenate([rng.uniform(1.0, 100.0, 2000), edges, np.nextafter(edges, 1e9)])
-    got = modes._sampling_keys(TWO_PI, samples, scale)
+    got = modes.sampling_keys(TWO_PI, samples, scale)
     counts = [samples or modes.sample_count(TWO_PI, float(x)) for x in scale]
     pairs = zip(counts, scale, strict=True)
-    want = [k * modes._KEY + modes._substeps(TWO_PI, k, float(x)) for k, x in pairs]
+    want = [k * modes.KEY_BASE + modes._substeps(TWO_PI, k, float(x)) for k, x in pairs]
     assert got.tolist() == want
 
 
