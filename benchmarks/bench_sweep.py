@@ -45,6 +45,12 @@ solver:
   tol: 1.0e-8
 """
 TARGETS = {"points_per_s": 5000.0, "vs_rk45": 50.0, "speedup": 1.7}
+#: lapack_floor of commit 8dbad94 (benchmarks/README.md, "Per-point cost against the
+#: LAPACK floor"), beside which the report puts today's figures.
+BEFORE_FLOOR = (
+    "0.32–0.35 ms a point against a floor of 0.056–0.063 ms in CPU time, 5.3–5.8× "
+    "(wall 0.41–0.54 ms, 4.9–7.7×)"
+)
 
 
 def one(method: str, n: int, workers: int) -> dict:
@@ -227,7 +233,9 @@ replayed alone on the same stacks, alternating with the evaluator, best of 7 eac
 {", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take {floor["floor_ms"]:.3f} ms a
 point: **{floor["ratio"]:.2f}×** the floor (target ≤ 3×). In CPU time of the process (what
 other jobs take of a loaded machine is not in it): {floor["point_cpu_ms"]:.3f} against
-{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**.
+{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**. Before the batch path was
+reworked for it (commit 8dbad94, the same measurement, six runs on the loaded machine,
+2026-12-18): {BEFORE_FLOOR}.
 
 ## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
 
