@@ -45,6 +45,12 @@ solver:
   tol: 1.0e-8
 """
 TARGETS = {"points_per_s": 5000.0, "vs_rk45": 50.0, "speedup": 1.7}
+#: lapack_floor of commit 8dbad94 (benchmarks/README.md, "Per-point cost against the
+#: LAPACK floor"), beside which the report puts today's figures.
+BEFORE_FLOOR = (
+    "0.32–0.35 ms a point against a floor of 0.056–0.063 ms in CPU time, 5.3–5.8× "
+    "(wall 0.41–0.54 ms, 4.9–7.7×)"
+)
 
 
 def one(method: str, n: int, workers: int) -> dict:
@@ -73,15 +79,19 @@ def one(method: str, n: int, workers: int) -> dict:
 LAPACK = ("solve", "inv", "eig", "eigvals", "eigh", "svd", "slogdet", "det", "lstsq")
 
 
-def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
+def lapack_floor(n: int = 32, repeats: int = 7) -> dict:
     """Per-point cost of the ``cheb`` batch path against its LAPACK calls alone.
 
-    On an n × n subset of the map's ranges, in this process: the batch evaluator on
-    the sweep's batches (warm, best of ``repeats``); then the same batches once more
-    with every numpy.linalg LAPACK call recorded (its arguments copied); then the
-    recorded calls alone, replayed on the same stacks (best of ``repeats``). The
-    ratio says how far the per-point cost is from what LAPACK itself needs.
+    On an n × n subset of the map's ranges, in this process and with one BLAS thread
+    (as the sweep runs its batches: :func:`rotorstab.floquet.single_threaded_blas`):
+    the batch evaluator on the sweep's batches, once to fill the caches and once with
+    every numpy.linalg LAPACK call recorded (its arguments copied); then, ``repeats``
+    times in turn, the batch evaluator and the recorded calls alone replayed on the
+    same stacks, the best of each. Interleaving them lets both see the same load of a
+    busy machine. The ratio says how far the per-point cost is from what LAPACK itself
+    needs.
     """
+    from rotorstab.floquet import single_threaded_blas
     from rotorstab.sweep.batch import evaluate_items
     from rotorstab.sweep.case import parse_case
     from rotorstab.sweep.lazygrid import Grid
@@ -93,12 +103,6 @@ def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
     size = vector_batch_size(len(items), 1)
     batches = [items[k : k + size] for k in range(0, len(items), size)]
     args = (case.method, case.tol, dict(case.options), case.full_mbc)
-    best = np.inf
-    for _ in range(repeats + 1):  # the first fills the caches
-        t0 = time.perf_counter()
-        for batch in batches:
-            evaluate_items(batch, *args)
-        best = min(best, time.perf_counter() - t0)
     originals = {name: getattr(np.linalg, name) for name in LAPACK}
     calls: list[tuple[str, list, dict]] = []
 
@@ -110,27 +114,40 @@ def lapack_floor(n: int = 32, repeats: int = 3) -> dict:
 
         return call
 
-    for name in LAPACK:
-        setattr(np.linalg, name, recorder(name))
-    try:
-        for batch in batches:
+    best = floor = best_cpu = floor_cpu = np.inf
+    with single_threaded_blas():
+        for batch in batches:  # fills the caches
             evaluate_items(batch, *args)
-    finally:
-        for name, function in originals.items():
-            setattr(np.linalg, name, function)
-    floor = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for name, a, k in calls:
-            originals[name](*a, **k)
-        floor = min(floor, time.perf_counter() - t0)
+        for name in LAPACK:
+            setattr(np.linalg, name, recorder(name))
+        try:
+            for batch in batches:
+                evaluate_items(batch, *args)
+        finally:
+            for name, function in originals.items():
+                setattr(np.linalg, name, function)
+        for _ in range(repeats):
+            t0, c0 = time.perf_counter(), time.process_time()
+            for batch in batches:
+                evaluate_items(batch, *args)
+            best = min(best, time.perf_counter() - t0)
+            best_cpu = min(best_cpu, time.process_time() - c0)
+            t0, c0 = time.perf_counter(), time.process_time()
+            for name, a, k in calls:
+                originals[name](*a, **k)
+            floor = min(floor, time.perf_counter() - t0)
+            floor_cpu = min(floor_cpu, time.process_time() - c0)
     counts: dict[str, int] = {}
     for name, _, _ in calls:
         counts[name] = counts.get(name, 0) + 1
     points = len(items)
     return {
         "points": points, "batch": size, "point_ms": best / points * 1e3,
-        "floor_ms": floor / points * 1e3, "ratio": best / floor, "calls": counts,
+        "floor_ms": floor / points * 1e3, "ratio": best / floor,
+        # CPU time of this process (one BLAS thread): what other jobs on a loaded
+        # machine take of the wall time is not in it.
+        "point_cpu_ms": best_cpu / points * 1e3, "floor_cpu_ms": floor_cpu / points * 1e3,
+        "ratio_cpu": best_cpu / floor_cpu, "calls": counts,
     }  # fmt: skip
 
 
@@ -210,10 +227,15 @@ Imports of the parent process: {cheb2["imports_s"]:.2f} s (not in any number abo
 ## Per-point cost against the LAPACK floor
 
 The `cheb` batch path on a {floor["points"]}-point subset of the same ranges, batches of
-{floor["batch"]} as a 1-worker sweep makes them, in one process: {floor["point_ms"]:.3f} ms
-a point; the numpy.linalg LAPACK calls it makes (recorded, then replayed alone on the
-same stacks: {", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take
-{floor["floor_ms"]:.3f} ms a point: **{floor["ratio"]:.1f}×** the floor (target ≤ 3×).
+{floor["batch"]} as a 1-worker sweep makes them, one BLAS thread, in one process:
+{floor["point_ms"]:.3f} ms a point; the numpy.linalg LAPACK calls it makes (recorded, then
+replayed alone on the same stacks, alternating with the evaluator, best of 7 each:
+{", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take {floor["floor_ms"]:.3f} ms a
+point: **{floor["ratio"]:.2f}×** the floor (target ≤ 3×). In CPU time of the process (what
+other jobs take of a loaded machine is not in it): {floor["point_cpu_ms"]:.3f} against
+{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**. Before the batch path was
+reworked for it (commit 8dbad94, the same measurement, six runs on the loaded machine,
+2026-12-18): {BEFORE_FLOOR}.
 
 ## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
 

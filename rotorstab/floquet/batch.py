@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,10 +28,15 @@ from rotorstab.floquet.cheb_control import (
     _TAIL_SAFETY,
     _TAIL_SLOPE,
     SAFETY,
-    _terms_for,
+    _terms_for_many,
 )
-from rotorstab.floquet.cheb_solve import direct_solve
-from rotorstab.floquet.chebyshev import fourier_coefficients
+from rotorstab.floquet.cheb_solve import initial_rhs
+from rotorstab.floquet.chebyshev import (
+    endpoint_weights,
+    fourier_coefficients,
+    integration_matrix,
+    product_matrices,
+)
 from rotorstab.floquet.estimates import RESOLVED
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
@@ -41,6 +47,11 @@ _EPS = float(np.finfo(float).eps)
 _START_EXTRA = 4
 
 Array = NDArray[np.float64]
+
+
+def _readonly(a: Array) -> Array:
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True)
@@ -79,22 +90,6 @@ class BatchFloquet:
     vectors: NDArray[np.complex128] | None = None
 
 
-def _chebyshev_of_fourier(
-    cos: Array, sin: Array, omega: float, starts: Array, h: float, L: int
-) -> Array:
-    """Chebyshev coefficients on [t0, t0 + h] of stacked series.
-
-    (P, H+1, n, p) series and m starts → (P, m, n, p, L): the P series are laid side by
-    side as one (H+1, P·n, p) series for :func:`~rotorstab.floquet.chebyshev.fourier_coefficients`.
-    """
-    P, H1, n, p = cos.shape
-    side = (1, 0, 2, 3)
-    flat_c = cos.transpose(side).reshape(H1, P * n, p)
-    flat_s = sin.transpose(side).reshape(H1, P * n, p)
-    coef = fourier_coefficients(flat_c, flat_s, omega, starts, h, L)  # (m, P·n, p, L)
-    return coef.reshape(len(starts), P, n, p, L).transpose(1, 0, 2, 3, 4)
-
-
 def _values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
     """Series values at times t (m,): (P, H+1, n, n) → (P, m, n, n)."""
     k = np.multiply.outer(t, np.arange(cos.shape[1]) * omega)
@@ -109,34 +104,53 @@ def _derivative(cos: Array, sin: Array, omega: float) -> tuple[Array, Array]:
 def _solve_at(
     q: int, m: int, C: tuple[Array, Array], K: tuple[Array, Array], omega: float, T: float
 ) -> tuple[Array, Array, Array]:
-    """Φ(T) of P unit-mass systems with q terms on each of m equal subintervals.
+    r"""Φ(T) of P unit-mass systems with q terms on each of m equal subintervals.
+
+    The direct formulation of :func:`~rotorstab.floquet.cheb_solve.direct_solve` with
+    M = I (so P = C and R = K − C'): its matrix :math:`I + hGQ(C) + h^2G^2Q(R)` and
+    the row :math:`wQ(R)` of :math:`\int_0^1 R y\,d\tau` are linear in the
+    coefficients, so each block is a weighted sum of a few cached q × q operators
+    (as :mod:`rotorstab.floquet.cheb_fourier` does for one system): those of the
+    basis functions cos kωt, sin kωt when the harmonics are few, else those of the
+    Chebyshev polynomials T*_l weighted by the coefficients' expansions.
 
     Returns Φ (P, N, N), the per-system tail estimate ‖δΦ‖ and the decay slope of the
     solution coefficients (see :func:`_tail_and_slope`).
     """
     cc, cs = C
     kc, ks = K
-    P, n = cc.shape[0], cc.shape[2]
+    P, H1, n = cc.shape[0], cc.shape[1], cc.shape[2]
     h = T / m
-    starts = np.arange(m) * h
+    size = n * q
     L = 2 * q - 1
     dc, ds = _derivative(cc, cs, omega)
-    # Unit mass: M = I, M' = M'' = 0, so the direct formulation's P = C and R = K − C'.
-    coef = _chebyshev_of_fourier(
-        np.concatenate([cc, kc - dc], axis=2),
-        np.concatenate([cs, ks - ds], axis=2),
-        omega, starts, h, L,
-    ).reshape(P * m, 2 * n, n, L)  # fmt: skip
-    Pc, Rc = coef[:, :n], coef[:, n:]
-    Mc = np.zeros_like(Pc)
-    Mc[..., 0] = np.eye(n)
-    eye = np.broadcast_to(np.eye(n), (P * m, n, n))
-    zero = np.zeros((P * m, n, n))
+    amp = np.concatenate([cc, cs, kc - dc, ks - ds], axis=1)  # (P, 4(H+1), n, n)
+    if 2 * H1 <= L:
+        ops, ends = _harmonic_operators(q, m, H1, omega, T)
+    else:
+        # Many harmonics (elastic coupling): first the Chebyshev coefficients of C and
+        # R on each subinterval, one product per system, then their operators.
+        basis = _harmonic_basis(m, H1, omega, T, L).transpose(1, 0, 2).reshape(2 * H1, m * L)
+        rows = amp.transpose(0, 2, 3, 1).reshape(P, n * n, 2, 2 * H1).transpose(0, 2, 1, 3)
+        coef = (rows @ basis).reshape(P, 2, n, n, m, L)
+        amp = coef.transpose(0, 4, 1, 5, 2, 3).reshape(P * m, 2 * L, n, n)
+        ops, ends = _chebyshev_operators(q, h)
+    W, u = _blocks(amp, ops, ends, n, q)
     damp = _values(cc, cs, omega, np.arange(m + 1) * h)  # (P, m+1, n, n)
-    start = (eye, zero, damp[:, :-1].reshape(P * m, n, n))
-    end = (eye, zero, damp[:, 1:].reshape(P * m, n, n))
-    phis, alpha = direct_solve(Mc, Pc, Rc, start, end, h, q)
-    phis = phis.reshape(P, m, 2 * n, 2 * n)
+    c0 = damp[:, :-1].reshape(P * m, n, n)
+    c1 = damp[:, 1:].reshape(P * m, n, n)
+    V, F = initial_rhs(np.broadcast_to(np.eye(n), (P * m, n, n)), 0.0, c0, h, q)
+    alpha = np.linalg.solve(W, F.reshape(P * m, size, 2 * n))
+    Z = u @ alpha  # ∫₀¹ R y dτ
+    alpha = alpha.reshape(P * m, n, q, 2 * n)
+    # y(t1) = Σ_k α_k (T*_k(1) = 1), summed term after term: the order of numpy's sum
+    # over this outer axis, at a third of its cost for these short rows.
+    Y1 = alpha[:, :, 0].copy()
+    for k in range(1, q):
+        Y1 += alpha[:, :, k]
+    # y'(t1) from eq. 2 with M = I: V − C1 Y1 − h ∫ R y (M1⁻¹ = I: nothing to solve).
+    Yd = V - c1 @ Y1 - h * Z
+    phis = np.concatenate([Y1, Yd], axis=1).reshape(P, m, 2 * n, 2 * n)
     phi = phis[:, 0]
     for j in range(1, m):
         phi = phis[:, j] @ phi
@@ -146,19 +160,113 @@ def _solve_at(
     return phi, tail, slope
 
 
+def _blocks(amp: Array, ops: Array, ends: Array, n: int, q: int) -> tuple[Array, Array]:
+    """W = I + Σ_r amp_r ⊗ ops_r and u = Σ_r amp_r ⊗ ends_r of S stacked systems.
+
+    Parameters
+    ----------
+    amp : ndarray, shape (S, 2R, n, n)
+        The weights of the operators: R for the damping's, then R for R = K − C'.
+    ops : ndarray, shape (2R, J·q·q)
+        The operators' (q, q) blocks on J subintervals, flat.
+    ends : ndarray, shape (R, J·q)
+        The rows w Q(·) of the last R operators.
+
+    Returns
+    -------
+    W : ndarray, shape (S·J, n·q, n·q)
+    u : ndarray, shape (S·J, n, n·q)
+    """
+    S, R2 = amp.shape[:2]
+    J = ops.shape[1] // (q * q)
+    W = np.empty((S, J, n, q, n, q))
+    u = np.empty((S, J, n, n, q))
+    for i in range(n):
+        for c in range(n):
+            # One vector-matrix product per system (a stack of (1, ·) @ (·, ·)), not one
+            # matrix product over the stack: BLAS may sum a row in an order that depends
+            # on how many rows it is given, and a row must not depend on its batch-mates.
+            a = amp[:, None, :, i, c]  # (S, 1, 2R)
+            W[:, :, i, :, c, :] = (a @ ops).reshape(S, J, q, q)
+            u[:, :, i, c, :] = (a[:, :, R2 // 2 :] @ ends).reshape(S, J, q)
+    size = n * q
+    W = W.reshape(S * J, size, size)
+    W[:, np.arange(size), np.arange(size)] += 1.0
+    return W, u.reshape(S * J, n, size)
+
+
+@lru_cache(maxsize=16)
+def _harmonic_basis(m: int, H1: int, omega: float, T: float, L: int) -> Array:
+    """Chebyshev coefficients of cos kωt, then sin kωt (k < H1) on m subintervals.
+
+    Shape (m, 2·H1, L), read-only (:func:`fourier_coefficients` of unit amplitudes).
+    """
+    h = T / m
+    unit = np.eye(2 * H1)
+    basis = fourier_coefficients(unit[:H1, :, None], unit[H1:, :, None], omega,
+                                 np.arange(m) * h, h, L)  # fmt: skip
+    return _readonly(basis[:, :, 0, :])
+
+
+@lru_cache(maxsize=64)
+def _operator_tables(q: int) -> tuple[Array, Array, Array]:
+    """G Q(T*_l), G² Q(T*_l) and w Q(T*_l) for l < 2q − 1: (L, q, q), (L, q, q), (L, q)."""
+    Q = product_matrices(np.eye(2 * q - 1), q)
+    G = integration_matrix(q)
+    GQ = G @ Q
+    return _readonly(GQ), _readonly(G @ GQ), _readonly(endpoint_weights(q) @ Q)
+
+
+@lru_cache(maxsize=16)
+def _harmonic_operators(q: int, m: int, H1: int, omega: float, T: float) -> tuple[Array, Array]:
+    """:func:`_blocks`' operators of the basis functions cos kωt, sin kωt (k < H1).
+
+    ``ops`` (4·H1, m·q·q): h G Q(b) for the damping, then h² G² Q(b) for R; ``ends``
+    (2·H1, m·q): w Q(b); each row the m subintervals' blocks side by side.
+    """
+    h = T / m
+    L = 2 * q - 1
+    GQ, GGQ, wQ = _operator_tables(q)
+    flat = _harmonic_basis(m, H1, omega, T, L).reshape(m * 2 * H1, L)
+
+    def by_harmonic(X: Array) -> Array:  # (m·2H1, w) → (2H1, m·w)
+        return X.reshape(m, 2 * H1, -1).transpose(1, 0, 2).reshape(2 * H1, -1)
+
+    damping = by_harmonic(h * (flat @ GQ.reshape(L, q * q)))
+    restoring = by_harmonic((h * h) * (flat @ GGQ.reshape(L, q * q)))
+    return _readonly(np.concatenate([damping, restoring])), _readonly(by_harmonic(flat @ wQ))
+
+
+@lru_cache(maxsize=64)
+def _chebyshev_operators(q: int, h: float) -> tuple[Array, Array]:
+    """:func:`_blocks`' operators of T*_l (l < 2q − 1): [h G Q, h² G² Q] and w Q."""
+    GQ, GGQ, wQ = _operator_tables(q)
+    L = 2 * q - 1
+    ops = np.concatenate([h * GQ.reshape(L, q * q), (h * h) * GGQ.reshape(L, q * q)])
+    return _readonly(ops), wQ
+
+
 def _tail_and_slope(alpha: Array) -> tuple[Array, Array, Array]:
     """Per system: tail ‖last two coefficients‖_F, rounding floor, decay slope."""
     a = np.abs(alpha)  # (P, n, q, 2n)
-    q = a.shape[2]
-    last = a[:, :, max(q - 2, 0) :, :].sum(axis=2)
+    P, n, q, r = a.shape
+    last = a[:, :, q - 2] + a[:, :, q - 1] if q >= 2 else a[:, :, 0]
     tail = np.sqrt((last**2).sum(axis=(1, 2)))
-    floor = 32.0 * _EPS * q * a.max(axis=(1, 2, 3))
-    envelope = np.maximum(a.max(axis=(1, 3)), 1e-300)  # (P, q)
+    # The envelope max over (n, 2n) of each coefficient, as elementwise maxima of the
+    # slices: numpy's reduction over such short axes is ten times slower (max is exact:
+    # the same numbers).
+    peak = a[:, 0, :, 0].copy()  # (P, q)
+    for i in range(n):
+        for j in range(r):
+            np.maximum(peak, a[:, i, :, j], out=peak)
+    floor = 32.0 * _EPS * q * peak.max(axis=1)
     if q < 8:
-        return tail, floor, np.zeros(len(a))
-    pair = np.maximum(envelope[:, :-1], envelope[:, 1:])
+        return tail, floor, np.zeros(P)
+    envelope = np.maximum(peak, 1e-300)
     lo, hi = q // 2, q - 2
-    slope = (np.log(pair[:, hi]) - np.log(pair[:, lo])) / (hi - lo)
+    pair_lo = np.maximum(envelope[:, lo], envelope[:, lo + 1])
+    pair_hi = np.maximum(envelope[:, hi], envelope[:, hi + 1])
+    slope = (np.log(pair_hi) - np.log(pair_lo)) / (hi - lo)
     return tail, floor, slope
 
 
@@ -264,18 +372,17 @@ def direct_fourier_batch(
 
     periodic = np.flatnonzero(~constant)
     if periodic.size:
-        top = np.array([np.flatnonzero(h > counted * s).max(initial=0) for h, s in
-                        zip(harmonic[periodic], scale[periodic], strict=True)]) + 1  # fmt: skip
+        # The highest harmonic that counts (0 if none), plus one.
+        above = harmonic[periodic] > counted * scale[periodic, None]
+        last = above.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1)
+        top = np.where(above.any(axis=1), last, 0) + 1
         radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
         h = T / subintervals
         # The Bessel estimate of _terms_for is tuned for a comparison solve; the tail
         # test here asks about four terms more (measured on single-blade maps, where
         # this start makes one solve per point the rule).
-        start = [
-            _terms_for(r + k * omega, h, target * h) + _START_EXTRA
-            for r, k in zip(radius, top, strict=True)
-        ]
-        rung = np.array([_rung_at_least(q) for q in start], dtype=np.intp)
+        start = [q + _START_EXTRA for q in _terms_for_many(radius + top * omega, h, target * h)]
+        rung = np.minimum(np.searchsorted(TERM_LADDER, start), len(TERM_LADDER) - 1)
         pending = periodic
         while pending.size:
             next_pending = []

@@ -11,9 +11,10 @@ Hammond (1974), which in a constant-coefficient system (p constant, one harmonic
 exactly the imaginary part of the eigenvalue of A.
 
 p(t) is computed over the period from Φ(t) at ``samples`` equally spaced times (a
-fixed-step classical Runge–Kutta integration of Φ' = AΦ: a few digits are all the
-choice of harmonic and the energy fractions need; the exponents themselves keep the
-accuracy of the Floquet method) and the eigenvectors of Φ(T). Multipliers repeated
+fixed-step classical Runge–Kutta integration of Φ' = AΦ,
+:mod:`rotorstab.floquet.mode_samples`: a few digits are all the choice of harmonic
+and the energy fractions need; the exponents themselves keep the accuracy of the
+Floquet method) and the eigenvectors of Φ(T). Multipliers repeated
 within rounding (identical blades in multi-blade coordinates) have no unique
 eigenvectors: within such a cluster a basis is chosen whose periodic parts are each
 concentrated on one harmonic and one coordinate group (:func:`_separate`).
@@ -25,13 +26,21 @@ Everything here is generic: the rotor's names for the modes are in
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.floquet.base import FloquetResult
+from rotorstab.floquet.mode_samples import (
+    KEY_BASE,
+    PLANE_STATES,
+    SAMPLES,
+    sample_count,
+    sampled_transitions,
+    sampling_keys,
+)
 from rotorstab.floquet.system import PeriodicSystem
 
 __all__ = [
@@ -49,15 +58,6 @@ __all__ = [
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 
-#: Fewest samples of the periodic mode shape over the period (harmonics −8 … 7); more
-#: when the system's frequencies need them (at least 4 per unit of the eigenvalue bound,
-#: so that no harmonic of the mode shape aliases).
-SAMPLES = 16
-#: Largest h·ρ of a Runge–Kutta step, ρ a bound of the state matrix's eigenvalues. The
-#: harmonic choice and the energy fractions need two or three digits, not the exponents'
-#: accuracy: on single-blade points at μ = 0.2–0.8 this step moves the energy fractions
-#: by at most 1.2e-4 from those of steps 8 times smaller, and no harmonic choice.
-_STEP = 1.0
 #: Multipliers closer than this (relative to the largest) form one cluster.
 _CLUSTER = 1e-7
 
@@ -92,69 +92,17 @@ class FloquetModes:
     shape: CArray
 
 
-def sampled_transitions(
-    state_matrix: Callable[[Array], Array], period: float, samples: int | None, scale: Array
-) -> Array:
-    """Φ(t_k), t_k = kT/samples (k = 0 … samples − 1), of P systems by classical RK4.
+def _outer_sum(x: Array, axis: int) -> Array:
+    """``x.sum(axis)`` over an axis that is not the innermost, term after term.
 
-    The RK4 step of a linear system is a matrix, S = I + h/6 (K₁ + 2K₂ + 2K₃ + K₄): all
-    steps of all systems are formed at once, multiplied together in pairs down to one
-    matrix per sample interval, and the samples' running product is a prefix scan — a
-    few stacked matrix products instead of a loop over the steps.
-
-    Parameters
-    ----------
-    state_matrix : callable
-        ``state_matrix(t)`` for times t of shape (S,) returns A(t) of shape (P, S, N, N).
-    period : float
-        T.
-    samples : int or None
-        Number of sample times, a power of two; None: :func:`sample_count`.
-    scale : ndarray, shape (P,)
-        A bound of the eigenvalues of A(t) per system; the step is chosen so that
-        h·scale ≤ 1.
-
-    Returns
-    -------
-    ndarray, shape (P, samples, N, N)
+    The order numpy sums such an axis in (so the same numbers), at a fraction of its
+    cost when the rows are short.
     """
-    top = float(np.max(scale)) if np.size(scale) else 1.0
-    if samples is None:
-        samples = sample_count(period, top)
-    sub = _substeps(period, samples, top)
-    steps = samples * sub
-    h = period / steps
-    a = state_matrix(np.arange(2 * steps + 1) * (0.5 * h))  # (P, 2 steps + 1, N, N)
-    P, _, N, _ = a.shape
-    a0, a1, a2 = a[:, 0:-1:2], a[:, 1::2], a[:, 2::2]
-    eye = np.eye(N)
-    m1 = a0
-    m2 = a1 @ (eye + 0.5 * h * m1)
-    m3 = a1 @ (eye + 0.5 * h * m2)
-    m4 = a2 @ (eye + h * m3)
-    step = eye + (h / 6.0) * (m1 + 2.0 * (m2 + m3) + m4)  # (P, steps, N, N)
-    while step.shape[1] > samples:  # later step on the left
-        step = step[:, 1::2] @ step[:, 0::2]
-    # Prefix products: out[k] = step[k-1] ⋯ step[0], out[0] = I (Hillis–Steele scan).
-    scan = step.copy()
-    shift = 1
-    while shift < samples:
-        scan[:, shift:] = scan[:, shift:] @ scan[:, :-shift].copy()
-        shift *= 2
-    out = np.empty((P, samples, N, N))
-    out[:, 0] = eye
-    out[:, 1:] = scan[:, :-1]
+    x = np.moveaxis(x, axis, 0)
+    out = x[0].copy()
+    for term in x[1:]:
+        out += term
     return out
-
-
-def sample_count(period: float, scale: float) -> int:
-    """Samples over the period for eigenvalues up to ``scale``: a power of two ≥ SAMPLES.
-
-    The periodic part of a mode of frequency ω has its harmonics near ω/Ω (Ω = 2π/T);
-    sampling at 4 × scale/Ω keeps them below the Nyquist harmonic with room to spare.
-    """
-    wanted = 4.0 * scale * period / (2.0 * math.pi)
-    return max(SAMPLES, 1 << max(0, math.ceil(math.log2(max(wanted, 1.0)))))
 
 
 def modes_from_samples(
@@ -216,11 +164,13 @@ def modes_from_samples(
         for (p, cluster), v in zip(jobs, new, strict=True):
             vectors[p][:, cluster] = v
     # p_j(t_k) = Φ(t_k) v_j e^{-s_j t_k}, displacement rows only: (P, K, n, N)
-    shapes = phis[:, :, :n, :] @ vectors[:, None]
+    # One product per system over all its samples (K·n rows), not one per sample.
+    P = phis.shape[0]
+    shapes = (phis[:, :, :n, :].reshape(P, K * n, N) @ vectors).reshape(P, K, n, N)
     decay = np.exp(-np.where(finite, exponents, 0.0)[:, None, :] * t[None, :, None])
     shapes = shapes * decay[:, :, None, :]
     coef = np.fft.fft(shapes, axis=1) / K  # harmonic m at index m mod K
-    power = (np.abs(coef) ** 2).sum(axis=2)  # (P, K, N)
+    power = _outer_sum(np.abs(coef) ** 2, axis=2)  # (P, K, N)
     harmonics = np.rint(np.fft.fftfreq(K) * K).astype(np.int64)
     # The largest harmonic; harmonics within 1e-6 of it tie (a real negative multiplier's
     # mode has equal energy at ω = ±Ω/2 by symmetry): the tie goes to the smallest |ω|,
@@ -234,7 +184,7 @@ def modes_from_samples(
     nu = exponents.real
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = -nu / np.hypot(nu, frequency)
-    mean_square = (np.abs(shapes) ** 2).mean(axis=1)  # (P, n, N)
+    mean_square = _outer_sum(np.abs(shapes) ** 2, axis=1) / K  # (P, n, N): the mean
     total = mean_square.sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
         energy = np.transpose(mean_square / total, (0, 2, 1))
@@ -470,10 +420,17 @@ def fourier_modes(
     rows_s = -np.concatenate([ks, cs], axis=3)
     rows = np.concatenate([rows_c, rows_s], axis=1).reshape(P, 2 * H1, 2 * n * n)
 
+    planes = 2 * n <= PLANE_STATES
+
     def state_matrix(times: Array, which: NDArray[np.intp]) -> Array:
         angle = np.multiply.outer(times, np.arange(H1) * omega)
         trig = np.concatenate([np.cos(angle), np.sin(angle)], axis=1)  # (S, 2(H+1))
         lower = trig @ rows[which]  # (P', S, n·2n)
+        if planes:  # entries first (sampled_transitions' planes)
+            a = np.zeros((2 * n, 2 * n, len(times), len(which)))
+            a[:n, n:] = np.eye(n)[:, :, None, None]
+            a[n:] = lower.transpose(2, 1, 0).reshape(n, 2 * n, len(times), len(which))
+            return a
         a = np.zeros((len(which), len(times), 2 * n, 2 * n))
         a[:, :, :n, n:] = np.eye(n)
         a[:, :, n:, :] = lower.reshape(len(which), len(times), n, 2 * n)
@@ -489,13 +446,17 @@ def fourier_modes(
     scale = np.maximum(1.0, radius + harmonics.max(axis=1))
     # Systems are integrated in sets that share their own sample count and step, so
     # that a system's modes do not depend on which systems share its stack.
-    counts = [samples or sample_count(period, float(x)) for x in scale]
-    keys = [(k, _substeps(period, k, float(x))) for k, x in zip(counts, scale, strict=True)]
+    keys = sampling_keys(period, samples, scale)  # (samples, substeps) per system
     parts = []
-    for key in dict.fromkeys(keys):
-        which = np.array([i for i, k in enumerate(keys) if k == key], dtype=np.intp)
+    for key in dict.fromkeys(keys.tolist()):
+        which = np.flatnonzero(keys == key)
         phis = sampled_transitions(
-            lambda times, which=which: state_matrix(times, which), period, key[0], scale[which]
+            lambda times, which=which: state_matrix(times, which),
+            period,
+            key // KEY_BASE,
+            scale[which],
+            planes=planes,
+            companion=n,
         )
         parts.append(
             (which, modes_from_samples(exponents[which], vectors[which], phis, period, n, groups))
@@ -510,11 +471,6 @@ def fourier_modes(
             out[which] = getattr(part, name)
         fields[name] = out
     return FloquetModes(**fields)
-
-
-def _substeps(period: float, samples: int, scale: float) -> int:
-    """RK4 steps per sample interval that :func:`sampled_transitions` takes."""
-    return 1 << max(0, math.ceil(math.log2(max(1.0, period / samples * scale / _STEP))))
 
 
 def _match(wanted: CArray, found: CArray) -> NDArray[np.intp]:

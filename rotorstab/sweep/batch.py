@@ -27,13 +27,11 @@ from rotorstab.floquet.modes import fourier_modes
 from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
-from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT, TrimState
+from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
-    MODEL_KEYS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
-    _fill_trim,
     _finite,
     empty_row,
     evaluate_point_full,
@@ -67,6 +65,8 @@ SUBINTERVALS = 4
 ELASTIC_BANDWIDTH_RTOL = 1e-3
 
 Item = tuple[int, dict[str, Any]]
+#: The row's trim columns, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀), λ, residual.
+_TRIM_COLUMNS = ("theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual")
 
 
 def _test_kill_hook(items: list[Item]) -> None:
@@ -116,7 +116,7 @@ def evaluate_items(
         params = None
         if vectorizable(method, options):
             try:
-                params = RotorParameters(**{k: point[k] for k in MODEL_KEYS if k in point})
+                params = RotorParameters.from_mapping(point)
             except RotorstabError:
                 params = None
         if params is None or params.trim != "moment" or params.inflow != "uniform":
@@ -157,7 +157,10 @@ def _group_key(params: RotorParameters) -> tuple:
     return (
         params.hinge,
         params.inertia,
-        *(getattr(params, k) != 0.0 for k in ("precone", "kp_beta", "kp_zeta", "elastic_coupling")),
+        params.precone != 0.0,
+        params.kp_beta != 0.0,
+        params.kp_zeta != 0.0,
+        params.elastic_coupling != 0.0,
     )
 
 
@@ -193,52 +196,86 @@ def _evaluate_group(
         & _inside_model(stack, trim)
     )
     # The mode analysis of the healthy systems, stacked like the Floquet analysis.
+    entries: list[dict[str, Any] | None] = [None] * len(members)
     chosen = np.flatnonzero(healthy)
-    at = {int(j): k for k, j in enumerate(chosen)}
-    if chosen.size:
-        modes = fourier_modes(
-            (series.damping_cos[chosen], series.damping_sin[chosen]),
-            (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
-            2.0 * math.pi,
-            result.exponents[chosen],
-            result.vectors[chosen],
-        )
-        names = mode_names(BLADE_COORDINATES, modes)
-        shapes = shape_rows(modes.shape)
-    entries: list[dict[str, Any] | None] = []
-    for j, (_, (index, point), _) in enumerate(members):
-        if not healthy[j]:
-            entries.append(None)
-            continue
-        k = at[j]
-        frequency, damping = modes.frequency[k], modes.damping_ratio[k]
+    if not chosen.size:
+        return entries
+    modes = fourier_modes(
+        (series.damping_cos[chosen], series.damping_sin[chosen]),
+        (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
+        2.0 * math.pi,
+        result.exponents[chosen],
+        result.vectors[chosen],
+    )
+    names = mode_names(BLADE_COORDINATES, modes)
+    # The exponent rows of all chosen points in one call, then cut per point; the
+    # per-point numbers as Python floats in one conversion each (the same values as
+    # float() of each element).
+    count = result.exponents.shape[1]
+    flat = _exponent_rows(
+        result.exponents[chosen].ravel(), result.multipliers[chosen].ravel(),
+        modes.frequency.ravel(), modes.damping_ratio.ravel(),
+        [name for row in names for name in row],
+        [shape for rows in shape_rows(modes.shape) for shape in rows],
+    )  # fmt: skip
+    # The trim columns as _fill_trim fills them for a moment trim (no orbit, the thrust
+    # given), without a TrimState per point.
+    trims = np.column_stack(
+        [trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen]]
+    ).tolist()
+    nus, terms = result.max_real_exponent[chosen].tolist(), result.terms[chosen].tolist()
+    errors, liouville = result.error_estimate[chosen].tolist(), result.liouville[chosen].tolist()
+    frequency = np.abs(modes.frequency[:, 0]).tolist()
+    damping = modes.damping_ratio[:, 0].tolist()
+    ran = {  # the method and work columns of each number of terms
+        q: (method_that_ran(method, {"terms": q}), f"subintervals={SUBINTERVALS if q else 1};"
+            f"terms={q}")
+        for q in set(terms)
+    }  # fmt: skip
+    for k, j in enumerate(chosen.tolist()):
+        _, (index, point), _ = members[j]
         row = empty_row(index, point, method)
-        x = trim.unknowns[j]
-        _fill_trim(
-            row,
-            TrimState(*map(float, x), inflow=float(trim.inflow[j]),
-                      residual=float(trim.residual[j]), iterations=int(trim.iterations[j])),
-        )  # fmt: skip
-        nu = float(result.max_real_exponent[j])
+        row.update(zip(_TRIM_COLUMNS, map(_finite, trims[k]), strict=True))
+        nu = nus[k]
         stable = nu < 0.0
-        terms = int(result.terms[j])
         row.update(
             max_real_exponent=nu,
-            critical_frequency=_finite(abs(frequency[0])),
-            critical_damping_ratio=_finite(damping[0]),
+            critical_frequency=_finite(frequency[k]),
+            critical_damping_ratio=_finite(damping[k]),
             critical_mode=names[k][0] or None,
             stable=stable,
             status="ok" if stable else "unstable",
-            method=method_that_ran(method, {"terms": terms}),
-            work=f"subintervals={SUBINTERVALS if terms else 1};terms={terms}",
-            error_estimate=_finite(result.error_estimate[j]),
-            liouville=_finite(result.liouville[j]),
+            method=ran[terms[k]][0],
+            work=ran[terms[k]][1],
+            error_estimate=_finite(errors[k]),
+            liouville=_finite(liouville[k]),
         )
-        exponents = exponent_entries(
-            result.exponents[j], result.multipliers[j], frequency, damping, names[k], shapes[k],
-        )  # fmt: skip
-        entries.append(_entry(index, row, exponents))
+        entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
     return entries
+
+
+def _exponent_rows(
+    exponents: np.ndarray,
+    multipliers: np.ndarray,
+    frequency: np.ndarray,
+    damping: np.ndarray,
+    names: list[str],
+    shapes: list[list[float]],
+) -> list[list[Any]]:
+    """:func:`~rotorstab.sweep.point.exponent_entries` of many exponents (shapes (M,)).
+
+    When every number is finite (the rule for healthy points) the rows are its rows
+    without a finiteness test per number; otherwise it makes them.
+    """
+    columns = np.stack(
+        [exponents.real, exponents.imag, np.abs(multipliers), frequency, damping], axis=1
+    )
+    if not np.all(np.isfinite(columns)):
+        return exponent_entries(exponents, multipliers, frequency, damping, names, shapes)
+    return [
+        [*values, name or None, shape]
+        for values, name, shape in zip(columns.tolist(), names, shapes, strict=True)
+    ]
 
 
 def _inside_model(stack: ParameterStack, trim: TrimBatch) -> np.ndarray:
