@@ -23,7 +23,8 @@ from typer.testing import CliRunner
 
 from rotorstab.cli import app
 from rotorstab.sweep import runner as sweep_runner
-from rotorstab.sweep.journal import LockError
+from rotorstab.sweep.journal import JOURNAL_NAME, LockError
+from rotorstab.sweep.records import record_spans
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]
@@ -106,7 +107,7 @@ def test_single_blade_overrides_the_file(tmp_path):
 def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, monkeypatch):
     def interrupted(case, out_dir, *, workers, progress, **_):
         progress(0, 6)
-        (out_dir / "journal.jsonl").write_text("")  # what a real run leaves
+        (out_dir / JOURNAL_NAME).write_text("")  # what a real run leaves
         progress(4, 6)
         raise KeyboardInterrupt
 
@@ -117,7 +118,7 @@ def test_keyboard_interrupt_reports_the_journal_and_exits_130(tiny, tmp_path, mo
     assert "Traceback" not in result.output
     line = result.stderr.strip().splitlines()[-1]
     assert line == (
-        f"rotorstab: interrupted; 4 points saved in {out / 'journal.jsonl'};"
+        f"rotorstab: interrupted; 4 points saved in {out / JOURNAL_NAME};"
         " rerun the same command to resume"
     )
 
@@ -163,17 +164,22 @@ def _start_long_sweep(tmp_path):
     case = tmp_path / "long.yaml"
     case.write_text(LONG_CASE)
     out = tmp_path / "out"
-    journal = out / "journal.jsonl"
+    journal = out / JOURNAL_NAME
     command = [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if journal.exists() and journal.read_bytes().count(b"\n") >= 2:  # header + 1 entry
+        if journal.exists() and _records(journal) >= 2:  # header + 1 entry
             break
         time.sleep(0.05)
     if proc.poll() is not None:
         pytest.fail("the sweep finished before it could be interrupted")
     return proc, command, out, journal
+
+
+def _records(journal: Path) -> int:
+    """Complete records in a journal (the header and the entries)."""
+    return len(record_spans(journal.read_bytes()))
 
 
 def _interrupt(proc, signum, *, repeat: bool = False) -> str:
@@ -206,7 +212,7 @@ def test_ctrl_c_keeps_the_journal_and_the_same_command_resumes(tmp_path):
     )
     assert match, stderr
     saved = int(match.group(1))
-    entries = journal.read_bytes().count(b"\n") - 1
+    entries = _records(journal) - 1
     assert Path(match.group(2)) == journal
     assert 1 <= saved <= entries < 300
     assert not (out / "run.json").exists()
@@ -225,7 +231,7 @@ def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
     case = tmp_path / "long.yaml"
     case.write_text(LONG_CASE)
     killed, clean = tmp_path / "killed", tmp_path / "clean"
-    journal = killed / "journal.jsonl"
+    journal = killed / JOURNAL_NAME
 
     def command(out: Path) -> list[str]:
         return [sys.executable, "-m", "rotorstab", "sweep", str(case), "--out", str(out), "-q"]
@@ -237,7 +243,7 @@ def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+            if journal.exists() and _records(journal) >= 2:
                 break
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep finished before it could be killed"
@@ -247,9 +253,11 @@ def test_sigkill_of_the_whole_run_resumes_to_the_uninterrupted_result(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert (killed / ".lock").exists()  # left behind by the killed run
+    saved = _records(journal) - 1
+    data = journal.read_bytes()
+    offset, length = record_spans(data)[-1]
     with journal.open("ab") as handle:
-        handle.write(b'{"index": 17, "row": {"p": 1.')  # as if torn mid-write
-    saved = journal.read_bytes().count(b"\n") - 1
+        handle.write(data[offset : offset + length // 2])  # as if torn mid-write
     assert 1 <= saved < 300
 
     again = subprocess.run(command(killed), capture_output=True, text=True, timeout=300)

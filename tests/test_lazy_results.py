@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
+from rotorstab.sweep import records
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.grid import grid_points
 from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.records import read_journal, record_spans
 from rotorstab.sweep.runner import run_sweep
 
 
@@ -75,23 +75,32 @@ def test_open_streaming_hands_over_entries_and_offsets(tmp_path):
     case = parse_case(CASE)
     run_sweep(case, tmp_path, workers=1)
     path = tmp_path / JOURNAL_NAME
-    lines = path.read_bytes().splitlines(keepends=True)
-    # A garbled complete last line is dropped like a torn one.
-    path.write_bytes(b"".join(lines[:4]) + b'{"index": 3, "ro\n')
+    data = path.read_bytes()
+    spans = record_spans(data)
+    end = spans[3][0] + spans[3][1]  # the header and three entries
+    # A complete last record whose payload is garbled is dropped like a torn one.
+    offset, length = spans[4]
+    garbled = bytearray(data[offset : offset + length])
+    garbled[length // 2] ^= 0xFF
+    path.write_bytes(data[:end] + bytes(garbled))
     seen = []
     journal = Journal.open_streaming(
         tmp_path, case.digest(), {}, lambda e, off: seen.append((e, off))
     )
     journal.close()
-    assert journal.dropped_torn_line and path.read_bytes() == b"".join(lines[:4])
-    assert [e["index"] for e, _ in seen] == [json.loads(line)["index"] for line in lines[1:4]]
-    data = path.read_bytes()
-    for entry, offset in seen:  # each offset starts its entry's line
-        assert data[offset:].startswith(b'{"index":' + str(entry["index"]).encode())
-    # A garbled line that is not the last is refused.
-    path.write_bytes(b"".join(lines[:2]) + b"garbage\n" + b"".join(lines[2:4]))
-    with pytest.raises(JournalError, match=":3: not a journal line"):
+    assert journal.dropped_torn_line and path.read_bytes() == data[:end]
+    assert [e for e, _ in seen] == read_journal(path)[1:4]
+    for entry, offset in seen:  # each offset starts its entry's record
+        assert records.decode_entry(data[offset + 16 : offset + spans_at(spans, offset)]) == entry
+    # A garbled record that is not the last is refused.
+    path.write_bytes(data[: spans[2][0]] + bytes(garbled) + data[spans[2][0] : end])
+    with pytest.raises(JournalError, match=f"damaged record at byte {spans[2][0]} "):
         Journal.open_streaming(tmp_path, case.digest(), {}, lambda e, off: None)
+
+
+def spans_at(spans: list[tuple[int, int]], offset: int) -> int:
+    """The length of the record at ``offset``."""
+    return dict(spans)[offset]
 
 
 def test_boundaries_from_values_equal_boundaries_from_rows(tmp_path):

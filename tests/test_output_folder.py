@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import errno
-import json
 import os
 from pathlib import Path
 
@@ -33,6 +32,7 @@ from rotorstab.sweep.journal import (
     RunLock,
     prepare_output_dir,
 )
+from rotorstab.sweep.records import read_journal, record_spans
 
 runner = CliRunner()
 
@@ -166,7 +166,7 @@ def test_a_failed_append_is_cut_back_and_later_appends_refused(tmp_path, monkeyp
         journal.append(batch)
     assert info.value.errno == errno.ENOSPC and info.value.filename == str(path)
     assert len(calls) == 2  # the partial write was continued, then failed
-    assert path.read_bytes() == before  # the half batch is gone, the file ends in "\n"
+    assert path.read_bytes() == before  # the half batch is gone, the last record whole
     with pytest.raises(JournalError, match="earlier write failed"):
         journal.append(batch)
     journal.close()  # does not raise again
@@ -209,7 +209,7 @@ def test_a_full_disk_while_writing_the_header(tmp_path, monkeypatch):
     journal, entries = Journal.open(tmp_path, "d" * 64, {})  # starts afresh
     assert entries == []
     journal.close()
-    assert json.loads((tmp_path / JOURNAL_NAME).read_text())["digest"] == "d" * 64
+    assert read_journal(tmp_path / JOURNAL_NAME)[0]["digest"] == "d" * 64
 
 
 # ----------------------------------------------------------------------------- end to end
@@ -228,7 +228,7 @@ def test_disk_full_mid_sweep_stops_cleanly_and_resumes(tmp_path, monkeypatch):
     def fill_up(fd, data):
         if len(entry_writes) >= 2:  # the disk is full now
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        if bytes(data[:9]) == b'{"index":':  # a batch of results, not the header/probe
+        if bytes(data[:3]) == b"RJ\x02":  # a batch of results, not the header/probe
             entry_writes.append(len(data))
             if len(entry_writes) == 2:  # half of the second batch gets out
                 return real_write(fd, bytes(data[: len(data) // 2]))
@@ -243,9 +243,9 @@ def test_disk_full_mid_sweep_stops_cleanly_and_resumes(tmp_path, monkeypatch):
     assert line.startswith(f"rotorstab: error: No space left on device: {journal}; ")
     assert "rerun the same command to resume" in line
     data = journal.read_bytes()
-    assert data.endswith(b"\n")
-    lines = [json.loads(x) for x in data.splitlines()]  # every line complete JSON
-    saved = len(lines) - 1
+    spans = record_spans(data)  # every record complete and intact, to the last byte
+    assert sum(length for _, length in spans) == len(data)
+    saved = len(spans) - 1
     assert saved >= 1 and f"{saved} points are saved in {journal}" in line
     assert not (out / LOCK_NAME).exists() and not (out / "points.csv").exists()
 
@@ -308,7 +308,7 @@ def test_a_folder_removed_during_the_run_is_not_said_to_hold_the_points(
         progress(6, 6)
         for path in sorted(out_dir.iterdir()):
             path.unlink()
-        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), str(out / "journal.jsonl"))
+        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), str(out / JOURNAL_NAME))
 
     monkeypatch.setattr(sweep_runner, "run_sweep", removed)
     result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])

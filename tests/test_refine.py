@@ -21,7 +21,9 @@ from rotorstab.floquet.fourier import FourierSeries
 from rotorstab.output import write_outputs
 from rotorstab.sweep.boundary import trace
 from rotorstab.sweep.case import CaseError, parse_case
+from rotorstab.sweep.journal import JOURNAL_NAME
 from rotorstab.sweep.point import max_real_exponent_at
+from rotorstab.sweep.records import read_journal
 from rotorstab.sweep.refine import Axis, Mesh, lockin_distance, refine_meshes
 from rotorstab.sweep.runner import run_sweep
 
@@ -212,8 +214,7 @@ def test_refine_off_computes_only_the_grid(tmp_path):
     assert case.refine == "off"
     result = run_sweep(case, tmp_path, workers=1)
     assert result.refinement["added"] == 0
-    lines = (tmp_path / "journal.jsonl").read_text().splitlines()
-    assert len(lines) == 1 + case.num_points()
+    assert len(read_journal(tmp_path / JOURNAL_NAME)) == 1 + case.num_points()
 
 
 def test_output_options_are_checked():

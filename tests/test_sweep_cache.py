@@ -230,7 +230,8 @@ from rotorstab.sweep.cache import PointCache
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.lazygrid import Grid
 case = parse_case(Path(sys.argv[1]).read_text(), "line.yaml")
-entries = [json.loads(line) for line in Path(sys.argv[2]).read_text().splitlines()[1:]]
+from rotorstab.sweep.records import read_journal
+entries = read_journal(sys.argv[2])[1:]
 grid = Grid(case)
 with PointCache(Path(sys.argv[3]), case.method, case.tol, {}, False) as db:
     db.store((db.key(grid[e["index"]]), e) for e in entries)

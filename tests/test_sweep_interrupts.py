@@ -31,6 +31,7 @@ from pathlib import Path
 import pytest
 from processes import LONG_CASE, alive, descendants, wait_gone
 
+from rotorstab.sweep import records
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import (
@@ -42,6 +43,7 @@ from rotorstab.sweep.journal import (
     remove_stale_temp_files,
 )
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.records import read_journal, record_spans
 from rotorstab.sweep.runner import _dead_entry, run_sweep
 from rotorstab.sweep.store import ResultStore, worker_died
 
@@ -78,7 +80,7 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         workers: list[int] = []
         while time.monotonic() < deadline and proc.poll() is None:
             # A point is in, and the pool (started while the sweep computes) is up.
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+            if journal.exists() and len(record_spans(journal.read_bytes())) >= 2:
                 children = descendants(proc.pid)
                 workers = [p for p in children if _is_loky_worker(p)]
                 if len(workers) == 2:
@@ -242,29 +244,34 @@ def test_simultaneous_journal_opens_write_one_header(tmp_path):
         folder = tmp_path / f"t{trial}"
         folder.mkdir()
         _contest("journal", folder)
-        lines = (folder / JOURNAL_NAME).read_text().splitlines()
-        assert len(lines) == 1 and json.loads(lines[0])["digest"] == "d" * 64
+        data = (folder / JOURNAL_NAME).read_bytes()
+        assert record_spans(data) == [(0, len(data))]  # one record: the header
+        assert read_journal(folder / JOURNAL_NAME)[0]["digest"] == "d" * 64
 
 
 def _swept_twice(tmp_path):
-    """SMALL_CASE swept into ``ref`` and into ``run``: (case, reference, out, journal, lines)."""
+    """SMALL_CASE swept into ``ref`` and into ``run``: (case, reference, out, journal, records).
+
+    ``records``: the journal's records as bytes, the header first.
+    """
     case = parse_case(SMALL_CASE, "small.yaml")
     reference = run_sweep(case, tmp_path / "ref", workers=1)
     out = tmp_path / "run"
     run_sweep(case, out, workers=1)
     path = out / JOURNAL_NAME
-    return case, reference, out, path, path.read_text().splitlines(keepends=True)
+    data = path.read_bytes()
+    return case, reference, out, path, [data[a : a + n] for a, n in record_spans(data)]
 
 
 def test_a_journal_with_a_repeated_header_is_read(tmp_path):
     # A folder damaged by the race above resumes instead of being refused...
     case, reference, out, path, lines = _swept_twice(tmp_path)
-    path.write_text(lines[0] + lines[0] + "".join(lines[1:5]) + lines[0] + "".join(lines[5:]))
+    path.write_bytes(lines[0] + lines[0] + b"".join(lines[1:5]) + lines[0] + b"".join(lines[5:]))
     again = run_sweep(case, out, workers=1)
     assert again.resumed == 12 and again.points == reference.points
     # ... but not one that mixes in another case's header.
-    other = json.loads(lines[0]) | {"digest": "e" * 64}
-    path.write_text(lines[0] + json.dumps(other) + "\n" + "".join(lines[1:]))
+    other = read_journal(path)[0] | {"digest": "e" * 64}
+    path.write_bytes(lines[0] + records.encode_header(other) + b"".join(lines[1:]))
     with pytest.raises(JournalError, match="different case"):
         run_sweep(case, out, workers=1)
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from rotorstab.sweep.journal import (
     build_identity,
 )
 from rotorstab.sweep.point import PARAMETER_COLUMNS
+from rotorstab.sweep.records import read_journal, record_spans, write_journal
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep
 
 # 4 x 5 x 2 = 40 points around the unstable band omega_zeta ~ p; dop853 is quick here.
@@ -49,7 +49,8 @@ def reference(case, tmp_path_factory):
 
 
 def journal_lines(out: Path) -> list[dict]:
-    return [json.loads(line) for line in (out / JOURNAL_NAME).read_text().splitlines()]
+    """The journal's records decoded: the header, then the entries."""
+    return read_journal(out / JOURNAL_NAME)
 
 
 def test_result_shape(case, reference):
@@ -101,10 +102,11 @@ def test_resume_after_a_kill_computes_only_the_missing_points(case, reference, t
     out = tmp_path / "run"
     run_sweep(case, out, workers=1)
     path = out / JOURNAL_NAME
-    lines = path.read_text().splitlines(keepends=True)
-    kept = lines[: 1 + 20]
-    # A kill mid-write: half the entries plus a torn (partial, newline-less) line.
-    path.write_text("".join(kept) + lines[21][: len(lines[21]) // 2])
+    data = path.read_bytes()
+    spans = record_spans(data)
+    offset, length = spans[21]
+    # A kill mid-write: half the entries plus a torn (partial) record.
+    path.write_bytes(data[: offset + length // 2])
     (out / LOCK_NAME).write_text("999999999\n")  # and a stale lock from the dead run
 
     progress = []
@@ -153,10 +155,9 @@ def test_a_journal_of_another_build_is_refused_not_mixed(case, tmp_path, monkeyp
     # the last digits: resuming it would mix two builds' numbers in one points.csv.
     run_sweep(case, tmp_path, workers=1)
     path = tmp_path / JOURNAL_NAME
-    lines = path.read_text().splitlines(keepends=True)
-    header = json.loads(lines[0])
+    header, *entries = read_journal(path)
     assert header["build"] == build_identity()
-    path.write_text(json.dumps(header | {"build": "0" * 16}) + "\n" + "".join(lines[1:]))
+    write_journal(path, [header | {"build": "0" * 16}, *entries])
     before = path.read_bytes()
     with pytest.raises(JournalError, match=r"another build.*--out.*delete"):
         run_sweep(case, tmp_path, workers=1)
@@ -168,10 +169,13 @@ def test_a_damaged_journal_is_refused(case, tmp_path):
     one = parse_case(CASE.replace("[0.0, 0.3]", "0.0").replace("num: 5", "num: 2"))
     run_sweep(one, tmp_path, workers=1)
     path = tmp_path / JOURNAL_NAME
-    lines = path.read_text().splitlines(keepends=True)
-    path.write_text(lines[0] + "garbage\n" + "".join(lines[1:]))
-    with pytest.raises(JournalError, match=":2: not a journal line"):
+    data = path.read_bytes()
+    (_, first), *_ = record_spans(data)
+    path.write_bytes(data[:first] + b"garbage\n" + data[first:])
+    before = path.read_bytes()
+    with pytest.raises(JournalError, match=f"damaged record at byte {first} "):
         run_sweep(one, tmp_path, workers=1)
+    assert path.read_bytes() == before  # left untouched
 
 
 def test_a_live_lock_refuses_a_second_run(case, tmp_path):

@@ -7,14 +7,13 @@ that grid point SIGKILL itself, as the kernel's out-of-memory killer would.
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.batch import KILL_INDEX_VARIABLE
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import JOURNAL_NAME
+from rotorstab.sweep.records import read_journal
 from rotorstab.sweep.runner import run_sweep
 
 # 4 x 3 = 12 points, no p-omega plane (so no boundary refinement).
@@ -70,8 +69,8 @@ def test_a_point_that_kills_its_worker_is_failed_and_the_sweep_completes(tmp_pat
     assert [e["index"] for e in result.exponents if e["index"] == KILLED] == []
     # Journaled (so an interrupted run keeps it), but a death may be the OOM killer's
     # one-off: a rerun resumes the other 11 and computes the dead point again.
-    lines = (tmp_path / "run" / JOURNAL_NAME).read_text().splitlines()
-    assert sorted(json.loads(line)["index"] for line in lines[1:]) == list(range(12))
+    entries = read_journal(tmp_path / "run" / JOURNAL_NAME)[1:]
+    assert sorted(e["index"] for e in entries) == list(range(12))
     again = run_sweep(case, tmp_path / "run", workers=1)
     assert again.resumed == 11 and again.counts["failed"] == 0
     assert list(again.points) == reference

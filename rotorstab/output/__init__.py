@@ -18,6 +18,7 @@ from rotorstab.output.modeplots import plot_modes
 from rotorstab.output.plots import plot_boundary
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.output.tables import write_point_tables
 from rotorstab.sweep.blade_case import point_columns
 from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.refined import exponent_rows, point_rows
@@ -59,19 +60,16 @@ def write_outputs(
     """
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = [
-        # points.csv: the grid rows, then the points refinement added (``refined``).
-        write_csv(
-            out / "points.csv",
-            point_rows(result),
-            point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
-        ),
-        write_csv(
-            out / "exponents.csv",
-            exponent_rows(result, PARAMETER_COLUMNS),
-            exponent_columns(result.case),
-        ),
-    ]
+    # points.csv: the grid rows, then the points refinement added (``refined``);
+    # exponents.csv: theirs. One pass over the journal (rotorstab.output.tables).
+    written = write_point_tables(
+        result,
+        out,
+        point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
+        exponent_columns(result.case),
+        point_rows(result),
+        exponent_rows(result, PARAMETER_COLUMNS),
+    )
     swept = list(result.case.swept())
     if result.plane_axes is not None:
         plane = tuple(result.plane_axes)

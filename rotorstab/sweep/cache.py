@@ -46,7 +46,13 @@ from typing import Any
 
 import numpy as np
 
-from rotorstab.sweep.journal import JOURNAL_FORMAT, JOURNAL_NAME, JOURNAL_VERSION, build_identity
+from rotorstab.sweep.journal import (
+    JOURNAL_FORMAT,
+    JOURNAL_NAME,
+    JOURNAL_VERSION,
+    build_identity,
+    read_header,
+)
 from rotorstab.sweep.store import worker_died
 
 __all__ = [
@@ -321,11 +327,7 @@ def set_aside_other_case(out_dir: Path, digest: str, cache: str) -> bool:
         Whether a journal was removed.
     """
     path = Path(out_dir) / JOURNAL_NAME
-    try:
-        with path.open("rb") as fh:
-            header = json.loads(fh.readline())
-    except (OSError, ValueError):
-        return False
+    header = read_header(path)
     if not (
         isinstance(header, dict)
         and header.get("format") == JOURNAL_FORMAT

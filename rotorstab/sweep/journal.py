@@ -1,24 +1,24 @@
-"""The resumable record of a sweep (``journal.jsonl``) and the run lock (``.lock``).
+"""The resumable record of a sweep (``journal.bin``) and the run lock (``.lock``).
 
-Journal format (JSON Lines, UTF-8)::
+Journal format (binary records, :mod:`rotorstab.sweep.records`): a header record
+(JSON: ``{"format": "rotorstab-journal", "version": 2, "digest": "<case digest>",
+"build": "<build_identity()>", "points": N, ...}``), then one record per finished
+grid point (its row and exponents: the floats as their 8 bytes, the rest as a short
+JSON list), each with its length and CRC-32. Records are appended and flushed as
+results arrive (and ``fsync``-ed per batch).
 
-    {"format": "rotorstab-journal", "version": 1, "digest": "<case digest>",
-     "build": "<build_identity()>", "points": N, ...}
-    {"index": 17, "row": {...}, "exponents": [[real, imag, modulus, frequency,
-                                               damping_ratio, mode, shape], ...]}
-    ...
-
-The first line is the header; it carries the digest of the results-relevant part of
-the case (:meth:`~rotorstab.sweep.case.Case.digest`). Every later line is one finished
-grid point, appended and flushed as results arrive (and ``fsync``-ed per batch). A run
-killed mid-write leaves at most one torn last line: it is detected (no final newline,
-or not JSON) and cut off, so rerunning computes exactly the points that are missing.
-A journal with another digest belongs to another case and is refused, never mixed; so
-is one begun by another build (:func:`build_identity`: rotorstab's sources, numpy and
-scipy), whose numbers may differ in the last digits.
+The header carries the digest of the results-relevant part of the case
+(:meth:`~rotorstab.sweep.case.Case.digest`). A run killed mid-write leaves at most one
+torn last record: it is detected (cut short, a zero-filled tail, or its CRC fails) and
+cut off, so rerunning computes exactly the points that are missing. A damaged record
+before the last is refused, never skipped. A journal with another digest belongs to
+another case and is refused, never mixed; so is one begun by another build
+(:func:`build_identity`: rotorstab's sources, numpy and scipy), whose numbers may differ
+in the last digits, and the JSON-lines journal of rotorstab before version 2 of the
+format (``journal.jsonl``), which this version does not read.
 
 A failed write (disk full, I/O error) is undone: the journal is cut back to its last
-complete line, the journal refuses further appends, and the :class:`OSError` (naming
+complete record, the journal refuses further appends, and the :class:`OSError` (naming
 the journal) goes to the caller. Everything appended before stays, so rerunning after
 freeing space resumes. :func:`prepare_output_dir` finds an unusable folder (a path
 through a file, no permission, a full disk) before any work starts.
@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from rotorstab.errors import RotorstabError
+from rotorstab.sweep import records
 
 try:
     import fcntl
@@ -56,6 +57,7 @@ __all__ = [
     "JOURNAL_FORMAT",
     "JOURNAL_NAME",
     "JOURNAL_VERSION",
+    "LEGACY_JOURNAL_NAME",
     "LOCK_NAME",
     "Journal",
     "JournalError",
@@ -63,17 +65,20 @@ __all__ = [
     "RunLock",
     "SweepError",
     "prepare_output_dir",
+    "read_header",
     "remove_stale_temp_files",
 ]
 
-JOURNAL_NAME = "journal.jsonl"
+JOURNAL_NAME = "journal.bin"
+#: The JSON-lines journal of format version 1 (refused, see :meth:`Journal.open`).
+LEGACY_JOURNAL_NAME = "journal.jsonl"
 LOCK_NAME = ".lock"
 JOURNAL_FORMAT = "rotorstab-journal"
-JOURNAL_VERSION = 1
+JOURNAL_VERSION = 2
 _O_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
 _O_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _O_NONBLOCK = getattr(os, "O_NONBLOCK", 0)
-#: Size of the probe file :func:`prepare_output_dir` writes (about 8 journal lines).
+#: Size of the probe file :func:`prepare_output_dir` writes (about 8 journal records).
 _PROBE_BYTES = 4096
 
 # Indirections, so that tests can simulate a full disk for the journal alone.
@@ -91,7 +96,7 @@ class LockError(SweepError):
 
 
 class JournalError(SweepError):
-    """The journal belongs to another case or is damaged beyond a torn last line."""
+    """The journal belongs to another case or is damaged beyond a torn last record."""
 
 
 # ----------------------------------------------------------------------------- folder
@@ -406,21 +411,26 @@ class Journal:
     Attributes
     ----------
     path : Path
-        ``out_dir/journal.jsonl``.
+        ``out_dir/journal.bin``.
     dropped_torn_line : bool
-        Whether a torn last line (from a killed run) was cut off on opening.
+        Whether a torn last record (from a killed run) was cut off on opening.
     """
 
     def __init__(self, path: Path, handle: BinaryIO, dropped_torn_line: bool) -> None:
         self.path = path
         self._handle: BinaryIO | None = handle
         self.dropped_torn_line = dropped_torn_line
-        #: Length of the complete lines on disk; a failed write is cut back to it.
+        #: Length of the complete records on disk; a failed write is cut back to it.
         status = os.fstat(handle.fileno())
         self._size = status.st_size
         #: (device, inode) of the file: the journal, whatever happens to its path.
         self.identity = (status.st_dev, status.st_ino)
         self._failed = False
+
+    @property
+    def size(self) -> int:
+        """Bytes of complete records in the journal (header included)."""
+        return self._size
 
     @classmethod
     def open(
@@ -447,8 +457,9 @@ class Journal:
         Raises
         ------
         JournalError
-            The journal belongs to another case, or a line other than the last is not
-            a journal entry.
+            The journal belongs to another case or build, a record other than the
+            last is damaged, or the folder holds a journal of format version 1
+            (``journal.jsonl``, JSON lines), which this version does not read.
         """
         entries: list[dict[str, Any]] = []
         journal = cls.open_streaming(
@@ -467,9 +478,17 @@ class Journal:
         """Like :meth:`open`, handing each finished entry to ``on_entry`` as it is read.
 
         ``on_entry(entry, offset)`` gets every entry in file order with the byte offset
-        of its line, so that a sweep of 10⁶ points never holds its journal in memory.
+        of its record, so that a sweep of 10⁶ points never holds its journal in memory.
         """
         path = Path(out_dir) / JOURNAL_NAME
+        legacy = Path(out_dir) / LEGACY_JOURNAL_NAME
+        if legacy.exists() and not path.exists():
+            raise JournalError(
+                f"{legacy} is a journal of an earlier rotorstab (JSON lines, format version "
+                f"1), which this version (format {JOURNAL_VERSION}, {JOURNAL_NAME}) does not "
+                "read; finish that run with the earlier version, or delete the journal (or "
+                "the folder) to recompute every point"
+            )
         # Unbuffered: every byte is either on its way to the disk or reported as failed.
         handle = path.open("ab", buffering=0)
         try:
@@ -480,7 +499,7 @@ class Journal:
                 size = os.fstat(handle.fileno()).st_size
                 good, torn = _scan(path, digest, on_entry) if size else (0, False)
                 if good < size:
-                    # Cut the torn tail so that appends start on a fresh line.
+                    # Cut the torn tail so that appends start with a whole record.
                     os.ftruncate(handle.fileno(), good)
                     os.fsync(handle.fileno())
                 journal = cls(path, handle, torn)
@@ -493,7 +512,7 @@ class Journal:
                         **header,
                     }
                     try:
-                        journal._write([first])
+                        journal._write([records.encode_header(first)])
                         journal.sync()
                     except BaseException:
                         journal.close()
@@ -504,39 +523,38 @@ class Journal:
         return journal
 
     def append(self, entries: list[dict[str, Any]]) -> list[int]:
-        """Append entries (one JSON line each) and flush them to the OS.
+        """Append entries (one record each) and flush them to the OS.
 
-        Returns the byte offset of each entry's line in the file (for reading an
+        Returns the byte offset of each entry's record in the file (for reading an
         entry back by seeking, see :mod:`rotorstab.sweep.store`).
         """
-        return self._write(entries)
+        if self._handle is None or self._failed:
+            self._write([])  # raises the closed / failed error
+        return self._write([records.encode_entry(entry) for entry in entries])
 
-    def _write(self, records: list[dict[str, Any]]) -> list[int]:
+    def _write(self, blobs: list[bytes]) -> list[int]:
         if self._handle is None:
             raise JournalError(f"{self.path} is closed")
         if self._failed:
             raise JournalError(
                 f"{self.path}: an earlier write failed; rerun the same command to resume"
             )
-        # One write per batch: a kill tears at most the last line.
-        lines = [
-            json.dumps(r, separators=(",", ":"), allow_nan=False).encode() + b"\n" for r in records
-        ]
-        blob = b"".join(lines)
+        # One write per batch: a kill tears at most the last record.
+        blob = b"".join(blobs)
         fd = self._handle.fileno()
         try:
             _write_all(fd, blob)
         except OSError as exc:
             # Disk full or an I/O error: cut the partial batch off, so that the file
-            # ends with a complete line, and refuse further appends.
+            # ends with a complete record, and refuse further appends.
             self._failed = True
             with contextlib.suppress(OSError):
                 os.ftruncate(fd, self._size)
             raise _with_filename(exc, self.path) from None
         offsets = []
-        for line in lines:
+        for record in blobs:
             offsets.append(self._size)
-            self._size += len(line)
+            self._size += len(record)
         return offsets
 
     def sync(self) -> None:
@@ -579,46 +597,62 @@ class Journal:
                 self._handle = None
 
 
+def _damaged(path: Path, offset: int) -> JournalError:
+    return JournalError(
+        f"{path}: damaged record at byte {offset} (not the last); move the folder aside "
+        "or delete it to start over"
+    )
+
+
 def _scan(path: Path, digest: str, on_entry: Callable[[dict, int], None]) -> tuple[int, bool]:
     """Length of the intact part of the journal and whether a tail was torn."""
-    offset = good = 0
-    bad_line: int | None = None
-    with path.open("rb") as fh:
-        for number, line in enumerate(fh, start=1):
-            if not line.endswith(b"\n"):
-                return good, True  # a torn last line
-            if bad_line is not None:
-                raise JournalError(
-                    f"{path}:{bad_line}: not a journal line; move the folder aside or delete "
-                    "it to start over"
-                )
+
+    def on_record(kind: int, payload: bytes, offset: int) -> None:
+        if kind == records.KIND_HEADER:
+            # The first record; or a second header (two runs once opened a fresh
+            # journal at the same time): harmless if it is this case's.
             try:
-                record = json.loads(line)
-                if not isinstance(record, dict):
-                    raise ValueError("not an object")
+                header = json.loads(payload)
             except ValueError:
-                # Garbled: fatal unless it is the last line (a torn write ending in "\n").
-                bad_line = number
-                offset += len(line)
-                continue
-            if number == 1:
-                _check_header(record, digest, path)
-            elif "index" not in record and record.get("format") == JOURNAL_FORMAT:
-                # A second header (two runs once opened a fresh journal at the same
-                # time): harmless if it is this case's, refused otherwise.
-                _check_header(record, digest, path)
-            else:
-                on_entry(record, offset)
-            offset += len(line)
-            good = offset
-    return good, bad_line is not None
+                header = None
+            _check_header(header if isinstance(header, dict) else {}, digest, path)
+            seen.append(offset)
+            return
+        if not seen:
+            _check_header({}, digest, path)  # no header first: not a journal
+        try:
+            entry = records.decode_entry(payload)
+        except records.RecordError:
+            raise _damaged(path, offset) from None
+        on_entry(entry, offset)
+
+    seen: list[int] = []
+    with path.open("rb") as fh:
+        try:
+            return records.scan(fh, on_record)
+        except records.RecordError as exc:
+            offset = exc.args[1] if len(exc.args) > 1 else 0
+            if offset == 0:
+                _check_header({}, digest, path)  # not a journal of this format
+            raise _damaged(path, offset) from None
+
+
+def read_header(path: Path) -> dict[str, Any] | None:
+    """The header of the journal at ``path`` (None when there is no readable one)."""
+    try:
+        with path.open("rb") as fh:
+            kind, payload = records.read_record(fh, 0)
+        header = json.loads(payload) if kind == records.KIND_HEADER else None
+    except (OSError, ValueError):
+        return None
+    return header if isinstance(header, dict) else None
 
 
 def _check_header(header: dict[str, Any], digest: str, path: Path) -> None:
     if header.get("format") != JOURNAL_FORMAT or header.get("version") != JOURNAL_VERSION:
         raise JournalError(
-            f"{path} is not a rotorstab journal (version {JOURNAL_VERSION}); choose another "
-            "--out or delete the folder"
+            f"{path} is not a rotorstab journal (format version {JOURNAL_VERSION}); choose "
+            "another --out or delete the folder"
         )
     if header.get("digest") != digest:
         raise JournalError(

@@ -17,7 +17,6 @@ their parameters, so it computes only what is missing, mid-refinement too.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -28,6 +27,7 @@ from rotorstab.model import CONTROLS, PARAMETERS
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import MODEL_KEYS, PARAMETER_COLUMNS
+from rotorstab.sweep.records import entries_of
 from rotorstab.sweep.refine import Axis, Mesh, Node, lockin_distance, refine_meshes
 
 __all__ = [
@@ -156,14 +156,16 @@ class RefinedPoints:
         """A request found in the journal: its place in the sequence is used."""
         self._sequence += 1
 
+    def offsets(self) -> np.ndarray:
+        """Journal offsets of the refined points used, by index (int64)."""
+        return np.array([self._offsets[i] for i in sorted(self.used)], dtype=np.int64)
+
     def entries(self, path: Any) -> Iterator[dict[str, Any]]:
         """The journal entries of the refined points used, by index (read from disk)."""
         if not self.used:
             return
         with open(path, "rb") as fh:
-            for index in sorted(self.used):
-                fh.seek(self._offsets[index])
-                yield json.loads(fh.readline())
+            yield from entries_of(fh, self.offsets().tolist())
 
 
 def _grid_axes(case: Case, keys: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -359,7 +361,7 @@ def point_rows(result: Any) -> Iterator[dict[str, Any]]:
         yield {**row, "refined": False}
     refined = getattr(result, "refined", None)
     if refined is not None:
-        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+        for entry in refined.entries(_journal_path(result)):
             yield {**entry["row"], "refined": True}
 
 
@@ -371,7 +373,7 @@ def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
     yield from result.exponents
     refined = getattr(result, "refined", None)
     if refined is not None:
-        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+        for entry in refined.entries(_journal_path(result)):
             row = entry["row"]
             speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
             fixed = {**speed, **{k: row.get(k) for k in keys}}
@@ -381,3 +383,13 @@ def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
                     "modulus": modulus, "frequency": frequency,
                     "damping_ratio": damping_ratio, "mode": mode,
                 }  # fmt: skip
+
+
+def _journal_path(result: Any) -> Any:
+    """The journal the result's refined points are in."""
+    store = getattr(result, "store", None)
+    if store is not None:
+        return store.path
+    from rotorstab.sweep.journal import JOURNAL_NAME
+
+    return result.out_dir / JOURNAL_NAME

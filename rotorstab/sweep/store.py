@@ -1,21 +1,22 @@
 """The results of a sweep, kept in the journal on disk and read back by seeking.
 
-A sweep's rows and exponents are written to ``journal.jsonl`` as they arrive (in any
-order) and are not kept in memory. :class:`ResultStore` keeps, per grid index, only
-what the boundaries and the summaries need — the byte offset of the point's journal
-line, its largest real exponent, its status and its number of exponents (19 bytes a
-point: 19 MB for 10⁶ points) — and reads rows back in grid order by seeking to each
-offset. :class:`PointRows` and :class:`ExponentRows` are the lazy sequences that
-:class:`~rotorstab.sweep.runner.SweepResult` hands to the output layer.
+A sweep's rows and exponents are written to the journal (``journal.bin``) as they
+arrive (in any order) and are not kept in memory. :class:`ResultStore` keeps, per grid
+index, only what the boundaries and the summaries need — the byte offset of the
+point's journal record, its largest real exponent, its status and its number of
+exponents (19 bytes a point: 19 MB for 10⁶ points) — and reads rows back in grid order
+by seeking to each offset (:meth:`ResultStore.blocks`: thousands of records at once,
+decoded with numpy, for the CSV files). :class:`PointRows` and :class:`ExponentRows`
+are the lazy sequences that :class:`~rotorstab.sweep.runner.SweepResult` hands to the
+output layer.
 
 The journal itself is opened by
 :meth:`Journal.open_streaming <rotorstab.sweep.journal.Journal.open_streaming>`, which
-reads the existing entries one line at a time and hands each to a callback.
+reads the existing entries one record at a time and hands each to a callback.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Iterator, Sequence
@@ -24,6 +25,7 @@ from typing import Any, overload
 
 import numpy as np
 
+from rotorstab.sweep import records
 from rotorstab.sweep.journal import check_in_place
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import PARAMETER_COLUMNS
@@ -50,7 +52,7 @@ class ResultStore:
     Attributes
     ----------
     offsets : ndarray of int64
-        Byte offset of each point's journal line; -1 where not computed yet.
+        Byte offset of each point's journal record; -1 where not computed yet.
     max_real : ndarray of float64
         Largest real exponent (NaN where missing).
     status : ndarray of int8
@@ -147,14 +149,35 @@ class ResultStore:
         offset = int(self.offsets[index])
         if offset < 0:
             raise KeyError(f"point {index} has not been computed")
-        fh.seek(offset)
-        return json.loads(fh.readline())
+        return next(records.entries_of(fh, [offset]))
 
     def entries(self, start: int = 0) -> Iterator[dict[str, Any]]:
         """Every entry in grid order from ``start``, one at a time."""
         with self._open(1 << 16) as fh:
             for index in range(start, len(self.offsets)):
                 yield self._read(fh, index)
+
+    def blocks(
+        self, offsets: np.ndarray | None = None, size: int = 4096
+    ) -> Iterator[records.Block]:
+        """The entries at ``offsets`` (default: every grid point, grid order), in blocks.
+
+        Each :class:`~rotorstab.sweep.records.Block` holds ``size`` entries (the last
+        fewer), read from the journal with a few large reads and decoded with numpy.
+
+        Raises
+        ------
+        KeyError
+            A grid point not computed yet (default ``offsets``).
+        """
+        if offsets is None:
+            missing = np.flatnonzero(self.offsets < 0)
+            if len(missing):
+                raise KeyError(f"point {int(missing[0])} has not been computed")
+            offsets = self.offsets
+        with self._open(1 << 20) as fh:
+            for start in range(0, len(offsets), size):
+                yield records.read_block(fh, offsets[start : start + size])
 
     def columns(self, keys: Sequence[str]) -> dict[str, np.ndarray]:
         """Arrays over the grid (no journal read), for plots.
