@@ -96,7 +96,9 @@ def sweep(case_file: Path, out: Path, *extra: str) -> dict:
 
 
 # Fields of run.json that say how and when a run went, not what it found.
-RUN_FIELDS = ("command", "out_dir", "started", "finished", "timings", "cached", "notes")
+#: What run.json says about how the run went (the journal's size: its header names the
+#: cache, and a grown map's journal holds the entries of both steps).
+RUN_FIELDS = ("command", "out_dir", "started", "finished", "timings", "cached", "notes", "journal")
 
 
 def test_a_map_grown_in_two_steps_equals_a_clean_run_byte_for_byte(tmp_path, counted):

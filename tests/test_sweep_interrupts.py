@@ -362,18 +362,18 @@ def test_resume_recomputes_points_whose_worker_died(tmp_path):
     case, reference, out, path, lines = _swept_twice(tmp_path)
     killed = {}
     for n in (2, 7):  # as the out-of-memory killer would have left them
-        entry = json.loads(lines[n])
+        entry = records.decode_entry(lines[n][records.FRAME.size :])
         point = {k: entry["row"][k] for k in Grid(case)[entry["index"]]}
         dead = _dead_entry((entry["index"], point), "worker died: terminated (SIGKILL)",
                            method=case.method)  # fmt: skip
         killed[entry["index"]] = dead
-        lines[n] = json.dumps(dead, separators=(",", ":")) + "\n"
-    path.write_text("".join(lines))
+        lines[n] = records.encode_entry(dead)
+    path.write_bytes(b"".join(lines))
 
     again = run_sweep(case, out, workers=1)
     assert again.resumed == 10 and again.counts["failed"] == reference.counts["failed"]
     assert again.points == reference.points and again.exponents == reference.exponents
-    indices = [json.loads(line)["index"] for line in path.read_text().splitlines()[1:]]
+    indices = [entry["index"] for entry in read_journal(path)[1:]]
     assert sorted(indices) == sorted([*range(12), *killed])  # the dead rows stay, unused
     third = run_sweep(case, out, workers=1)  # nothing left to do
     assert third.resumed == 12 and third.points == reference.points

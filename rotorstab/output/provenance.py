@@ -96,6 +96,25 @@ def _timestamp(moment: _dt.datetime) -> str:
     return moment.astimezone().isoformat(timespec="seconds")
 
 
+def journal_size(result: Any) -> dict[str, Any] | None:
+    """Size of the result's journal: ``bytes``, ``points`` and ``bytes_per_point``.
+
+    ``points`` counts the grid and refined points of the result (the journal may hold
+    a few more entries: points recomputed after a worker died). None without a journal.
+    """
+    store = getattr(result, "store", None)
+    if store is None:
+        return None
+    try:
+        size = os.stat(store.path).st_size
+    except OSError:
+        return None
+    refined = getattr(result, "refined", None)
+    points = len(result.points) + (len(refined.used) if refined is not None else 0)
+    per_point = round(size / points, 1) if points else None
+    return {"bytes": size, "points": points, "bytes_per_point": per_point}
+
+
 def provenance(
     result: Any,
     *,
@@ -149,6 +168,7 @@ def provenance(
         "timings": dict(result.timings),
         "notes": list(getattr(result, "notes", [])),
         "refinement": dict(getattr(result, "refinement", {}) or {}),
+        "journal": journal_size(result),
         "started": _timestamp(started),
         "finished": _timestamp(finished),
         "out_dir": str(result.out_dir),

@@ -191,7 +191,7 @@ def run_sweep(
     case : Case
         The sweep.
     out_dir : Path
-        Output folder; created if needed. Holds ``journal.jsonl`` and, while running,
+        Output folder; created if needed. Holds ``journal.bin`` and, while running,
         ``.lock``.
     workers : int
         Worker processes (1: everything in this process; with ``backend="dask"`` and
