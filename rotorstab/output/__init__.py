@@ -9,6 +9,7 @@ imports matplotlib.
 from __future__ import annotations
 
 import datetime as _dt
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -58,6 +59,7 @@ def write_outputs(
         junit.xml and summary.md (only when the case has an ``expect:`` section),
         run.json (last, so that its presence says the folder is complete).
     """
+    began = time.perf_counter()
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     # points.csv: the grid rows, then the points refinement added (``refined``);
@@ -87,5 +89,6 @@ def write_outputs(
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
     )
+    record["timings"]["outputs_s"] = time.perf_counter() - began  # the files before run.json
     written.append(write_run_json(out / "run.json", record))
     return written
