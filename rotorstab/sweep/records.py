@@ -140,7 +140,10 @@ def encode_entry(entry: dict[str, Any]) -> bytes:
     payload = _compact(entry)
     if payload is None:
         text = _JSON.encode(entry).encode()
-        payload = _FIXED_HEAD.pack(int(entry.get("index", -1)), 0, 0, 0, WHOLE, 0, len(text))
+        index = entry.get("index")
+        if type(index) is not int or not -(2**63) <= index < 2**63:
+            index = -1  # (the index in the fixed part only speeds reading up)
+        payload = _FIXED_HEAD.pack(index, 0, 0, 0, WHOLE, 0, len(text))
         payload += bytes(8 * len(ROW_FLOATS)) + text
     return frame(KIND_ENTRY, payload)
 
@@ -154,6 +157,8 @@ def _compact(entry: dict[str, Any]) -> bytes | None:
     elif len(entry) != 3:
         return None
     if type(index) is not int or type(row) is not dict or type(exponents) is not list:
+        return None
+    if not 0 <= index < 2**63:
         return None
     present = in_slot = 0
     floats = [0.0] * len(ROW_FLOATS)
