@@ -330,3 +330,16 @@ def test_a_record_frame_is_what_the_docstring_says():
     assert (magic, kind, zero, length) == (b"RJ", 1, 0, len(payload))
     assert crc == zlib.crc32(payload) and frame_crc == zlib.crc32(record[:12])
     assert record[16:] == payload
+
+
+def test_the_tables_are_never_made_from_another_runs_journal(case, tmp_path):
+    # The folder removed mid-run and the same command started there: the block reader
+    # must not use the first run's offsets on the second run's journal.
+    result = run_sweep(case, tmp_path / "o", workers=1)
+    path = tmp_path / "o" / JOURNAL_NAME
+    data = path.read_bytes()
+    path.unlink()
+    path.write_bytes(data)  # the same bytes, but another file
+    with pytest.raises(FileNotFoundError, match="deleted or replaced"):
+        write_point_tables(result, tmp_path, [*POINT_COLUMNS, "refined"], [], [], [])
+    assert not (tmp_path / "points.csv").exists()
