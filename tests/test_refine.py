@@ -344,3 +344,18 @@ output: {plane: [omega_zeta, mu]}
                 {"p": 1.2, "omega_zeta": x, "mu": y}, "dop853", 1e-11, {}, False
             )
             assert abs(nu) <= 1e-7
+
+
+def test_identity_keys_are_equal_exactly_when_the_identities_are():
+    from rotorstab.sweep.refined import identity_key
+
+    base = (1, 1.2, 0.3, "flap-lag", None, 0.0)
+    assert identity_key(base) == identity_key((1.0, 1.2, 0.3, "flap-lag", None, -0.0))
+    for other in [
+        (1, 1.2000000000000002, 0.3, "flap-lag", None, 0.0),  # one ulp
+        (1, 1.2, 0.3, "lag-flap", None, 0.0),
+        (1, 1.2, 0.3, "flap-lag", "None", 0.0),  # a string is not None
+        (1, 1.2, 0.3, "flap-lag", None, 0.0, 0.0),
+        ("1", 1.2, 0.3, "flap-lag", None, 0.0),  # a string is not a number
+    ]:
+        assert (identity_key(other) == identity_key(base)) == (other == base), other

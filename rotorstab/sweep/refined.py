@@ -16,6 +16,7 @@ their parameters, so it computes only what is missing, mid-refinement too.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 from collections.abc import Callable, Iterator
@@ -35,6 +36,7 @@ __all__ = [
     "RefinedPoints",
     "build_meshes",
     "entry_distance",
+    "identity_key",
     "iter_meshes",
     "mesh_axes",
     "point_identity",
@@ -58,6 +60,21 @@ def point_identity(values: dict[str, Any]) -> tuple:
     if values.get("trim") == "fixed":
         key += tuple(values.get(k) for k in CONTROLS)
     return key
+
+
+def identity_key(identity: tuple) -> bytes:
+    """A 16-byte digest of a :func:`point_identity`, equal exactly when the tuples are.
+
+    What :class:`RefinedPoints` keeps of each refined point (a 10⁶-point map may have
+    10⁵ of them: their identity tuples of Python objects took ~1.5 kB each). Numbers
+    are compared as the tuples compare them (``1 == 1.0``, ``-0.0 == 0.0``), the rest by
+    type and value; BLAKE2b-128 makes a collision of two different points negligible.
+    """
+    parts = [
+        repr(float(v) + 0.0) if isinstance(v, int | float) else f"{type(v).__name__}:{v!r}"
+        for v in identity
+    ]
+    return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=16).digest()
 
 
 def boundary_plane(case: Case) -> tuple[str, str] | None:
@@ -105,7 +122,7 @@ class RefinedPoints:
     grid_dist : ndarray, shape (N,)
         Lock-in distance of each grid point (NaN: none, or not computed).
     known : dict
-        Parameters of a refined point (tuple in :data:`PARAMETER_COLUMNS` order) →
+        :func:`identity_key` of a refined point's :func:`point_identity` →
         ``(index, offset, nu, dist)`` of its journal entry.
     used : list of int
         Indices of the refined points this run's refinement asked for, in order.
@@ -114,7 +131,7 @@ class RefinedPoints:
     def __init__(self, total: int) -> None:
         self.total = total
         self.grid_dist = np.full(total, np.nan)
-        self.known: dict[tuple, tuple[int, int, float, float]] = {}
+        self.known: dict[bytes, tuple[int, int, float, float]] = {}
         self.taken: set[int] = set()
         self.used: list[int] = []
         self._offsets: dict[int, int] = {}
@@ -134,7 +151,7 @@ class RefinedPoints:
         index, row = entry.get("index"), entry.get("row")
         if not (isinstance(index, int) and index >= self.total and isinstance(row, dict)):
             raise ValueError(f"refined entry {index!r} does not fit a grid of {self.total}")
-        key = point_identity(row)
+        key = identity_key(point_identity(row))
         if key in self.known:
             return
         value = row.get("max_real_exponent")
@@ -273,7 +290,7 @@ def refine_groups(
         where: dict[int, int] = {}
         for position, (mesh, node) in enumerate(requests):
             point = mesh.point(node)
-            key = point_identity(point)
+            key = identity_key(point_identity(point))
             if key in refined.known:
                 refined.skip()
                 index, _, value, dist = refined.known[key]
