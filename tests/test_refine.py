@@ -21,7 +21,9 @@ from rotorstab.floquet.fourier import FourierSeries
 from rotorstab.output import write_outputs
 from rotorstab.sweep.boundary import trace
 from rotorstab.sweep.case import CaseError, parse_case
+from rotorstab.sweep.journal import JOURNAL_NAME
 from rotorstab.sweep.point import max_real_exponent_at
+from rotorstab.sweep.records import read_journal
 from rotorstab.sweep.refine import Axis, Mesh, lockin_distance, refine_meshes
 from rotorstab.sweep.runner import run_sweep
 
@@ -212,8 +214,7 @@ def test_refine_off_computes_only_the_grid(tmp_path):
     assert case.refine == "off"
     result = run_sweep(case, tmp_path, workers=1)
     assert result.refinement["added"] == 0
-    lines = (tmp_path / "journal.jsonl").read_text().splitlines()
-    assert len(lines) == 1 + case.num_points()
+    assert len(read_journal(tmp_path / JOURNAL_NAME)) == 1 + case.num_points()
 
 
 def test_output_options_are_checked():
@@ -343,3 +344,18 @@ output: {plane: [omega_zeta, mu]}
                 {"p": 1.2, "omega_zeta": x, "mu": y}, "dop853", 1e-11, {}, False
             )
             assert abs(nu) <= 1e-7
+
+
+def test_identity_keys_are_equal_exactly_when_the_identities_are():
+    from rotorstab.sweep.refined import identity_key
+
+    base = (1, 1.2, 0.3, "flap-lag", None, 0.0)
+    assert identity_key(base) == identity_key((1.0, 1.2, 0.3, "flap-lag", None, -0.0))
+    for other in [
+        (1, 1.2000000000000002, 0.3, "flap-lag", None, 0.0),  # one ulp
+        (1, 1.2, 0.3, "lag-flap", None, 0.0),
+        (1, 1.2, 0.3, "flap-lag", "None", 0.0),  # a string is not None
+        (1, 1.2, 0.3, "flap-lag", None, 0.0, 0.0),
+        ("1", 1.2, 0.3, "flap-lag", None, 0.0),  # a string is not a number
+    ]:
+        assert (identity_key(other) == identity_key(base)) == (other == base), other

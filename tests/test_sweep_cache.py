@@ -96,7 +96,9 @@ def sweep(case_file: Path, out: Path, *extra: str) -> dict:
 
 
 # Fields of run.json that say how and when a run went, not what it found.
-RUN_FIELDS = ("command", "out_dir", "started", "finished", "timings", "cached", "notes")
+#: What run.json says about how the run went (the journal's size: its header names the
+#: cache, and a grown map's journal holds the entries of both steps).
+RUN_FIELDS = ("command", "out_dir", "started", "finished", "timings", "cached", "notes", "journal")
 
 
 def test_a_map_grown_in_two_steps_equals_a_clean_run_byte_for_byte(tmp_path, counted):
@@ -230,7 +232,8 @@ from rotorstab.sweep.cache import PointCache
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.lazygrid import Grid
 case = parse_case(Path(sys.argv[1]).read_text(), "line.yaml")
-entries = [json.loads(line) for line in Path(sys.argv[2]).read_text().splitlines()[1:]]
+from rotorstab.sweep.records import read_journal
+entries = read_journal(sys.argv[2])[1:]
 grid = Grid(case)
 with PointCache(Path(sys.argv[3]), case.method, case.tol, {}, False) as db:
     db.store((db.key(grid[e["index"]]), e) for e in entries)

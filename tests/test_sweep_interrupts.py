@@ -31,7 +31,7 @@ from pathlib import Path
 import pytest
 from processes import LONG_CASE, alive, descendants, wait_gone
 
-from rotorstab.sweep import parentwatch
+from rotorstab.sweep import parentwatch, records
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import (
@@ -43,6 +43,7 @@ from rotorstab.sweep.journal import (
     remove_stale_temp_files,
 )
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.records import read_journal, record_spans
 from rotorstab.sweep.runner import _dead_entry, run_sweep
 from rotorstab.sweep.store import ResultStore, worker_died
 
@@ -79,7 +80,7 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         workers: list[int] = []
         while time.monotonic() < deadline and proc.poll() is None:
             # A point is in, and the pool (started while the sweep computes) is up.
-            if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
+            if journal.exists() and len(record_spans(journal.read_bytes())) >= 2:
                 children = descendants(proc.pid)
                 workers = [p for p in children if _is_worker(p, proc.pid)]
                 if len(workers) == 2:
@@ -245,29 +246,34 @@ def test_simultaneous_journal_opens_write_one_header(tmp_path):
         folder = tmp_path / f"t{trial}"
         folder.mkdir()
         _contest("journal", folder)
-        lines = (folder / JOURNAL_NAME).read_text().splitlines()
-        assert len(lines) == 1 and json.loads(lines[0])["digest"] == "d" * 64
+        data = (folder / JOURNAL_NAME).read_bytes()
+        assert record_spans(data) == [(0, len(data))]  # one record: the header
+        assert read_journal(folder / JOURNAL_NAME)[0]["digest"] == "d" * 64
 
 
 def _swept_twice(tmp_path):
-    """SMALL_CASE swept into ``ref`` and into ``run``: (case, reference, out, journal, lines)."""
+    """SMALL_CASE swept into ``ref`` and into ``run``: (case, reference, out, journal, records).
+
+    ``records``: the journal's records as bytes, the header first.
+    """
     case = parse_case(SMALL_CASE, "small.yaml")
     reference = run_sweep(case, tmp_path / "ref", workers=1)
     out = tmp_path / "run"
     run_sweep(case, out, workers=1)
     path = out / JOURNAL_NAME
-    return case, reference, out, path, path.read_text().splitlines(keepends=True)
+    data = path.read_bytes()
+    return case, reference, out, path, [data[a : a + n] for a, n in record_spans(data)]
 
 
 def test_a_journal_with_a_repeated_header_is_read(tmp_path):
     # A folder damaged by the race above resumes instead of being refused...
     case, reference, out, path, lines = _swept_twice(tmp_path)
-    path.write_text(lines[0] + lines[0] + "".join(lines[1:5]) + lines[0] + "".join(lines[5:]))
+    path.write_bytes(lines[0] + lines[0] + b"".join(lines[1:5]) + lines[0] + b"".join(lines[5:]))
     again = run_sweep(case, out, workers=1)
     assert again.resumed == 12 and again.points == reference.points
     # ... but not one that mixes in another case's header.
-    other = json.loads(lines[0]) | {"digest": "e" * 64}
-    path.write_text(lines[0] + json.dumps(other) + "\n" + "".join(lines[1:]))
+    other = read_journal(path)[0] | {"digest": "e" * 64}
+    path.write_bytes(lines[0] + records.encode_header(other) + b"".join(lines[1:]))
     with pytest.raises(JournalError, match="different case"):
         run_sweep(case, out, workers=1)
 
@@ -358,18 +364,18 @@ def test_resume_recomputes_points_whose_worker_died(tmp_path):
     case, reference, out, path, lines = _swept_twice(tmp_path)
     killed = {}
     for n in (2, 7):  # as the out-of-memory killer would have left them
-        entry = json.loads(lines[n])
+        entry = records.decode_entry(lines[n][records.FRAME.size :])
         point = {k: entry["row"][k] for k in Grid(case)[entry["index"]]}
         dead = _dead_entry((entry["index"], point), "worker died: terminated (SIGKILL)",
                            method=case.method)  # fmt: skip
         killed[entry["index"]] = dead
-        lines[n] = json.dumps(dead, separators=(",", ":")) + "\n"
-    path.write_text("".join(lines))
+        lines[n] = records.encode_entry(dead)
+    path.write_bytes(b"".join(lines))
 
     again = run_sweep(case, out, workers=1)
     assert again.resumed == 10 and again.counts["failed"] == reference.counts["failed"]
     assert again.points == reference.points and again.exponents == reference.exponents
-    indices = [json.loads(line)["index"] for line in path.read_text().splitlines()[1:]]
+    indices = [entry["index"] for entry in read_journal(path)[1:]]
     assert sorted(indices) == sorted([*range(12), *killed])  # the dead rows stay, unused
     third = run_sweep(case, out, workers=1)  # nothing left to do
     assert third.resumed == 12 and third.points == reference.points

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import importlib
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from rotorstab.output.beside import Beside, Figure, draw_all
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
+from rotorstab.output.tables import write_point_tables
 from rotorstab.sweep import forkpool
 from rotorstab.sweep.blade_case import point_columns
 from rotorstab.sweep.point import PARAMETER_COLUMNS
@@ -62,24 +64,22 @@ def write_outputs(
         junit.xml and summary.md (only when the case has an ``expect:`` section),
         run.json (last, so that its presence says the folder is complete).
     """
+    began = time.perf_counter()
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = _figures(result, out)
     drawing = Beside(result, figures) if beside and figures and forkpool.use_fork() else None
     try:
-        written = [
-            # points.csv: the grid rows, then the points refinement added (``refined``).
-            write_csv(
-                out / "points.csv",
-                point_rows(result),
-                point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
-            ),
-            write_csv(
-                out / "exponents.csv",
-                exponent_rows(result, PARAMETER_COLUMNS),
-                exponent_columns(result.case),
-            ),
-        ]
+        # points.csv: the grid rows, then the points refinement added (``refined``);
+        # exponents.csv: theirs. One pass over the journal (rotorstab.output.tables).
+        written = write_point_tables(
+            result,
+            out,
+            point_columns(result.case, [*POINT_COLUMNS, "refined"]),  # + rpm: blade cases
+            exponent_columns(result.case),
+            point_rows(result),
+            exponent_rows(result, PARAMETER_COLUMNS),
+        )
         if result.plane_axes is not None:
             plane = tuple(result.plane_axes)
             # Every parameter but the plane's, swept or fixed: a row is a whole operating point.
@@ -98,6 +98,7 @@ def write_outputs(
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
     )
+    record["timings"]["outputs_s"] = time.perf_counter() - began  # the files before run.json
     written.append(write_run_json(out / "run.json", record))
     return written
 

@@ -16,8 +16,8 @@ their parameters, so it computes only what is missing, mid-refinement too.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
-import json
 import math
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -28,6 +28,7 @@ from rotorstab.model import CONTROLS, PARAMETERS
 from rotorstab.sweep.case import Case
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import MODEL_KEYS, PARAMETER_COLUMNS
+from rotorstab.sweep.records import entries_of
 from rotorstab.sweep.refine import Axis, Mesh, Node, lockin_distance, refine_meshes
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "RefinedPoints",
     "build_meshes",
     "entry_distance",
+    "identity_key",
     "iter_meshes",
     "mesh_axes",
     "point_identity",
@@ -58,6 +60,21 @@ def point_identity(values: dict[str, Any]) -> tuple:
     if values.get("trim") == "fixed":
         key += tuple(values.get(k) for k in CONTROLS)
     return key
+
+
+def identity_key(identity: tuple) -> bytes:
+    """A 16-byte digest of a :func:`point_identity`, equal exactly when the tuples are.
+
+    What :class:`RefinedPoints` keeps of each refined point (a 10⁶-point map may have
+    10⁵ of them: their identity tuples of Python objects took ~1.5 kB each). Numbers
+    are compared as the tuples compare them (``1 == 1.0``, ``-0.0 == 0.0``), the rest by
+    type and value; BLAKE2b-128 makes a collision of two different points negligible.
+    """
+    parts = [
+        repr(float(v) + 0.0) if isinstance(v, int | float) else f"{type(v).__name__}:{v!r}"
+        for v in identity
+    ]
+    return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=16).digest()
 
 
 def boundary_plane(case: Case) -> tuple[str, str] | None:
@@ -105,7 +122,7 @@ class RefinedPoints:
     grid_dist : ndarray, shape (N,)
         Lock-in distance of each grid point (NaN: none, or not computed).
     known : dict
-        Parameters of a refined point (tuple in :data:`PARAMETER_COLUMNS` order) →
+        :func:`identity_key` of a refined point's :func:`point_identity` →
         ``(index, offset, nu, dist)`` of its journal entry.
     used : list of int
         Indices of the refined points this run's refinement asked for, in order.
@@ -114,7 +131,7 @@ class RefinedPoints:
     def __init__(self, total: int) -> None:
         self.total = total
         self.grid_dist = np.full(total, np.nan)
-        self.known: dict[tuple, tuple[int, int, float, float]] = {}
+        self.known: dict[bytes, tuple[int, int, float, float]] = {}
         self.taken: set[int] = set()
         self.used: list[int] = []
         self._offsets: dict[int, int] = {}
@@ -134,7 +151,7 @@ class RefinedPoints:
         index, row = entry.get("index"), entry.get("row")
         if not (isinstance(index, int) and index >= self.total and isinstance(row, dict)):
             raise ValueError(f"refined entry {index!r} does not fit a grid of {self.total}")
-        key = point_identity(row)
+        key = identity_key(point_identity(row))
         if key in self.known:
             return
         value = row.get("max_real_exponent")
@@ -156,14 +173,16 @@ class RefinedPoints:
         """A request found in the journal: its place in the sequence is used."""
         self._sequence += 1
 
+    def offsets(self) -> np.ndarray:
+        """Journal offsets of the refined points used, by index (int64)."""
+        return np.array([self._offsets[i] for i in sorted(self.used)], dtype=np.int64)
+
     def entries(self, path: Any) -> Iterator[dict[str, Any]]:
         """The journal entries of the refined points used, by index (read from disk)."""
         if not self.used:
             return
         with open(path, "rb") as fh:
-            for index in sorted(self.used):
-                fh.seek(self._offsets[index])
-                yield json.loads(fh.readline())
+            yield from entries_of(fh, self.offsets().tolist())
 
 
 def _grid_axes(case: Case, keys: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -271,7 +290,7 @@ def refine_groups(
         where: dict[int, int] = {}
         for position, (mesh, node) in enumerate(requests):
             point = mesh.point(node)
-            key = point_identity(point)
+            key = identity_key(point_identity(point))
             if key in refined.known:
                 refined.skip()
                 index, _, value, dist = refined.known[key]
@@ -359,7 +378,7 @@ def point_rows(result: Any) -> Iterator[dict[str, Any]]:
         yield {**row, "refined": False}
     refined = getattr(result, "refined", None)
     if refined is not None:
-        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+        for entry in refined.entries(_journal_path(result)):
             yield {**entry["row"], "refined": True}
 
 
@@ -371,7 +390,7 @@ def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
     yield from result.exponents
     refined = getattr(result, "refined", None)
     if refined is not None:
-        for entry in refined.entries(result.out_dir / "journal.jsonl"):
+        for entry in refined.entries(_journal_path(result)):
             row = entry["row"]
             speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
             fixed = {**speed, **{k: row.get(k) for k in keys}}
@@ -381,3 +400,13 @@ def exponent_rows(result: Any, keys: list[str]) -> Iterator[dict[str, Any]]:
                     "modulus": modulus, "frequency": frequency,
                     "damping_ratio": damping_ratio, "mode": mode,
                 }  # fmt: skip
+
+
+def _journal_path(result: Any) -> Any:
+    """The journal the result's refined points are in."""
+    store = getattr(result, "store", None)
+    if store is not None:
+        return store.path
+    from rotorstab.sweep.journal import JOURNAL_NAME
+
+    return result.out_dir / JOURNAL_NAME
