@@ -473,11 +473,6 @@ def sweep(
 
                 # Looked up at call time (not imported by name) so that tests can patch it.
                 pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
-                if workers > 1:  # import matplotlib while the workers compute
-                    from rotorstab.output.beside import prefetch
-                    from rotorstab.sweep.forkpool import when_started
-
-                    when_started(prefetch)
                 result = runner.run_sweep(
                     case, out_dir, workers=workers, progress=progress, lock=lock,
                     cache=not no_cache, **pool,

@@ -8,7 +8,7 @@ import os
 import pytest
 from test_output_files import PLANE_CASE, synthetic_result
 
-from rotorstab.output import beside, write_outputs
+from rotorstab.output import write_outputs
 from rotorstab.sweep import forkpool
 
 pytestmark = pytest.mark.skipif(not forkpool.FORK_AVAILABLE, reason="needs a fork start")
@@ -58,17 +58,3 @@ def test_an_error_drawing_is_raised_here_as_without_the_child(tmp_path, monkeypa
     with pytest.raises(RuntimeError, match="renderer crashed"):
         write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, beside=True)
     assert not (tmp_path / "run.json").exists()
-
-
-def test_a_fork_waits_for_the_figure_imports_started_beside_it(monkeypatch):
-    # A child forked while another thread imports could inherit a held import lock.
-    import sys
-
-    monkeypatch.setattr(forkpool, "_before_fork", [])
-    monkeypatch.setattr(beside, "_prefetching", None)
-    beside.prefetch()
-    thread = beside._prefetching
-    assert thread is not None and forkpool._before_fork == [thread.join]
-    forkpool.prepare_fork()  # what every fork runs first
-    assert not thread.is_alive()
-    assert all(name in sys.modules for name in beside.FIGURE_MODULES)

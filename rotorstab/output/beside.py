@@ -2,16 +2,16 @@
 
 A figure costs matplotlib's import (about half a second) and the drawing itself (as much
 again for a 10⁴-point map), all of it Python in one process. With a second core to
-spare (``--workers 2`` or more), two things take that off the critical path:
+spare (``--workers 2`` or more), :class:`Beside` draws the figures in a child forked
+once the results are in, while this process writes points.csv and exponents.csv, then
+waits for it. A child that fails (for any reason) is not trusted: the figures are drawn
+again here, so that an error is this process's, reported as without the child.
 
-* :func:`prefetch` imports the figure modules on a daemon thread while the sweep's
-  worker processes compute and this one mostly waits for their results;
-* :class:`Beside` draws the figures in a child forked once the results are in, while
-  this process writes points.csv and exponents.csv, then waits for it. A child that
-  fails (for any reason) is not trusted: the figures are drawn again here, so that an
-  error is this process's, reported as without the child.
+(Importing matplotlib on a thread while the workers compute was tried: on 2 cores the
+two workers have no core to spare for it, and it slowed the refinement rounds, which
+this process shares with them.)
 
-Both need a fork start (:func:`rotorstab.sweep.forkpool.use_fork`); elsewhere the
+It needs a fork start (:func:`rotorstab.sweep.forkpool.use_fork`); elsewhere the
 figures are drawn in turn, as before. The files are the same either way: the same code
 draws them from the same results, and each is written atomically.
 """
@@ -19,43 +19,15 @@ draws them from the same results, and each is written atomically.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import os
 import signal
-import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from rotorstab.sweep import forkpool
 
-__all__ = ["Beside", "Figure", "draw_all", "prefetch"]
-
-#: The modules a figure needs; importing them imports matplotlib.
-FIGURE_MODULES = ("rotorstab.output.plots", "rotorstab.output.modeplots")
-
-_prefetching: threading.Thread | None = None
-
-
-def prefetch() -> None:
-    """Import :data:`FIGURE_MODULES` on a daemon thread (once per process).
-
-    Every later fork waits for the thread first (:func:`forkpool.before_fork`): a child
-    forked in the middle of an import could deadlock on that module's lock.
-    """
-    global _prefetching
-    if _prefetching is not None:
-        return
-
-    def run() -> None:
-        for name in FIGURE_MODULES:
-            with contextlib.suppress(Exception):  # drawing the figure will say what failed
-                importlib.import_module(name)
-
-    _prefetching = threading.Thread(target=run, name="rotorstab-figure-imports", daemon=True)
-    _prefetching.start()
-    forkpool.before_fork(_prefetching.join)
-
+__all__ = ["Beside", "Figure", "draw_all"]
 
 #: A figure: the function that draws it, ``draw(result, path) -> path``, and its path.
 Figure = tuple[Callable[[Any, Path], Path], Path]
@@ -74,7 +46,6 @@ class Beside:
 
     def __init__(self, result: Any, figures: list[Figure]) -> None:
         self._result, self._figures = result, figures
-        forkpool.prepare_fork()
         with forkpool.signals_held():
             self._pid: int | None = os.fork()
             if self._pid == 0:  # the child: draw, then leave at once, without running

@@ -31,6 +31,7 @@ the environment a worker reads at start (the worker-death test hook) changed.
 from __future__ import annotations
 
 import contextlib
+import gc
 import multiprocessing
 import os
 import signal
@@ -47,11 +48,8 @@ __all__ = [
     "FORK_AVAILABLE",
     "FORK_VARIABLE",
     "ForkPool",
-    "before_fork",
     "fork_pool",
-    "prepare_fork",
     "use_fork",
-    "when_started",
 ]
 
 #: Setting this environment variable to ``0`` makes local pools use loky even where
@@ -74,36 +72,6 @@ WAKE_S = 0.1
 def use_fork() -> bool:
     """Whether local pools are forked from this process (else loky)."""
     return FORK_AVAILABLE and os.environ.get(FORK_VARIABLE, "1") != "0"
-
-
-_before_fork: list[Callable[[], None]] = []
-_when_started: list[Callable[[], None]] = []
-
-
-def before_fork(callback: Callable[[], None]) -> None:
-    """Have ``callback`` run before every fork from this process.
-
-    E.g. to join a thread that imports modules: a child forked mid-import could
-    deadlock on the module's import lock.
-    """
-    _before_fork.append(callback)
-
-
-def prepare_fork() -> None:
-    """Run the :func:`before_fork` callbacks; call it right before forking."""
-    for callback in list(_before_fork):
-        callback()
-
-
-def when_started(callback: Callable[[], None]) -> None:
-    """Run ``callback`` once, as soon as a fork pool's processes exist (now if one runs).
-
-    This process then mostly waits for results: it has time to spare.
-    """
-    if started_any():
-        callback()
-    else:
-        _when_started.append(callback)
 
 
 def _child_start(main_pid: int) -> None:
@@ -159,7 +127,6 @@ class ForkPool:
         self.workers = workers
         self.environment = environment
         self.broken = False
-        prepare_fork()
         self._executor = ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context("fork"),
@@ -169,7 +136,15 @@ class ForkPool:
         # A fork context launches every process at the first submit, before the
         # executor's management thread exists: fork them now, while no thread runs.
         # (:func:`fork_pool` holds Ctrl-C and SIGTERM meanwhile.)
-        self._executor.submit(os.getpid)
+        # Objects the children inherit go to the collector's permanent generation for
+        # the fork: a child's collections then leave their pages alone instead of
+        # writing every object's header, which copied the parent's heap page by page
+        # (a child's second batch took 0.11 s instead of 0.045 s).
+        gc.freeze()
+        try:
+            self._executor.submit(os.getpid)
+        finally:
+            gc.unfreeze()
 
     def imap_unordered(
         self,
@@ -273,7 +248,6 @@ _pool: ForkPool | None = None
 def fork_pool(workers: int, environment: tuple = ()) -> ForkPool:
     """The process's fork pool of ``workers`` children, (re)started if need be."""
     global _pool
-    callbacks: list[Callable[[], None]] = []
     with _lock:
         pool = _pool
         if pool is not None and (
@@ -286,9 +260,6 @@ def fork_pool(workers: int, environment: tuple = ()) -> ForkPool:
             # would leave a pool nobody ends (and its threads racing the exit).
             with signals_held():
                 pool = _pool = ForkPool(workers, environment)
-            callbacks, _when_started[:] = list(_when_started), []
-    for callback in callbacks:
-        callback()
     return pool
 
 
@@ -305,9 +276,3 @@ def started(workers: int) -> bool:
     """Whether a usable fork pool of ``workers`` children is running."""
     pool = _pool
     return pool is not None and not pool.broken and pool.workers == workers
-
-
-def started_any() -> bool:
-    """Whether a usable fork pool is running."""
-    pool = _pool
-    return pool is not None and not pool.broken
