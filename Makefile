@@ -42,6 +42,7 @@ bench: $(STAMP)  ## Floquet method and sweep benchmarks (several minutes), table
 	$(BIN)/python benchmarks/bench_floquet.py
 	$(BIN)/python benchmarks/bench_sweep.py
 	$(BIN)/python benchmarks/bench_cli.py
+	$(BIN)/python benchmarks/bench_large.py
 
 bench-update:  ## copy benchmarks/out/*.md over the committed benchmarks/results.md, sweep_results.md
 	@test -f benchmarks/out/results.md && test -f benchmarks/out/sweep_results.md \

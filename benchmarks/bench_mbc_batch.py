@@ -16,7 +16,8 @@ thread, side by side:
 The three take turns, five rounds, and each is timed best of the five; the ratio
 columns are per-point cost over the one-call cost. Also checked: the batched rows
 have the status and critical mode of the one-call rows, and their largest real
-exponents agree within tol. Writes benchmarks/mbc_batch_results.md.
+exponents agree within tol. Writes benchmarks/out/mbc_batch_results.md (ignored; the
+committed benchmarks/mbc_batch_results.md is updated by hand).
 
     python benchmarks/bench_mbc_batch.py
 """
@@ -138,7 +139,9 @@ def main() -> None:
                 )
                 print(line, flush=True)
                 lines.append(line)
-    (HERE / "mbc_batch_results.md").write_text("\n".join(lines) + "\n")
+    # benchmarks/out/ (ignored): the committed table is updated by hand, never by a run.
+    (HERE / "out").mkdir(exist_ok=True)
+    (HERE / "out" / "mbc_batch_results.md").write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
