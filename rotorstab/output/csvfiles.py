@@ -73,6 +73,17 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def check_row(row: Mapping[str, Any], wanted: set[str], name: str, number: int) -> None:
+    """Raise ValueError unless row ``number`` of table ``name`` has exactly the columns."""
+    if row.keys() != wanted:
+        missing = sorted(wanted - set(row))
+        extra = sorted(set(row) - wanted)
+        raise ValueError(
+            f"{name}: row {number} does not match the columns"
+            f" (missing {missing}, unexpected {extra})"
+        )
+
+
 def write_csv(
     path: str | os.PathLike[str],
     rows: Iterable[Mapping[str, Any]],
@@ -101,13 +112,7 @@ def write_csv(
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(columns)
         for number, row in enumerate(rows):
-            if row.keys() != wanted:
-                missing = sorted(wanted - set(row))
-                extra = sorted(set(row) - wanted)
-                raise ValueError(
-                    f"{Path(path).name}: row {number} does not match the columns"
-                    f" (missing {missing}, unexpected {extra})"
-                )
+            check_row(row, wanted, Path(path).name, number)
             writer.writerow(
                 [_FAST.get(type(v), format_value)(v) for v in map(row.__getitem__, columns)]
             )

@@ -27,16 +27,16 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rotorstab.output.atomic import atomic_open
-from rotorstab.output.csvfiles import format_value, write_csv
+from rotorstab.output.csvfiles import check_row, format_value, write_csv
 from rotorstab.sweep import records
-from rotorstab.sweep.point import PARAMETER_COLUMNS
+from rotorstab.sweep.store import exponent_dicts
 
 __all__ = ["float_texts", "write_point_tables"]
 
@@ -218,7 +218,7 @@ class _TableWriter:
             self._check(row, wanted_points, self.names[0], self.point_number)
             self.point_writer.writerow([self._format(row[c]) for c in self.point_columns])
             self.point_number += 1
-            for item in _exponent_dicts(entry):
+            for item in exponent_dicts(entry):
                 self._check(item, wanted_exponents, self.names[1], self.exponent_number)
                 self.exponent_writer.writerow(
                     [self._format(item[c]) for c in self.exponent_columns]
@@ -231,25 +231,7 @@ class _TableWriter:
 
     @staticmethod
     def _check(row: dict[str, Any], wanted: set[str], name: str, number: int) -> None:
-        if row.keys() != wanted:
-            missing = sorted(wanted - set(row))
-            extra = sorted(set(row) - wanted)
-            raise ValueError(
-                f"{name}: row {number} does not match the columns"
-                f" (missing {missing}, unexpected {extra})"
-            )
-
-
-def _exponent_dicts(entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
-    """The exponents.csv rows of one entry (as :class:`~rotorstab.sweep.store.ExponentRows`)."""
-    row = entry["row"]
-    speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
-    fixed = {**speed, **{k: row.get(k) for k in PARAMETER_COLUMNS}}
-    for real, imag, modulus, frequency, damping_ratio, mode, _ in entry["exponents"]:
-        yield {
-            "index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus,
-            "frequency": frequency, "damping_ratio": damping_ratio, "mode": mode,
-        }  # fmt: skip
+        check_row(row, wanted, name, number)
 
 
 def write_point_tables(

@@ -251,6 +251,18 @@ class PointRows(_LazyRows):
             yield entry["row"]
 
 
+def exponent_dicts(entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
+    """The exponents.csv rows of one journal entry: its index, parameters and exponents."""
+    row = entry["row"]
+    speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
+    fixed = {**speed, **{k: row.get(k) for k in PARAMETER_COLUMNS}}
+    for real, imag, modulus, frequency, damping_ratio, mode, _shape in entry["exponents"]:
+        yield {
+            "index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus,
+            "frequency": frequency, "damping_ratio": damping_ratio, "mode": mode,
+        }  # fmt: skip
+
+
 class ExponentRows(_LazyRows):
     """Every exponent of every point, in grid order.
 
@@ -261,15 +273,9 @@ class ExponentRows(_LazyRows):
     def __len__(self) -> int:
         return int(self._store.n_exponents.sum(dtype=np.int64))
 
-    def _rows(self, entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
-        row = entry["row"]
-        speed = {"rpm": row["rpm"]} if "rpm" in row else {}  # a blade case's speed
-        fixed = {**speed, **{k: row.get(k) for k in PARAMETER_COLUMNS}}
-        for real, imag, modulus, frequency, damping_ratio, mode, _shape in entry["exponents"]:
-            yield {
-                "index": entry["index"], **fixed, "real": real, "imag": imag, "modulus": modulus,
-                "frequency": frequency, "damping_ratio": damping_ratio, "mode": mode,
-            }  # fmt: skip
+    @staticmethod
+    def _rows(entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
+        return exponent_dicts(entry)
 
     @overload
     def __getitem__(self, index: int) -> dict[str, Any]: ...
