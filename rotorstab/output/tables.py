@@ -215,23 +215,15 @@ class _TableWriter:
         wanted_exponents = set(self.exponent_columns)
         for entry in entries:
             row = {**entry["row"], "refined": refined}
-            self._check(row, wanted_points, self.names[0], self.point_number)
-            self.point_writer.writerow([self._format(row[c]) for c in self.point_columns])
+            check_row(row, wanted_points, self.names[0], self.point_number)
+            self.point_writer.writerow([format_value(row[c]) for c in self.point_columns])
             self.point_number += 1
             for item in exponent_dicts(entry):
-                self._check(item, wanted_exponents, self.names[1], self.exponent_number)
+                check_row(item, wanted_exponents, self.names[1], self.exponent_number)
                 self.exponent_writer.writerow(
-                    [self._format(item[c]) for c in self.exponent_columns]
+                    [format_value(item[c]) for c in self.exponent_columns]
                 )
                 self.exponent_number += 1
-
-    @staticmethod
-    def _format(value: Any) -> str:
-        return format_value(value)
-
-    @staticmethod
-    def _check(row: dict[str, Any], wanted: set[str], name: str, number: int) -> None:
-        check_row(row, wanted, name, number)
 
 
 def write_point_tables(

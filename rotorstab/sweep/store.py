@@ -273,10 +273,6 @@ class ExponentRows(_LazyRows):
     def __len__(self) -> int:
         return int(self._store.n_exponents.sum(dtype=np.int64))
 
-    @staticmethod
-    def _rows(entry: dict[str, Any]) -> Iterator[dict[str, Any]]:
-        return exponent_dicts(entry)
-
     @overload
     def __getitem__(self, index: int) -> dict[str, Any]: ...
 
@@ -293,8 +289,8 @@ class ExponentRows(_LazyRows):
         ends = np.cumsum(self._store.n_exponents, dtype=np.int64)
         point = int(np.searchsorted(ends, index, side="right"))
         first = int(ends[point]) - int(self._store.n_exponents[point])
-        return list(self._rows(self._store.entry(point)))[index - first]
+        return list(exponent_dicts(self._store.entry(point)))[index - first]
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
         for entry in self._store.entries():
-            yield from self._rows(entry)
+            yield from exponent_dicts(entry)
