@@ -35,6 +35,18 @@ def _no_scalar(monkeypatch):
     monkeypatch.setattr(sweep_batch, "_scalar", refuse)
 
 
+def _batch_matches_one_call(monkeypatch, points):
+    """The batch (no fallback allowed) gives each point the one-point path's row."""
+    _no_scalar(monkeypatch)
+    entries = evaluate_items(list(enumerate(points)), "cheb", TOL, {}, True)
+    monkeypatch.undo()
+    for point, entry in zip(points, entries, strict=True):
+        row, _ = evaluate_point_full(point, "cheb", TOL, {}, True)
+        assert entry["row"]["status"] == row["status"]
+        assert entry["row"]["critical_mode"] == row["critical_mode"]
+        assert abs(entry["row"]["max_real_exponent"] - row["max_real_exponent"]) <= TOL
+
+
 def _points(blades: int, mu: float, hinge: str, count: int, seed: int) -> list[dict]:
     rng = np.random.default_rng(seed)
     return [
@@ -114,14 +126,7 @@ def test_batch_mbc_exponents_are_the_single_blades(monkeypatch, blades):
 
 def test_exact_inertia_goes_through_the_batch(monkeypatch):
     points = [{**p, "inertia": "exact"} for p in _points(3, 0.3, "flap-lag", 2, seed=3)]
-    _no_scalar(monkeypatch)
-    entries = evaluate_items(list(enumerate(points)), "cheb", TOL, {}, True)
-    monkeypatch.undo()
-    for point, entry in zip(points, entries, strict=True):
-        row, _ = evaluate_point_full(point, "cheb", TOL, {}, True)
-        assert entry["row"]["status"] == row["status"]
-        assert entry["row"]["critical_mode"] == row["critical_mode"]
-        assert abs(entry["row"]["max_real_exponent"] - row["max_real_exponent"]) <= TOL
+    _batch_matches_one_call(monkeypatch, points)
 
 
 def test_batch_mbc_rows_do_not_depend_on_batch_mates():
@@ -182,11 +187,4 @@ def test_degenerate_order_does_not_follow_the_input_order():
 def test_model_options_go_through_the_batch(monkeypatch, options, blades):
     """Precone, pitch-flap/lag coupling, elastic coupling, exact inertia: batched, same rows."""
     points = [dict(blades=blades, p=1.15, omega_zeta=w, mu=0.4, **options) for w in (0.7, 1.3)]
-    _no_scalar(monkeypatch)
-    entries = evaluate_items(list(enumerate(points)), "cheb", TOL, {}, True)
-    monkeypatch.undo()
-    for point, entry in zip(points, entries, strict=True):
-        row, _ = evaluate_point_full(point, "cheb", TOL, {}, True)
-        assert entry["row"]["status"] == row["status"]
-        assert entry["row"]["critical_mode"] == row["critical_mode"]
-        assert abs(entry["row"]["max_real_exponent"] - row["max_real_exponent"]) <= TOL
+    _batch_matches_one_call(monkeypatch, points)
