@@ -438,7 +438,7 @@ def sweep(
     docs/dynamic-inflow.md.
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
-    from rotorstab.output import write_outputs
+    from rotorstab.output import Easel, figure_modules, write_outputs
     from rotorstab.output.progress import progress_reporter
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
@@ -459,6 +459,10 @@ def sweep(
     )  # fmt: skip
     started = _dt.datetime.now(_dt.UTC)
     seen = {"done": 0}
+    # With a second worker, the figure modules are imported in a child forked once the
+    # grid points are done, while the boundaries are refined (rotorstab.output.easel).
+    modules = figure_modules(case) if workers > 1 and backend == "loky" else []
+    easel: list[Easel] = []
     try:
         when_done = "refining the stability boundaries" if plane_axes(case) else None
         reporter = progress_reporter(quiet=quiet, description=case.name, when_done=when_done)
@@ -470,6 +474,8 @@ def sweep(
                 def progress(done: int, total: int) -> None:
                     seen["done"] = done
                     report(done, total)
+                    if done == total and modules and not easel:
+                        easel.append(Easel(modules))
 
                 # Looked up at call time (not imported by name) so that tests can patch it.
                 pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
@@ -477,7 +483,10 @@ def sweep(
                     case, out_dir, workers=workers, progress=progress, lock=lock,
                     cache=not no_cache, **pool,
                 )  # fmt: skip
-            files = write_outputs(result, command=command, started=started, beside=workers > 1)
+            files = write_outputs(
+                result, command=command, started=started, beside=workers > 1,
+                easel=easel[0] if easel else None,
+            )  # fmt: skip
     except KeyboardInterrupt:
         from rotorstab.sweep.forkpool import discard_pool
 
@@ -497,6 +506,9 @@ def sweep(
         else:  # the folder went away under the run (or never held a journal)
             resume = f"no point is saved ({journal} does not exist)"
         _fail(_os_message(error, resume), EXIT_OS_ERROR)
+    finally:
+        for child in easel:  # (write_outputs closed it, unless it did not get that far)
+            child.close()
 
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
     try:

@@ -11,21 +11,24 @@ from __future__ import annotations
 import datetime as _dt
 import importlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from rotorstab.output.beside import Beside, Figure, draw_all
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
+from rotorstab.output.easel import Drawing, Easel
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
 from rotorstab.output.tables import write_point_tables
 from rotorstab.sweep import forkpool
 from rotorstab.sweep.blade_case import point_columns
+from rotorstab.sweep.boundary import plane_axes
 from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
-__all__ = ["write_outputs"]
+__all__ = ["Easel", "figure_modules", "write_outputs"]
 
 #: The stability plane; boundary.csv and boundary.png exist when both are swept.
 PLANE = ("p", "omega_zeta")
@@ -37,6 +40,7 @@ def write_outputs(
     command: Sequence[str],
     started: _dt.datetime | None = None,
     beside: bool = False,
+    easel: Easel | None = None,
 ) -> list[Path]:
     """Write the result files of a sweep into ``result.out_dir``.
 
@@ -53,6 +57,11 @@ def write_outputs(
         Draw the figures in a child process forked beside this one while it writes
         the tables (:mod:`rotorstab.output.beside`; where forking is available): for a
         run given a second core. The files are the same.
+    easel : Easel, optional
+        A child forked earlier with the figure modules imported
+        (:mod:`rotorstab.output.easel`): it draws the figures while this process writes
+        the tables. It is closed here; without it (or if it cannot take the result)
+        ``beside`` applies.
 
     Returns
     -------
@@ -68,7 +77,12 @@ def write_outputs(
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = _figures(result, out)
-    drawing = Beside(result, figures) if beside and figures and forkpool.use_fork() else None
+    drawing: Beside | Drawing | None = None
+    if easel is not None:
+        drawing = easel.draw(result, figures) if figures else None
+        easel.close()
+    if drawing is None and beside and figures and forkpool.use_fork():
+        drawing = Beside(result, figures)
     try:
         # points.csv: the grid rows, then the points refinement added (``refined``);
         # exponents.csv: theirs. One pass over the journal (rotorstab.output.tables).
@@ -93,7 +107,8 @@ def write_outputs(
         if drawing is not None:
             drawing.cancel()
         raise
-    written += drawing.result() if drawing is not None else draw_all(result, figures)
+    drawn = drawing.result() if drawing is not None else None
+    written += drawn if drawn is not None else draw_all(result, figures)
     written += write_reports(result, out, written)  # junit.xml, summary.md: with expect:
     record = provenance(
         result, command=command, files=[*written, out / "run.json"], started=started
@@ -112,18 +127,40 @@ def _figures(result: SweepResult, out: Path) -> list[Figure]:
     figures: list[Figure] = []
     swept = list(result.case.swept())
     if result.plane_axes is not None:
-        figures.append((_lazy("plots", "plot_boundary"), out / "boundary.png"))
+        figures.append((_Lazy("plots", "plot_boundary"), out / "boundary.png"))
     elif swept:
-        figures.append((_lazy("modeplots", "plot_modes"), out / "exponents.png"))
+        figures.append((_Lazy("modeplots", "plot_modes"), out / "exponents.png"))
     if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
-        figures.append((_lazy("bladepath", "plot_blade_path"), out / "path.png"))
+        figures.append((_Lazy("bladepath", "plot_blade_path"), out / "path.png"))
     return figures
 
 
-def _lazy(module: str, name: str) -> Callable[[SweepResult, Path], Path]:
-    """``rotorstab.output.<module>.<name>``, imported when first called."""
+class _Lazy:
+    """``rotorstab.output.<module>.<name>``, imported when called.
 
-    def draw(result: SweepResult, path: Path) -> Path:
-        return getattr(importlib.import_module(f"rotorstab.output.{module}"), name)(result, path)
+    Pickled by name, for an :class:`~rotorstab.output.easel.Easel`.
+    """
 
-    return draw
+    def __init__(self, module: str, name: str) -> None:
+        self.module, self.name = module, name
+
+    def __call__(self, result: SweepResult, path: Path) -> Path:
+        draw = getattr(importlib.import_module(f"rotorstab.output.{self.module}"), self.name)
+        return draw(result, path)
+
+
+def figure_modules(case: Any) -> list[str]:
+    """The modules of ``rotorstab.output`` that draw the figures of a sweep of ``case``.
+
+    What an :class:`~rotorstab.output.easel.Easel` imports ahead (as :func:`_figures`
+    draws them).
+    """
+    swept = list(case.swept())
+    modules = []
+    if plane_axes(case) is not None:
+        modules.append("plots")
+    elif swept:
+        modules.append("modeplots")
+    if case.blade is not None and swept:
+        modules.append("bladepath")
+    return modules

@@ -1,0 +1,193 @@
+"""A child forked ahead of the figures: it imports matplotlib while the sweep still runs.
+
+Importing matplotlib and the figure modules costs more than drawing a 10⁴-point map
+(about 0.7 s against 0.35 s on a 2-core machine), and :class:`~rotorstab.output.beside.Beside`
+pays it after the results are in, while this process writes the tables. The refinement
+and boundary stages that come before leave a core idle for much of their time (rounds of
+a few points, and this process's bookkeeping between them). An :class:`Easel` is forked
+when the grid points are done (the CLI opens it then, ``--workers`` ≥ 2): it imports the
+figure modules at once, then waits. :meth:`Easel.draw` sends it the finished result
+(pickled through a pipe) and it draws; :meth:`Drawing.result` waits for it.
+
+Nothing is trusted that the child did not finish: if the easel could not start, the
+result cannot be pickled or is too large to be worth it (:data:`MAX_PAYLOAD_POINTS`),
+the pipe breaks, or the child fails, the figures are drawn as without it (beside the
+tables in a child forked then, or here). The files are the same either way: the same
+code draws them from the same result.
+
+The child ends itself when this process is gone (:func:`~rotorstab.sweep.parentwatch.watch_parent`)
+and on :meth:`Easel.close`, which the CLI calls on every way out.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import pickle
+import signal
+import struct
+from pathlib import Path
+from typing import Any
+
+from rotorstab.sweep import forkpool
+from rotorstab.sweep.parentwatch import watch_parent
+
+__all__ = ["MAX_PAYLOAD_POINTS", "Drawing", "Easel"]
+
+#: Results of more points (grid and refined) than this are not sent: pickling them
+#: would cost this process more than the import it saves (the figures are then drawn
+#: beside the tables, :class:`~rotorstab.output.beside.Beside`).
+MAX_PAYLOAD_POINTS = 100_000
+_LENGTH = struct.Struct("<Q")
+
+
+class Easel:
+    """A forked child with the figure modules imported, waiting for what to draw.
+
+    Parameters
+    ----------
+    modules : list of str
+        The modules of ``rotorstab.output`` to import in the child (``"plots"``,
+        ``"modeplots"``, ``"bladepath"``).
+
+    Notes
+    -----
+    Without a fork start (:func:`rotorstab.sweep.forkpool.use_fork`) nothing is
+    forked and :meth:`draw` returns None: the caller draws as without an easel.
+    """
+
+    def __init__(self, modules: list[str]) -> None:
+        self._pid: int | None = None
+        self._write: int | None = None
+        if not forkpool.use_fork():
+            return
+        read, write = os.pipe()
+        parent = os.getpid()
+        with forkpool.signals_held():
+            pid = os.fork()
+            if pid == 0:  # the child: it never returns into the caller's code
+                os.close(write)
+                _child(read, modules, parent)
+        os.close(read)
+        self._pid, self._write = pid, write
+
+    def draw(self, result: Any, figures: list[tuple[Any, Path]]) -> Drawing | None:
+        """Send ``result`` and ``figures`` (``(draw, path)`` each) to the child.
+
+        Returns None (the caller draws the figures itself) when there is no child, the
+        result is too large or does not pickle, or the child is gone; the easel is
+        closed then. Each ``draw`` must pickle (a module-level function).
+        """
+        write, self._write = self._write, None
+        pid = self._pid
+        if write is None or pid is None:
+            return None
+        try:
+            if _points(result) > MAX_PAYLOAD_POINTS:
+                raise ValueError("too large to send")
+            payload = pickle.dumps((result, figures), protocol=pickle.HIGHEST_PROTOCOL)
+            _write_all(write, _LENGTH.pack(len(payload)) + payload)
+        except Exception:  # pickling or the pipe failed: draw without the easel
+            os.close(write)
+            self.close()
+            return None
+        os.close(write)
+        self._pid = None
+        return Drawing(pid, figures)
+
+    def close(self) -> None:
+        """End the child if it has nothing to draw (idempotent)."""
+        write, self._write = self._write, None
+        if write is not None:
+            with contextlib.suppress(OSError):
+                os.close(write)
+        pid, self._pid = self._pid, None
+        if pid is not None:
+            _end(pid)
+
+    def __enter__(self) -> Easel:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Drawing:
+    """Figures being drawn by an :class:`Easel`'s child."""
+
+    def __init__(self, pid: int, figures: list[tuple[Any, Path]]) -> None:
+        self._pid: int | None = pid
+        self._figures = figures
+
+    def result(self) -> list[Path] | None:
+        """The figures' paths once drawn; None if the child failed (draw them again)."""
+        pid = self._pid
+        if pid is None:
+            return None
+        try:
+            _, status = os.waitpid(pid, 0)
+        except BaseException:  # Ctrl-C while it draws: it goes too
+            self.cancel()
+            raise
+        self._pid = None
+        if os.waitstatus_to_exitcode(status) != 0:
+            return None
+        return [Path(path) for _, path in self._figures]
+
+    def cancel(self) -> None:
+        """End the child (the tables failed, or Ctrl-C): no figure without its tables."""
+        pid, self._pid = self._pid, None
+        if pid is not None:
+            _end(pid)
+
+
+def _points(result: Any) -> int:
+    store, refined = getattr(result, "store", None), getattr(result, "refined", None)
+    grid = len(store.offsets) if store is not None else 0
+    return grid + (len(refined.known) if refined is not None else 0)
+
+
+def _end(pid: int) -> None:
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(OSError):
+        os.waitpid(pid, 0)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _read_exactly(fd: int, size: int) -> bytes | None:
+    parts, left = [], size
+    while left:
+        part = os.read(fd, min(left, 1 << 20))
+        if not part:
+            return None  # the parent closed the pipe without sending (or died)
+        parts.append(part)
+        left -= len(part)
+    return b"".join(parts)
+
+
+def _child(read: int, modules: list[str], parent: int) -> None:
+    """The easel's child: import, wait, draw; leave with os._exit (0: drawn)."""
+    code = 1
+    try:
+        forkpool.child_signals()  # Ctrl-C is the parent's; SIGTERM ends it
+        watch_parent(parent)
+        for module in modules:
+            importlib.import_module(f"rotorstab.output.{module}")
+        head = _read_exactly(read, _LENGTH.size)
+        payload = None if head is None else _read_exactly(read, _LENGTH.unpack(head)[0])
+        if payload is not None:
+            result, figures = pickle.loads(payload)
+            for draw, path in figures:
+                draw(result, path)
+            code = 0
+    except BaseException:  # the parent draws again, and reports what failed
+        pass
+    finally:
+        os._exit(code)
