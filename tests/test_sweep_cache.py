@@ -25,7 +25,7 @@ from typer.testing import CliRunner
 from rotorstab.cli import app
 from rotorstab.model import CONTROLS
 from rotorstab.sweep import cache as cache_module
-from rotorstab.sweep import runner
+from rotorstab.sweep import packed
 from rotorstab.sweep.cache import CACHE_DIR_VARIABLE, CACHE_NAME, PointCache
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import JOURNAL_NAME, JournalError
@@ -79,13 +79,13 @@ def shared(tmp_path, monkeypatch):
 def counted(monkeypatch):
     """The points the batch evaluator is asked for (one worker: in this process)."""
     asked: list[dict] = []
-    original = runner.evaluate_items
+    original = packed.evaluate_items
 
     def evaluate(items, *args):
         asked.extend(point for _, point in items)
         return original(items, *args)
 
-    monkeypatch.setattr(runner, "evaluate_items", evaluate)
+    monkeypatch.setattr(packed, "evaluate_items", evaluate)
     return asked
 
 

@@ -61,6 +61,8 @@ __all__ = [
     "PointCache",
     "cache_path",
     "cached_batches",
+    "encoded_entry",
+    "point_key",
     "set_aside_other_case",
 ]
 
@@ -148,7 +150,12 @@ class PointCache:
         shortest exact repr, ``1`` and ``1.0`` apart). Not marshal: its bytes for equal
         values depend on reference counts and string interning.
         """
-        return hashlib.sha256(self._prefix + _canonical(point)).digest()
+        return point_key(self._prefix, point)
+
+    @property
+    def prefix(self) -> bytes:
+        """What every key hashes before the point: the solver setting and build."""
+        return self._prefix
 
     def empty(self) -> bool:
         """Whether no point of this solver setting and build is stored (yet)."""
@@ -159,7 +166,7 @@ class PointCache:
             raise _os_error(exc, self.path) from None
 
     def lookup(self, keys: list[bytes]) -> dict[bytes, bytes]:
-        """The stored entries (encoded, see :func:`_encoded`) of the ``keys`` cached."""
+        """The stored entries (encoded, see :func:`encoded_entry`) of the ``keys`` cached."""
         found: dict[bytes, str] = {}
         db = self._connection()
         try:
@@ -178,7 +185,17 @@ class PointCache:
         Rows standing in for a killed worker (``worker died``) are not stored: they say
         nothing about the point.
         """
-        rows = [(key, _encoded(entry)) for key, entry in pairs if not worker_died(entry["row"])]
+        rows = [
+            (key, encoded_entry(entry)) for key, entry in pairs if not worker_died(entry["row"])
+        ]
+        self.store_encoded(rows)
+
+    def store_encoded(self, rows: list[tuple[bytes, bytes]]) -> None:
+        """Store ``(key, blob)`` rows in one transaction.
+
+        The keys of :func:`point_key`, the blobs of :func:`encoded_entry` (made where
+        the points were computed, :mod:`rotorstab.sweep.packed`).
+        """
         if not rows:
             return
         db = self._connection()
@@ -285,7 +302,11 @@ def cached_batches(
         return key if key is not None else cache.key(point_of(index))
 
     for batch in compute(todo):
-        cache.store((key_of(entry["index"]), entry) for entry in batch)
+        rows = getattr(batch, "cache", None)  # encoded by the worker (rotorstab.sweep.packed)
+        if rows is not None:
+            cache.store_encoded(rows)
+        else:
+            cache.store((key_of(entry["index"]), entry) for entry in batch)
         yield batch
 
 
@@ -350,7 +371,12 @@ def _canonical(value: Any) -> bytes:
     return _CANONICAL.encode(value).encode()
 
 
-def _encoded(entry: Entry) -> bytes:
+def point_key(prefix: bytes, point: dict[str, Any]) -> bytes:
+    """The cache key of ``point`` under the key ``prefix`` (see :meth:`PointCache.key`)."""
+    return hashlib.sha256(prefix + _canonical(point)).digest()
+
+
+def encoded_entry(entry: Entry) -> bytes:
     """What is kept of a journal entry: index, row and exponents (no refinement flag).
 
     In :mod:`marshal` format: exact for floats (their 8 bytes), keeps the order of

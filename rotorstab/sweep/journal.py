@@ -526,11 +526,16 @@ class Journal:
         """Append entries (one record each) and flush them to the OS.
 
         Returns the byte offset of each entry's record in the file (for reading an
-        entry back by seeking, see :mod:`rotorstab.sweep.store`).
+        entry back by seeking, see :mod:`rotorstab.sweep.store`). A batch that carries
+        its records (``entries.records``, :class:`rotorstab.sweep.packed.Packed`) is
+        written as it is.
         """
         if self._handle is None or self._failed:
             self._write([])  # raises the closed / failed error
-        return self._write([records.encode_entry(entry) for entry in entries])
+        encoded = getattr(entries, "records", None)
+        if encoded is None:
+            encoded = [records.encode_entry(entry) for entry in entries]
+        return self._write(encoded)
 
     def _write(self, blobs: list[bytes]) -> list[int]:
         if self._handle is None:

@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 
 from rotorstab.sweep.approximate import approximation_notes
-from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.cache import PointCache, cache_path, cached_batches, set_aside_other_case
 from rotorstab.sweep.case import Case
@@ -40,6 +39,7 @@ from rotorstab.sweep.journal import (
     prepare_output_dir,
 )
 from rotorstab.sweep.lazygrid import Grid
+from rotorstab.sweep.packed import evaluate_packed
 from rotorstab.sweep.point import (
     PARAMETER_COLUMNS,
     POINT_COLUMNS,
@@ -271,9 +271,12 @@ def run_sweep(
             args = (case.method, case.tol, dict(case.options), case.full_mbc)
             dead = functools.partial(_dead_entry, method=case.method)
 
+            # The workers encode what they compute (journal records, cache keys).
+            prefix = points_cache.prefix if points_cache is not None else None
+
             def compute_grid(indices: np.ndarray) -> Any:
                 return stream(
-                    evaluate_items, _Items(indices, grid), args, workers=workers,
+                    evaluate_packed, _Items(indices, grid), (*args, prefix), workers=workers,
                     vectorized=True, backend=backend, dead=dead,
                 )  # fmt: skip
 
@@ -374,11 +377,13 @@ def _compute_refined(
     out = []
     points = dict(items)
 
+    prefix = cache.prefix if cache is not None else None
+
     def compute(indices: np.ndarray) -> Any:
         todo = [(int(i), points[int(i)]) for i in indices]
         return stream(
-            evaluate_items, todo, args, workers=workers, vectorized=True, backend=backend,
-            dead=dead,
+            evaluate_packed, todo, (*args, prefix, True), workers=workers, vectorized=True,
+            backend=backend, dead=dead,
         )  # fmt: skip
 
     wanted = np.array([index for index, _ in items], dtype=np.int64)
