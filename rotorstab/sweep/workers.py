@@ -118,9 +118,17 @@ MIN_VECTOR_BATCH = 16
 MAX_VECTOR_BATCH = 256
 
 
-def vector_batch_size(num_items: int, workers: int) -> int:
-    """Items per task for vectorized work (about four tasks per worker, bounded)."""
-    target = math.ceil(num_items / (4 * max(workers, 1)))
+def vector_batch_size(num_items: int, workers: int, shared: bool = False) -> int:
+    """Items per task for vectorized work (about four tasks per worker, bounded).
+
+    ``shared``: the stage goes to a pool already running, this process computing one
+    chunk beside it (:func:`stream`): then one chunk each (bounded). Each call of the
+    batch path has a fixed cost of a few milliseconds (trim iterations, the Floquet
+    and mode set-up on small stacks), which a refinement round of a few hundred points
+    cut into eight chunks paid eight times.
+    """
+    parts = workers + 1 if shared else 4 * max(workers, 1)
+    target = math.ceil(num_items / parts)
     return max(MIN_VECTOR_BATCH, min(MAX_VECTOR_BATCH, target))
 
 
@@ -455,8 +463,12 @@ def stream(
     total = len(items)
     if not total:
         return
-    default = vector_batch_size if vectorized else batch_size
-    size = size or default(total, workers)
+    forked = backend == "loky" and forkpool.use_fork()
+    if size is None and vectorized:
+        # A stage shared with a running pool (see the head start below): a chunk each.
+        shared = forked and HEAD_START and KILL_INDEX_VARIABLE not in os.environ
+        size = vector_batch_size(total, workers, shared and forkpool.started(workers))
+    size = size or batch_size(total, workers)
     runner = _run_vectorized if vectorized else _run_batch
 
     def chunk_of(k: int) -> list[Any]:
@@ -469,7 +481,6 @@ def stream(
         return
     first = 0
     own: int | None = None  # a chunk this process computes beside a running fork pool
-    forked = backend == "loky" and forkpool.use_fork()
     if backend == "loky" and HEAD_START and KILL_INDEX_VARIABLE not in os.environ:
         # A loky worker costs its imports of numpy, scipy and rotorstab (about a second
         # of CPU), a forked one a few milliseconds: compute here meanwhile, start the
