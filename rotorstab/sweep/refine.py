@@ -144,10 +144,15 @@ class Axis:
 
     def value(self, coordinate: int) -> float:
         """The parameter value at a lattice coordinate."""
-        i, k = divmod(int(coordinate), self.scale)
-        if k == 0:
-            return float(self.values[i])
-        return float(self.values[i] + (k / self.scale) * (self.values[i + 1] - self.values[i]))
+        # Memoized: refinement asks for the same few thousand coordinates ~10⁵ times.
+        memo = self.__dict__.setdefault("_memo", {})
+        value = memo.get(coordinate)
+        if value is None:
+            i, k = divmod(int(coordinate), self.scale)
+            v = self.values
+            value = float(v[i] if k == 0 else v[i] + (k / self.scale) * (v[i + 1] - v[i]))
+            memo[coordinate] = value
+        return value
 
 
 Cell = tuple[int, int, int, int]  # (I0, I1, J0, J1); J0 == J1 == 0 on a 1-D mesh
