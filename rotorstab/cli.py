@@ -459,8 +459,8 @@ def sweep(
     )  # fmt: skip
     started = _dt.datetime.now(_dt.UTC)
     seen = {"done": 0}
-    # With a second worker, the figure modules are imported in a child forked once the
-    # grid points are done, while the boundaries are refined (rotorstab.output.easel).
+    # With a second worker, the figure modules are imported in a child forked as the
+    # sweep starts, on the time its stages leave a core idle (rotorstab.output.easel).
     modules = figure_modules(case) if workers > 1 and backend == "loky" else []
     easel: list[Easel] = []
     try:
@@ -474,7 +474,7 @@ def sweep(
                 def progress(done: int, total: int) -> None:
                     seen["done"] = done
                     report(done, total)
-                    if done == total and modules and not easel:
+                    if modules and not easel:
                         easel.append(Easel(modules))
 
                 # Looked up at call time (not imported by name) so that tests can patch it.

@@ -49,6 +49,7 @@ def test_the_easel_draws_the_files_drawn_here_in_its_child(tmp_path, monkeypatch
     _drawn_by(monkeypatch, log)
     easel = Easel(["plots"])
     child = easel._pid
+    assert easel.ready(timeout=60)
     files = write_outputs(
         synthetic_result(PLANE_CASE, tmp_path / "easel"), command=COMMAND, easel=easel
     )
@@ -72,9 +73,9 @@ def test_a_child_that_fails_is_not_trusted_the_figure_is_drawn_here(tmp_path, mo
         return real(result, path)
 
     monkeypatch.setattr(plots, "plot_boundary", fails_in_the_child)
-    files = write_outputs(
-        synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, easel=Easel(["plots"])
-    )
+    easel = Easel(["plots"])
+    assert easel.ready(timeout=60)
+    files = write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, easel=easel)
     assert drawn_by == [parent]
     assert (tmp_path / "boundary.png") in files and (tmp_path / "boundary.png").stat().st_size
 
@@ -87,7 +88,9 @@ def test_an_error_drawing_is_raised_here_as_without_the_easel(tmp_path, monkeypa
 
     monkeypatch.setattr(plots, "plot_boundary", broken)
     with pytest.raises(RuntimeError, match="renderer crashed"):
-        write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, easel=Easel([]))
+        easel = Easel([])
+        assert easel.ready(timeout=60)
+        write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, easel=easel)
     assert not (tmp_path / "run.json").exists()
 
 
@@ -98,11 +101,27 @@ def test_a_result_too_large_to_send_is_drawn_beside_the_tables(tmp_path, monkeyp
     _drawn_by(monkeypatch, log)
     easel = Easel(["plots"])
     child = easel._pid
+    assert easel.ready(timeout=60)
     write_outputs(
         synthetic_result(PLANE_CASE, tmp_path / "beside"), command=COMMAND, easel=easel,
         beside=True,
     )  # fmt: skip
     assert _files(tmp_path / "beside") == _files(tmp_path / "here")
+    drawers = log.read_text().split()
+    assert len(drawers) == 1 and drawers[0] not in (str(child), str(os.getpid()))
+    _gone(child)
+
+
+def test_an_easel_not_ready_is_not_waited_for_the_figure_is_drawn_beside(tmp_path, monkeypatch):
+    log = tmp_path / "drawn_by"
+    _drawn_by(monkeypatch, log)
+    easel = Easel(["no_such_module"])  # its import fails: it never says it is ready
+    child = easel._pid
+    assert not easel.ready(timeout=0.5)
+    write_outputs(
+        synthetic_result(PLANE_CASE, tmp_path / "out"), command=COMMAND, easel=easel,
+        beside=True,
+    )  # fmt: skip
     drawers = log.read_text().split()
     assert len(drawers) == 1 and drawers[0] not in (str(child), str(os.getpid()))
     _gone(child)
@@ -135,6 +154,10 @@ def test_a_two_worker_sweep_draws_on_an_easel_the_files_of_one_worker(tmp_path, 
         def __init__(self, modules):
             super().__init__(modules)
             opened.append((modules, self._pid))
+
+        def draw(self, result, figures):
+            assert self.ready(timeout=60)  # (a 20-point sweep may finish before)
+            return super().draw(result, figures)
 
     monkeypatch.setattr(rotorstab.output, "Easel", Noted)
     runner = CliRunner()

@@ -5,15 +5,19 @@ Importing matplotlib and the figure modules costs more than drawing a 10⁴-poin
 pays it after the results are in, while this process writes the tables. The refinement
 and boundary stages that come before leave a core idle for much of their time (rounds of
 a few points, and this process's bookkeeping between them). An :class:`Easel` is forked
-when the grid points are done (the CLI opens it then, ``--workers`` ≥ 2): it imports the
-figure modules at once, then waits. :meth:`Easel.draw` sends it the finished result
-(pickled through a pipe) and it draws; :meth:`Drawing.result` waits for it.
+as the sweep starts (the CLI opens it, ``--workers`` ≥ 2): it imports the figure
+modules at a lower priority (:data:`IMPORT_NICENESS`), so that it takes a core mostly
+when the sweep leaves one idle, says it is ready, and waits. :meth:`Easel.draw` sends
+it the finished result (pickled through a pipe) and it draws, back at the sweep's
+priority where the system allows that (a user cannot lower a niceness: it then draws
+at the lower one); :meth:`Drawing.result` waits for it.
 
-Nothing is trusted that the child did not finish: if the easel could not start, the
-result cannot be pickled or is too large to be worth it (:data:`MAX_PAYLOAD_POINTS`),
-the pipe breaks, or the child fails, the figures are drawn as without it (beside the
-tables in a child forked then, or here). The files are the same either way: the same
-code draws them from the same result.
+Nothing is trusted that the child did not finish: if the easel could not start, has not
+finished its imports when the results are in (no core was idle: a child forked then is
+as quick), the result cannot be pickled or is too large to be worth it
+(:data:`MAX_PAYLOAD_POINTS`), the pipe breaks, or the child fails, the figures are drawn
+as without it (beside the tables in a child forked then, or here). The files are the
+same either way: the same code draws them from the same result.
 
 The child ends itself when this process is gone (:func:`~rotorstab.sweep.parentwatch.watch_parent`)
 and on :meth:`Easel.close`, which the CLI calls on every way out.
@@ -25,6 +29,7 @@ import contextlib
 import importlib
 import os
 import pickle
+import select
 import signal
 import struct
 from pathlib import Path
@@ -39,6 +44,10 @@ __all__ = ["MAX_PAYLOAD_POINTS", "Drawing", "Easel"]
 #: would cost this process more than the import it saves (the figures are then drawn
 #: beside the tables, :class:`~rotorstab.output.beside.Beside`).
 MAX_PAYLOAD_POINTS = 100_000
+#: The child imports this much nicer than the sweep: it takes a core only when the
+#: sweep leaves one idle, and slows the refinement rounds it runs beside little.
+IMPORT_NICENESS = 10
+READY = b"R"
 _LENGTH = struct.Struct("<Q")
 
 
@@ -60,30 +69,48 @@ class Easel:
     def __init__(self, modules: list[str]) -> None:
         self._pid: int | None = None
         self._write: int | None = None
+        self._status: int | None = None
+        self._ready = False
         if not forkpool.use_fork():
             return
         read, write = os.pipe()
+        status, told = os.pipe()  # the child says "ready" on it once imported
         parent = os.getpid()
         with forkpool.signals_held():
             pid = os.fork()
             if pid == 0:  # the child: it never returns into the caller's code
                 os.close(write)
-                _child(read, modules, parent)
+                os.close(status)
+                _child(read, told, modules, parent)
         os.close(read)
-        self._pid, self._write = pid, write
+        os.close(told)
+        self._pid, self._write, self._status = pid, write, status
+
+    def ready(self, timeout: float = 0.0) -> bool:
+        """Whether the child has imported the figure modules (waiting up to ``timeout`` s)."""
+        if self._status is None or self._pid is None:
+            return False
+        if not self._ready and select.select([self._status], [], [], timeout)[0]:
+            self._ready = os.read(self._status, 1) == READY
+        return self._ready
 
     def draw(self, result: Any, figures: list[tuple[Any, Path]]) -> Drawing | None:
         """Send ``result`` and ``figures`` (``(draw, path)`` each) to the child.
 
-        Returns None (the caller draws the figures itself) when there is no child, the
-        result is too large or does not pickle, or the child is gone; the easel is
-        closed then. Each ``draw`` must pickle (a module-level function).
+        Returns None (the caller draws the figures itself) when there is no child, it
+        has not finished its imports yet (it had no idle core: a child forked now
+        is as quick), the result is too large or does not pickle, or the child is
+        gone; the easel is closed then. Each ``draw`` must pickle (a module-level
+        function).
         """
+        ready = self.ready()
         write, self._write = self._write, None
         pid = self._pid
         if write is None or pid is None:
             return None
         try:
+            if not ready:
+                raise ValueError("not ready")
             if _points(result) > MAX_PAYLOAD_POINTS:
                 raise ValueError("too large to send")
             payload = pickle.dumps((result, figures), protocol=pickle.HIGHEST_PROTOCOL)
@@ -94,14 +121,16 @@ class Easel:
             return None
         os.close(write)
         self._pid = None
+        self.close()
         return Drawing(pid, figures)
 
     def close(self) -> None:
         """End the child if it has nothing to draw (idempotent)."""
-        write, self._write = self._write, None
-        if write is not None:
-            with contextlib.suppress(OSError):
-                os.close(write)
+        for fd in (self._write, self._status):
+            if fd is not None:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+        self._write = self._status = None
         pid, self._pid = self._pid, None
         if pid is not None:
             _end(pid)
@@ -172,17 +201,22 @@ def _read_exactly(fd: int, size: int) -> bytes | None:
     return b"".join(parts)
 
 
-def _child(read: int, modules: list[str], parent: int) -> None:
-    """The easel's child: import, wait, draw; leave with os._exit (0: drawn)."""
+def _child(read: int, told: int, modules: list[str], parent: int) -> None:
+    """The easel's child: import, say so, wait, draw; leave with os._exit (0: drawn)."""
     code = 1
     try:
         forkpool.child_signals()  # Ctrl-C is the parent's; SIGTERM ends it
         watch_parent(parent)
+        niceness = os.getpriority(os.PRIO_PROCESS, 0)
+        os.setpriority(os.PRIO_PROCESS, 0, min(niceness + IMPORT_NICENESS, 19))
         for module in modules:
             importlib.import_module(f"rotorstab.output.{module}")
+        os.write(told, READY)
         head = _read_exactly(read, _LENGTH.size)
         payload = None if head is None else _read_exactly(read, _LENGTH.unpack(head)[0])
         if payload is not None:
+            with contextlib.suppress(OSError):  # back to the sweep's priority, if allowed
+                os.setpriority(os.PRIO_PROCESS, 0, niceness)
             result, figures = pickle.loads(payload)
             for draw, path in figures:
                 draw(result, path)
