@@ -46,13 +46,14 @@ solver:
 
 #: Speed-ups (``--workers 1`` wall over ``--workers 2`` wall) measured before, beside
 #: which each run prints its own: the issue's report (a user's 2-core machine, loky
-#: workers started at once) and the head start of 2026-12-18 (loky workers started
-#: once the timed work outweighs them; benchmarks/README.md).
+#: workers started at once), the head start (loky workers started once the timed work
+#: outweighs them) and the fork pool (workers forked from the sweep, figures drawn
+#: beside the tables), both of 2026-12-18 (benchmarks/README.md).
 BEFORE = {
-    1: ("–", "1.01×"),
-    96: ("0.83× (smoke)", "0.95×"),
-    1600: ("0.72×", "0.99×"),
-    10000: ("1.3×", "1.11×"),
+    1: ("–", "1.01×", "0.91×"),
+    96: ("0.83× (smoke)", "0.95×", "0.95×"),
+    1600: ("0.72×", "0.99×", "0.92×"),
+    10000: ("1.3×", "1.11×", "1.21×"),
 }
 
 
@@ -109,9 +110,9 @@ def main() -> None:
     floor = statistics.median(times[next(iter(fixed))])
     lines += [
         "",
-        "| points | --workers 1 | --workers 2 | speed-up (medians) | before: reported |"
-        " before: head start |",
-        "|---|---|---|---|---|---|",
+        "| points | --workers 1 | --workers 2 | speed-up (paired: median, min–max) |"
+        " before: reported | before: head start | before: fork pool |",
+        "|---|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for size in sizes:
@@ -123,12 +124,12 @@ def main() -> None:
                     out = Path(tmp) / f"out{size}-{workers}-{repeat}"
                     command = [*ROTORSTAB, "sweep", str(case), "--out", str(out), "-q", "-j"]
                     runs[workers].append(_wall([*command, str(workers)]))
-            ratio = statistics.median(runs[1]) / statistics.median(runs[2])
-            reported, head_start = BEFORE.get(size, ("", ""))
-            lines.append(
-                f"| {size} | {_stats(runs[1])} | {_stats(runs[2])} | {ratio:.2f}× | {reported}"
-                f" | {head_start} |"
-            )
+            # Each repeat's pair ran back to back: its ratio is less moved by the
+            # machine's load drifting than the ratio of the medians.
+            ratios = [one / two for one, two in zip(runs[1], runs[2], strict=True)]
+            ratio = f"{statistics.median(ratios):.2f}× ({min(ratios):.2f}–{max(ratios):.2f})"
+            before = " | ".join(BEFORE.get(size, ("", "", "")))
+            lines.append(f"| {size} | {_stats(runs[1])} | {_stats(runs[2])} | {ratio} | {before} |")
             print(lines[-1], flush=True)
             if size == 1:
                 one = statistics.median(runs[2])
