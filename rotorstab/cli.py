@@ -439,6 +439,7 @@ def sweep(
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
     from rotorstab.output import Easel, figure_modules, write_outputs
+    from rotorstab.output.easel import MAX_PAYLOAD_POINTS
     from rotorstab.output.progress import progress_reporter
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
@@ -461,7 +462,9 @@ def sweep(
     seen = {"done": 0}
     # With a second worker, the figure modules are imported in a child forked as the
     # sweep starts, on the time its stages leave a core idle (rotorstab.output.easel).
-    modules = figure_modules(case) if workers > 1 and backend == "loky" else []
+    # (Not for a map too large to send it: its figures are drawn beside the tables.)
+    sent = workers > 1 and backend == "loky" and case.num_points() <= MAX_PAYLOAD_POINTS
+    modules = figure_modules(case) if sent else []
     easel: list[Easel] = []
     try:
         when_done = "refining the stability boundaries" if plane_axes(case) else None
