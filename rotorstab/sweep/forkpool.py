@@ -226,6 +226,15 @@ class ForkPool:
 
     def _terminate(self) -> None:
         executor = self._executor
+        # A child killed while it writes a result leaves half a message in the result
+        # pipe, and the manager thread reading it would wait for the rest for ever
+        # (this process holds the pipe's write end too). Closed here, the read ends
+        # in EOF once the children are gone, and the thread takes the pool for broken.
+        results = getattr(executor, "_result_queue", None)
+        writer = getattr(results, "_writer", None)
+        if writer is not None:
+            with contextlib.suppress(OSError):
+                writer.close()
         for process in list((getattr(executor, "_processes", None) or {}).values()):
             with contextlib.suppress(Exception):
                 process.terminate()
