@@ -172,9 +172,10 @@ class Drawing:
 
 
 def _points(result: Any) -> int:
-    store, refined = getattr(result, "store", None), getattr(result, "refined", None)
-    grid = len(store.offsets) if store is not None else 0
-    return grid + (len(refined.known) if refined is not None else 0)
+    """Grid and refined points of a sweep's result (what its pickle grows with)."""
+    points = getattr(result, "points", None)
+    refinement = getattr(result, "refinement", None) or {}
+    return (len(points) if points is not None else 0) + int(refinement.get("added") or 0)
 
 
 def _end(pid: int) -> None:
