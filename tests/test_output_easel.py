@@ -112,18 +112,42 @@ def test_a_result_too_large_to_send_is_drawn_beside_the_tables(tmp_path, monkeyp
     _gone(child)
 
 
+def _no_privilege(monkeypatch):
+    """As for a user: a niceness cannot be lowered (setpriority fails with EPERM)."""
+
+    def refused(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(easel_module.os, "setpriority", refused)
+
+
 def test_an_easel_not_ready_is_not_waited_for_the_figure_is_drawn_beside(tmp_path, monkeypatch):
     log = tmp_path / "drawn_by"
     _drawn_by(monkeypatch, log)
     easel = Easel(["no_such_module"])  # its import fails: it never says it is ready
     child = easel._pid
     assert not easel.ready(timeout=0.5)
+    _no_privilege(monkeypatch)  # and it cannot be put back at the sweep's priority
     write_outputs(
         synthetic_result(PLANE_CASE, tmp_path / "out"), command=COMMAND, easel=easel,
         beside=True,
     )  # fmt: skip
     drawers = log.read_text().split()
     assert len(drawers) == 1 and drawers[0] not in (str(child), str(os.getpid()))
+    _gone(child)
+
+
+def test_an_easel_still_importing_is_waited_for_where_its_priority_can_be_restored(
+    tmp_path, monkeypatch
+):
+    if os.geteuid() != 0:
+        pytest.skip("lowering a niceness needs root (or CAP_SYS_NICE)")
+    log = tmp_path / "drawn_by"
+    _drawn_by(monkeypatch, log)
+    easel = Easel(["plots"])
+    child = easel._pid
+    write_outputs(synthetic_result(PLANE_CASE, tmp_path / "out"), command=COMMAND, easel=easel)
+    assert log.read_text().split() == [str(child)]  # it finished its imports, then drew
     _gone(child)
 
 

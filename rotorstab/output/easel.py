@@ -7,14 +7,15 @@ and boundary stages that come before leave a core idle for much of their time (r
 a few points, and this process's bookkeeping between them). An :class:`Easel` is forked
 as the sweep starts (the CLI opens it, ``--workers`` ≥ 2): it imports the figure
 modules at a lower priority (:data:`IMPORT_NICENESS`), so that it takes a core mostly
-when the sweep leaves one idle, says it is ready, and waits. :meth:`Easel.draw` sends
-it the finished result (pickled through a pipe) and it draws, back at the sweep's
-priority where the system allows that (a user cannot lower a niceness: it then draws
-at the lower one); :meth:`Drawing.result` waits for it.
+when the sweep leaves one idle, says it is ready, and waits. :meth:`Easel.draw` puts it
+back at the sweep's priority where the system allows that (root, or CAP_SYS_NICE: a
+user cannot lower a niceness) and sends it the finished result (pickled through a
+pipe); it draws, and :meth:`Drawing.result` waits for it.
 
 Nothing is trusted that the child did not finish: if the easel could not start, has not
-finished its imports when the results are in (no core was idle: a child forked then is
-as quick), the result cannot be pickled or is too large to be worth it
+finished its imports when the results are in and cannot be put back at the sweep's
+priority (it had no idle core: a child forked then is as quick), the result cannot be
+pickled or is too large to be worth it
 (:data:`MAX_PAYLOAD_POINTS`), the pipe breaks, or the child fails, the figures are drawn
 as without it (beside the tables in a child forked then, or here). The files are the
 same either way: the same code draws them from the same result.
@@ -108,9 +109,16 @@ class Easel:
         pid = self._pid
         if write is None or pid is None:
             return None
+        # Back to this process's priority, where the system allows it (root, or
+        # CAP_SYS_NICE): then a child still importing is worth waiting for too.
         try:
-            if not ready:
-                raise ValueError("not ready")
+            os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, 0))
+            boosted = True
+        except OSError:
+            boosted = False
+        try:
+            if not (ready or boosted):
+                raise ValueError("not ready, and left at its lower priority")
             if _points(result) > MAX_PAYLOAD_POINTS:
                 raise ValueError("too large to send")
             payload = pickle.dumps((result, figures), protocol=pickle.HIGHEST_PROTOCOL)
@@ -216,8 +224,6 @@ def _child(read: int, told: int, modules: list[str], parent: int) -> None:
         head = _read_exactly(read, _LENGTH.size)
         payload = None if head is None else _read_exactly(read, _LENGTH.unpack(head)[0])
         if payload is not None:
-            with contextlib.suppress(OSError):  # back to the sweep's priority, if allowed
-                os.setpriority(os.PRIO_PROCESS, 0, niceness)
             result, figures = pickle.loads(payload)
             for draw, path in figures:
                 draw(result, path)
