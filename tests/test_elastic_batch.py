@@ -87,3 +87,18 @@ def test_elastic_batch_rows_meet_tol_against_dop853(point):
     reference = floquet(build_system(params, trim(params)), "dop853", tol=1e-11, rtol=1e-13,
                         atol=1e-13)  # fmt: skip
     assert row["max_real_exponent"] == pytest.approx(reference.max_real_exponent, abs=tol)
+
+
+def test_elastic_rows_do_not_depend_on_the_harmonics_of_batch_mates():
+    # Points whose series end at different harmonics (9 … 22 here): padded to the
+    # widest of the batch, a point's sums over harmonics would change by rounding
+    # with its batch-mates.
+    items = [
+        (i, {"p": float(p), "omega_zeta": float(w), "mu": 0.3, "elastic_coupling": 0.5})
+        for i, (p, w) in enumerate(
+            (p, w) for p in np.linspace(1.05, 1.5, 4) for w in np.linspace(0.6, 2.0, 4)
+        )
+    ]
+    whole = evaluate_items(items, "cheb", 1e-9, {}, False)
+    alone = [evaluate_items([item], "cheb", 1e-9, {}, False)[0] for item in items]
+    assert whole == alone

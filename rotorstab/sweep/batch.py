@@ -17,22 +17,28 @@ from __future__ import annotations
 import math
 import os
 import signal
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from rotorstab.errors import RotorstabError
-from rotorstab.floquet.batch import direct_fourier_batch
-from rotorstab.floquet.modes import fourier_modes
+from rotorstab.floquet.batch import BatchFloquet, direct_fourier_batch
+from rotorstab.floquet.modes import FloquetModes, fourier_modes
 from rotorstab.model import RotorParameters
-from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
+from rotorstab.model.batch import (
+    BladeSeriesBatch,
+    ParameterStack,
+    TrimBatch,
+    blade_series_batch,
+    trim_batch,
+)
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
 from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
-    _finite,
     empty_row,
     evaluate_point_full,
     exponent_entries,
@@ -65,8 +71,13 @@ SUBINTERVALS = 4
 ELASTIC_BANDWIDTH_RTOL = 1e-3
 
 Item = tuple[int, dict[str, Any]]
-#: The row's trim columns, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀), λ, residual.
-_TRIM_COLUMNS = ("theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual")
+#: The row's columns a batch fills: the trim's, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀),
+#: λ, residual; the other float columns; then those that are never None.
+_RESULT_COLUMNS = (
+    "theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual",
+    "critical_frequency", "critical_damping_ratio", "error_estimate", "liouville",
+    "max_real_exponent", "critical_mode", "stable", "status", "method", "work",
+)  # fmt: skip
 
 
 def _test_kill_hook(items: list[Item]) -> None:
@@ -111,10 +122,11 @@ def evaluate_items(
         _test_kill_hook(items)
     out: dict[int, dict[str, Any]] = {}
     groups: dict[tuple, list[tuple[int, Item, RotorParameters]]] = {}
+    batched = vectorizable(method, options)
     for position, item in enumerate(items):
         _, point = item
         params = None
-        if vectorizable(method, options):
+        if batched:
             try:
                 params = RotorParameters.from_mapping(point)
             except RotorstabError:
@@ -175,38 +187,86 @@ def _evaluate_group(
     # by the 10th): the small ones must not set the first number of terms (the tail
     # test still accepts or refuses each solve). Without it the engine is unchanged.
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
-    result = direct_fourier_batch(
-        (series.damping_cos, series.damping_sin),
-        (series.stiffness_cos, series.stiffness_sin),
-        2.0 * math.pi,
-        tol,
-        subintervals=SUBINTERVALS,
-        **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
-    )
-    healthy = (
+    settled = (
         trim.converged
         & series.valid
-        & result.ok
-        & np.isfinite(result.max_real_exponent)
-        & (result.liouville <= liouville_limit(result.multipliers))
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
         # So do trims outside the small-angle model (docs/model-options.md, "Validity").
         & _inside_model(stack, trim)
     )
-    # The mode analysis of the healthy systems, stacked like the Floquet analysis.
     entries: list[dict[str, Any] | None] = [None] * len(members)
-    chosen = np.flatnonzero(healthy)
-    if not chosen.size:
-        return entries
-    modes = fourier_modes(
-        (series.damping_cos[chosen], series.damping_sin[chosen]),
-        (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
-        2.0 * math.pi,
-        result.exponents[chosen],
-        result.vectors[chosen],
-    )
+    for part, damping, stiffness in _bandwidth_parts(series):
+        result = direct_fourier_batch(
+            damping,
+            stiffness,
+            2.0 * math.pi,
+            tol,
+            subintervals=SUBINTERVALS,
+            **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
+        )
+        healthy = (
+            settled[part]
+            & result.ok
+            & np.isfinite(result.max_real_exponent)
+            & (result.liouville <= liouville_limit(result.multipliers))
+        )
+        chosen = np.flatnonzero(healthy)
+        if chosen.size:
+            # The mode analysis of the healthy systems, stacked like the Floquet analysis.
+            modes = fourier_modes(
+                (damping[0][chosen], damping[1][chosen]),
+                (stiffness[0][chosen], stiffness[1][chosen]),
+                2.0 * math.pi,
+                result.exponents[chosen],
+                result.vectors[chosen],
+            )
+            _fill_entries(entries, members, part[chosen], trim, result, chosen, modes, method)
+    return entries
+
+
+def _bandwidth_parts(
+    series: BladeSeriesBatch,
+) -> Iterator[tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]:
+    """The points of a stack in sets analysed together, with their (cos, sin) series.
+
+    Without elastic coupling every series has harmonics 0…3: one set. With it each
+    point's harmonics end where its own do; the points are set apart by that count
+    rounded up to a power of two and their series cut (or padded with zeros) to it, so
+    that the arithmetic of a point (sums over harmonics) does not depend on how many
+    harmonics its batch-mates have: the same rows whatever the batch.
+    """
+    arrays = (series.damping_cos, series.damping_sin, series.stiffness_cos, series.stiffness_sin)
+    count = arrays[0].shape[1]
+    if count <= 4:
+        yield np.arange(arrays[0].shape[0]), arrays[:2], arrays[2:]
+        return
+    present = np.zeros(arrays[0].shape[:2], dtype=bool)
+    for a in arrays:
+        present |= np.any(a != 0.0, axis=(2, 3))
+    own = count - np.argmax(present[:, ::-1], axis=1)  # harmonics up to the last nonzero
+    width = np.left_shift(1, np.ceil(np.log2(np.maximum(own, 4))).astype(np.int64))
+    for w in np.unique(width).tolist():
+        part = np.flatnonzero(width == w)
+        cut = [a[part, :w] for a in arrays]
+        if w > count:
+            pad = ((0, 0), (0, w - count), (0, 0), (0, 0))
+            cut = [np.pad(a, pad) for a in cut]
+        yield part, (cut[0], cut[1]), (cut[2], cut[3])
+
+
+def _fill_entries(
+    entries: list[dict[str, Any] | None],
+    members: list[tuple[int, Item, RotorParameters]],
+    where: np.ndarray,
+    trim: TrimBatch,
+    result: BatchFloquet,
+    chosen: np.ndarray,
+    modes: FloquetModes,
+    method: str,
+) -> None:
+    """The journal entries of the points ``where`` of the group (``chosen`` of ``result``)."""
     names = mode_names(BLADE_COORDINATES, modes)
     # The exponent rows of all chosen points in one call, then cut per point; the
     # per-point numbers as Python floats in one conversion each (the same values as
@@ -219,39 +279,40 @@ def _evaluate_group(
         [shape for rows in shape_rows(modes.shape) for shape in rows],
     )  # fmt: skip
     # The trim columns as _fill_trim fills them for a moment trim (no orbit, the thrust
-    # given), without a TrimState per point.
-    trims = np.column_stack(
-        [trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen]]
-    ).tolist()
+    # given), without a TrimState per point, and the other float columns: each a
+    # Python float or None, as _finite makes them, from one conversion of all points.
+    numbers = _finite_rows(
+        np.column_stack([
+            trim.unknowns[where], trim.inflow[where], trim.residual[where],
+            np.abs(modes.frequency[:, 0]), modes.damping_ratio[:, 0],
+            result.error_estimate[chosen], result.liouville[chosen],
+        ])
+    )  # fmt: skip
     nus, terms = result.max_real_exponent[chosen].tolist(), result.terms[chosen].tolist()
-    errors, liouville = result.error_estimate[chosen].tolist(), result.liouville[chosen].tolist()
-    frequency = np.abs(modes.frequency[:, 0]).tolist()
-    damping = modes.damping_ratio[:, 0].tolist()
     ran = {  # the method and work columns of each number of terms
         q: (method_that_ran(method, {"terms": q}), f"subintervals={SUBINTERVALS if q else 1};"
             f"terms={q}")
         for q in set(terms)
     }  # fmt: skip
-    for k, j in enumerate(chosen.tolist()):
+    for k, j in enumerate(where.tolist()):
         _, (index, point), _ = members[j]
         row = empty_row(index, point, method)
-        row.update(zip(_TRIM_COLUMNS, map(_finite, trims[k]), strict=True))
         nu = nus[k]
         stable = nu < 0.0
-        row.update(
-            max_real_exponent=nu,
-            critical_frequency=_finite(frequency[k]),
-            critical_damping_ratio=_finite(damping[k]),
-            critical_mode=names[k][0] or None,
-            stable=stable,
-            status="ok" if stable else "unstable",
-            method=ran[terms[k]][0],
-            work=ran[terms[k]][1],
-            error_estimate=_finite(errors[k]),
-            liouville=_finite(liouville[k]),
-        )
+        row.update(zip(_RESULT_COLUMNS, (
+            *numbers[k], nu, names[k][0] or None, stable, "ok" if stable else "unstable",
+            *ran[terms[k]],
+        ), strict=True))  # fmt: skip
         entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
-    return entries
+
+
+def _finite_rows(numbers: np.ndarray) -> list[list[float | None]]:
+    """Rows of ``numbers`` (P, k) as Python floats, None where not finite (as _finite)."""
+    rows = numbers.tolist()
+    finite = np.isfinite(numbers)
+    for p in np.flatnonzero(~finite.all(axis=1)).tolist():
+        rows[p] = [v if ok else None for v, ok in zip(rows[p], finite[p].tolist(), strict=True)]
+    return rows
 
 
 def _exponent_rows(
