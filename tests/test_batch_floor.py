@@ -17,7 +17,13 @@ from rotorstab.errors import ConfigError
 from rotorstab.floquet import batch
 from rotorstab.floquet.cheb_solve import direct_solve
 from rotorstab.floquet.chebyshev import fourier_coefficients
-from rotorstab.floquet.mode_samples import _plane_product, sampled_transitions
+from rotorstab.floquet.mode_samples import (
+    KEY_BASE,
+    _plane_product,
+    sample_scale,
+    sampled_transitions,
+    sampling_keys,
+)
 from rotorstab.model import RotorParameters
 
 TWO_PI = 2.0 * math.pi
@@ -35,7 +41,7 @@ def test_batch_transition_matrices_match_the_entrywise_direct_formulation(harmon
     rng = np.random.default_rng(7)
     C, K = _series(rng, 3, harmonics), _series(rng, 3, harmonics)
     q, m, omega = 16, 4, 1.0
-    phi, _, _ = batch._solve_at(q, m, C, K, omega, TWO_PI)
+    phi, _, _, _ = batch._solve_at(q, m, C, K, omega, TWO_PI)
     h = TWO_PI / m
     starts = np.arange(m) * h
     dc, ds = batch._derivative(*C, omega)
@@ -60,8 +66,58 @@ def test_batch_rows_of_a_system_do_not_depend_on_the_stack():
     C, K = _series(rng, 9, 4), _series(rng, 9, 4)
     whole = batch._solve_at(16, 4, C, K, 1.0, TWO_PI)
     alone = batch._solve_at(16, 4, (C[0][4:5], C[1][4:5]), (K[0][4:5], K[1][4:5]), 1.0, TWO_PI)
-    for a, b in zip(whole, alone, strict=True):
+    for a, b in zip(whole[:3], alone[:3], strict=True):
         assert np.array_equal(a[4:5], b)
+    for samples in (16, 32):
+        got = whole[3].displacement_samples(np.array([4]), samples)
+        assert np.array_equal(got, alone[3].displacement_samples(np.array([0]), samples))
+
+
+def test_mode_samples_of_the_chebyshev_solution_are_the_transition_matrix():
+    # Independent value: Φ(t_k) by DOP853 at rtol 1e-12 (its displacement rows).
+    from scipy.integrate import solve_ivp
+
+    rng = np.random.default_rng(5)
+    C, K = _series(rng, 2, 4), _series(rng, 2, 4)
+    for series in (*C, *K):
+        series[0, 1:] *= 0.1  # system 0: 16 samples; system 1: more
+    C[0][:, 0] += np.eye(2) * 0.2
+    K[0][:, 0] += np.diag([1.3, 0.6])
+    result = batch.direct_fourier_batch(C, K, TWO_PI, 1e-9, mode_samples=True)
+    n, N = 2, 4
+    # The sample counts are those of the Runge–Kutta sampling of the same systems.
+    scale = sample_scale(C, K, np.abs(np.linalg.eigvals(_mean(C, K))).max(axis=1))
+    counts = sampling_keys(TWO_PI, None, scale) // KEY_BASE
+    assert sorted(result.samples) == sorted(set(counts.tolist())) and len(result.samples) == 2
+    for samples, (systems, phis) in result.samples.items():
+        t = np.arange(samples) * (TWO_PI / samples)
+        for p, got in zip(systems.tolist(), phis, strict=True):
+            assert counts[p] == samples
+
+            def rhs(time, x, p=p):
+                trig = np.cos(np.arange(4) * time), np.sin(np.arange(4) * time)
+                c = np.einsum("h,hij->ij", trig[0], C[0][p]) + np.einsum(
+                    "h,hij->ij", trig[1], C[1][p]
+                )
+                k = np.einsum("h,hij->ij", trig[0], K[0][p]) + np.einsum(
+                    "h,hij->ij", trig[1], K[1][p]
+                )
+                X = x.reshape(N, N)
+                return np.concatenate([X[n:], -k @ X[:n] - c @ X[n:]]).ravel()
+
+            sol = solve_ivp(rhs, (0.0, TWO_PI), np.eye(N).ravel(), method="DOP853",
+                            t_eval=t, rtol=1e-12, atol=1e-13)  # fmt: skip
+            ref = sol.y.T.reshape(samples, N, N)
+            assert np.allclose(got, ref[:, :n], rtol=0, atol=1e-8 * np.abs(ref).max())
+
+
+def _mean(C, K):
+    P = C[0].shape[0]
+    mean = np.zeros((P, 4, 4))
+    mean[:, :2, 2:] = np.eye(2)
+    mean[:, 2:, :2] = -K[0][:, 0]
+    mean[:, 2:, 2:] = -C[0][:, 0]
+    return mean
 
 
 def test_plane_products_are_matrix_products():
@@ -136,3 +192,25 @@ def test_bessel_terms_of_many_arguments_are_the_scalar_ones():
     )
     for eps in (1e-6, 3e-9, 1e-13):
         assert bessel_terms_many(z, eps) == [bessel_terms(x, eps) for x in z]
+
+
+def test_batch_modes_from_chebyshev_samples_agree_with_the_runge_kutta_sampling():
+    # A different sampling of the same systems (RK4 to a few digits): the same resolved
+    # frequencies and names' energies to those digits.
+    from rotorstab.floquet.modes import batch_modes, fourier_modes
+
+    rng = np.random.default_rng(11)
+    C, K = _series(rng, 6, 4), _series(rng, 6, 4)
+    for series in (*C, *K):
+        series[:, 1:] *= 0.3
+    C[0][:, 0] += np.eye(2) * 0.1
+    K[0][:, 0] += np.diag([1.2, 0.5])
+    result = batch.direct_fourier_batch(C, K, TWO_PI, 1e-9, mode_samples=True)
+    systems = np.flatnonzero(result.ok)
+    assert systems.size == 6
+    got = batch_modes(C, K, TWO_PI, result, systems)
+    ref = fourier_modes(C, K, TWO_PI, result.exponents, result.vectors)
+    assert np.array_equal(got.harmonic, ref.harmonic)
+    assert np.allclose(got.frequency, ref.frequency, rtol=0, atol=1e-12)
+    assert np.allclose(got.energy, ref.energy, rtol=0, atol=1e-4)
+    assert np.array_equal(got.shape, ref.shape)  # from the eigenvectors alone

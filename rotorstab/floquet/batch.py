@@ -18,7 +18,7 @@ not arithmetic, would otherwise dominate.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -38,6 +38,7 @@ from rotorstab.floquet.chebyshev import (
     product_matrices,
 )
 from rotorstab.floquet.estimates import RESOLVED
+from rotorstab.floquet.mode_samples import KEY_BASE, sample_scale, sampling_keys
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
 
@@ -76,6 +77,11 @@ class BatchFloquet:
     vectors : ndarray of complex, shape (P, N, N)
         Column j: the eigenvector of Φ(T) of exponent j (for
         :mod:`rotorstab.floquet.modes`).
+    samples : dict of int to (ndarray of int, ndarray), optional
+        With ``mode_samples``: for each sample count K, the systems sampled with it and
+        the displacement rows of their Φ(t_k), t_k = kT/K, shape (len, K, n, N), from
+        the accepted Chebyshev solution (:func:`rotorstab.floquet.modes.batch_modes`).
+        Systems done by the matrix exponential are not in it.
     """
 
     ftm: Array
@@ -88,6 +94,7 @@ class BatchFloquet:
     liouville: Array
     ok: NDArray[np.bool_]
     vectors: NDArray[np.complex128] | None = None
+    samples: dict[int, tuple[NDArray[np.intp], Array]] | None = None
 
 
 def _values(cos: Array, sin: Array, omega: float, t: Array) -> Array:
@@ -154,12 +161,59 @@ def _solve_at(
     Yd = V - c1 @ Y1 - h * Z
     phis = np.concatenate([Y1, Yd], axis=1).reshape(P, m, 2 * n, 2 * n)
     phi = phis[:, 0]
+    starts = [phi]  # Φ(t_j) for j ≥ 1
     for j in range(1, m):
         phi = phis[:, j] @ phi
+        starts.append(phi)
     tail, floor, slope = _tail_and_slope(alpha)
     tail = np.maximum(tail, floor).reshape(P, m).sum(axis=1)
     slope = slope.reshape(P, m).max(axis=1)  # the slowest-decaying subinterval decides
-    return phi, tail, slope
+    return phi, tail, slope, _Solution(alpha.reshape(P, m, n, q, 2 * n), starts[:-1])
+
+
+@dataclass(frozen=True)
+class _Solution:
+    """What :func:`_solve_at` knows of y(t) inside the subintervals (for mode samples).
+
+    ``alpha`` (P, m, n, q, N): coefficient k of displacement i on subinterval j for the
+    unit initial condition c at its start; ``starts``: Φ(t_j) (P, N, N) for j = 1 … m − 1.
+    """
+
+    alpha: Array
+    starts: list[Array]
+
+    def displacement_samples(self, rows: NDArray[np.intp], samples: int) -> Array:
+        r"""The displacement rows of Φ(t_k), t_k = kT/samples, of the systems ``rows``.
+
+        :math:`\Phi(t)_{1:n} = y_j(\tau) \Phi(t_j)` on subinterval j, with the local
+        solution :math:`y_j(\tau) = \sum_k \alpha_k T^*_k(\tau)` evaluated at the
+        samples' τ = s·m/samples (one (samples/m, q) @ (q, n·N) product per system and
+        subinterval, then one product with Φ(t_j): the arithmetic of each system its
+        own). Shape (len(rows), samples, n, N); ``samples`` a multiple of m.
+        """
+        alpha = self.alpha[rows]
+        S, m, n, q, N = alpha.shape
+        per = samples // m
+        a = alpha.transpose(0, 1, 3, 2, 4).reshape(S, m, q, n * N)
+        local = (_sample_polynomials(per, q) @ a).reshape(S, m, per * n, N)
+        out = np.empty((S, m, per * n, N))
+        out[:, 0] = local[:, 0]  # Φ(t_0) = I
+        for j in range(1, m):
+            out[:, j] = local[:, j] @ self.starts[j - 1][rows]
+        return out.reshape(S, samples, n, N)
+
+
+@lru_cache(maxsize=64)
+def _sample_polynomials(per: int, q: int) -> Array:
+    """T*_k(s/per) for s < per, k < q, shape (per, q), read-only (three-term recurrence)."""
+    x = 2.0 * np.arange(per) / per - 1.0
+    out = np.empty((per, q))
+    out[:, 0] = 1.0
+    if q > 1:
+        out[:, 1] = x
+    for k in range(2, q):
+        out[:, k] = 2.0 * x * out[:, k - 1] - out[:, k - 2]
+    return _readonly(out)
 
 
 def _blocks(amp: Array, ops: Array, ends: Array, n: int, q: int) -> tuple[Array, Array]:
@@ -303,6 +357,7 @@ def direct_fourier_batch(
     subintervals: int = 4,
     max_terms: int = 48,
     bandwidth_rtol: float = 1e-14,
+    mode_samples: bool = False,
 ) -> BatchFloquet:
     """Floquet analysis of P unit-mass second-order Fourier systems.
 
@@ -328,6 +383,12 @@ def direct_fourier_batch(
         for series whose harmonics decay geometrically (the elastic-coupling springs)
         a larger value keeps the small harmonics from making the first solve far
         larger than the one the tail test accepts (the sweep passes 1e-3 there).
+    mode_samples : bool
+        Also sample Φ(t) over the period for the mode analysis, from the accepted
+        solutions (``samples`` of the result): as many samples as
+        :func:`~rotorstab.floquet.mode_samples.sample_count` gives the Runge–Kutta
+        sampling of :func:`~rotorstab.floquet.modes.fourier_modes`, but exact to the
+        Chebyshev solution's accuracy and without integrating again.
 
     Returns
     -------
@@ -346,6 +407,7 @@ def direct_fourier_batch(
     err = np.full(P, np.nan)
     terms = np.zeros(P, dtype=np.int64)
     ok = np.zeros(P, dtype=bool)
+    samples: dict[int, tuple[NDArray[np.intp], Array]] = {}
 
     mean_a = np.zeros((P, N, N))
     mean_a[:, :n, n:] = np.eye(n)
@@ -381,12 +443,20 @@ def direct_fourier_batch(
         last = above.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1)
         top = np.where(above.any(axis=1), last, 0) + 1
         radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
+        if mode_samples:
+            counts = np.zeros(P, dtype=np.int64)
+            scale = sample_scale((cc[periodic], cs[periodic]), (kc[periodic], ks[periodic]),
+                                 radius)  # fmt: skip
+            counts[periodic] = sampling_keys(T, None, scale) // KEY_BASE
+            # Samples per subinterval a whole number: else the Runge–Kutta sampling.
+            counts[counts % subintervals != 0] = 0
         h = T / subintervals
         # The Bessel estimate of _terms_for is tuned for a comparison solve; the tail
         # test here asks about four terms more (measured on single-blade maps, where
         # this start makes one solve per point the rule).
         start = [q + _START_EXTRA for q in _terms_for_many(radius + top * omega, h, target * h)]
         rung = np.minimum(np.searchsorted(TERM_LADDER, start), len(TERM_LADDER) - 1)
+        parts: dict[int, list[tuple[NDArray[np.intp], Array]]] = {}
         pending = periodic
         while pending.size:
             next_pending = []
@@ -394,7 +464,7 @@ def direct_fourier_batch(
             for r in np.unique(rung):
                 group = pending[rung == r]
                 q = TERM_LADDER[r]
-                Phi, tail, slope = _solve_at(
+                Phi, tail, slope, solution = _solve_at(
                     q, subintervals, (cc[group], cs[group]), (kc[group], ks[group]), omega, T
                 )
                 dphi = _TAIL_SAFETY * tail * np.maximum(1.0, np.linalg.norm(Phi, axis=(1, 2)))
@@ -409,6 +479,13 @@ def direct_fourier_batch(
                 phi[done], lam[done], err[done], terms[done] = Phi[accept], la[accept], e[accept], q
                 vec[done] = ve[accept]
                 ok[done] = True
+                if mode_samples:
+                    for K in np.unique(counts[done]).tolist():
+                        if K:
+                            rows = np.flatnonzero(accept & (counts[group] == K))
+                            parts.setdefault(K, []).append(
+                                (group[rows], solution.displacement_samples(rows, K))
+                            )
                 for j in np.flatnonzero(~accept):
                     new = _next_rung(r, q, e[j], target, slope[j])
                     if new is not None and TERM_LADDER[new] <= max_terms:
@@ -416,8 +493,14 @@ def direct_fourier_batch(
                         next_rung.append(new)
             pending = np.array(next_pending, dtype=np.intp)
             rung = np.array(next_rung, dtype=np.intp)
+        if mode_samples:
+            samples = {
+                K: (np.concatenate([i for i, _ in got]), np.concatenate([x for _, x in got]))
+                for K, got in parts.items()
+            }
 
-    return _analyse(phi, lam, err, terms, ok, cc, T, vec)
+    result = _analyse(phi, lam, err, terms, ok, cc, T, vec)
+    return replace(result, samples=samples) if mode_samples else result
 
 
 def _rung_at_least(q: int) -> int:

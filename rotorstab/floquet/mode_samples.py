@@ -21,6 +21,7 @@ __all__ = [
     "PLANE_STATES",
     "SAMPLES",
     "sample_count",
+    "sample_scale",
     "sampled_transitions",
     "sampling_keys",
 ]
@@ -147,6 +148,31 @@ def _plane_product(x: Array, y: Array) -> Array:
         for j in range(1, inner):
             row += x[i, j][None] * y[j]
     return out
+
+
+def sample_scale(
+    damping: tuple[Array, Array], stiffness: tuple[Array, Array], radius: Array
+) -> Array:
+    """The eigenvalue bound of unit-mass Fourier systems that sets their sampling.
+
+    Eigenvalues of A(t) = [[0, I], [−K(t), −C(t)]] lie within ‖A(t) − A₀‖ of those of
+    the mean A₀ (up to its conditioning): ``radius`` (P,), the spectral radius of A₀,
+    plus the harmonics' size (the largest row sum of their absolute values), at least 1.
+
+    Parameters
+    ----------
+    damping, stiffness : tuple (cos, sin) of ndarray, shape (P, H + 1, n, n)
+    radius : ndarray, shape (P,)
+
+    Returns
+    -------
+    ndarray, shape (P,)
+    """
+    (cc, cs), (kc, ks) = damping, stiffness
+    rows_c = np.concatenate([kc, cc], axis=3)  # the rows [K, C] of −A's lower half
+    rows_s = np.concatenate([ks, cs], axis=3)
+    harmonics = np.abs(rows_c[:, 1:]).sum(axis=(1, 3)) + np.abs(rows_s[:, 1:]).sum(axis=(1, 3))
+    return np.maximum(1.0, radius + harmonics.max(axis=1))
 
 
 def sample_count(period: float, scale: float) -> int:

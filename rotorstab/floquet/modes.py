@@ -14,7 +14,8 @@ p(t) is computed over the period from Φ(t) at ``samples`` equally spaced times 
 fixed-step classical Runge–Kutta integration of Φ' = AΦ,
 :mod:`rotorstab.floquet.mode_samples`: a few digits are all the choice of harmonic
 and the energy fractions need; the exponents themselves keep the accuracy of the
-Floquet method) and the eigenvectors of Φ(T). Multipliers repeated
+Floquet method; the batch engine's systems use its Chebyshev solutions instead,
+:func:`batch_modes`) and the eigenvectors of Φ(T). Multipliers repeated
 within rounding (identical blades in multi-blade coordinates) have no unique
 eigenvectors: within such a cluster a basis is chosen whose periodic parts are each
 concentrated on one harmonic and one coordinate group (:func:`_separate`).
@@ -33,11 +34,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotorstab.floquet.base import FloquetResult
+from rotorstab.floquet.batch import BatchFloquet
 from rotorstab.floquet.mode_samples import (
     KEY_BASE,
     PLANE_STATES,
     SAMPLES,
     sample_count,
+    sample_scale,
     sampled_transitions,
     sampling_keys,
 )
@@ -47,6 +50,7 @@ __all__ = [
     "SAMPLES",
     "FloquetModes",
     "assign",
+    "batch_modes",
     "floquet_modes",
     "fourier_modes",
     "mac",
@@ -121,8 +125,8 @@ def modes_from_samples(
         Principal exponents s_j.
     vectors : ndarray of complex, shape (P, N, N)
         Column j: eigenvector of Φ(T) for exponent j.
-    phis : ndarray, shape (P, K, N, N)
-        Φ(t_k) at t_k = kT/K.
+    phis : ndarray, shape (P, K, N, N) or (P, K, n, N)
+        Φ(t_k) at t_k = kT/K, or its first n (displacement) rows: the only ones used.
     period : float
         T.
     n_coordinates : int
@@ -436,14 +440,11 @@ def fourier_modes(
         a[:, :, n:, :] = lower.reshape(len(which), len(times), n, 2 * n)
         return a
 
-    # Eigenvalues of A(t) lie within ‖A(t) − A₀‖ of those of the mean A₀ (up to its
-    # conditioning): the spectral radius of A₀ plus the harmonics' size.
     mean = np.zeros((P, 2 * n, 2 * n))
     mean[:, :n, n:] = np.eye(n)
     mean[:, n:, :] = rows_c[:, 0]
-    harmonics = np.abs(rows_c[:, 1:]).sum(axis=(1, 3)) + np.abs(rows_s[:, 1:]).sum(axis=(1, 3))
     radius = np.abs(np.linalg.eigvals(mean)).max(axis=1)
-    scale = np.maximum(1.0, radius + harmonics.max(axis=1))
+    scale = sample_scale((cc, cs), (kc, ks), radius)
     # Systems are integrated in sets that share their own sample count and step, so
     # that a system's modes do not depend on which systems share its stack.
     keys = sampling_keys(period, samples, scale)  # (samples, substeps) per system
@@ -461,6 +462,69 @@ def fourier_modes(
         parts.append(
             (which, modes_from_samples(exponents[which], vectors[which], phis, period, n, groups))
         )
+    return _merged(parts, P)
+
+
+def batch_modes(
+    damping: tuple[Array, Array],
+    stiffness: tuple[Array, Array],
+    period: float,
+    result: BatchFloquet,
+    systems: NDArray[np.intp],
+    *,
+    groups: Sequence[Sequence[int]] | None = None,
+) -> FloquetModes:
+    """The Floquet modes of the systems ``systems`` of a batch Floquet analysis.
+
+    From the Φ(t) samples of the accepted Chebyshev solutions where
+    :func:`~rotorstab.floquet.batch.direct_fourier_batch` made them (``mode_samples``),
+    else (systems done by the matrix exponential) by :func:`fourier_modes`' Runge–Kutta
+    sampling; each set of one sample count together, so a system's modes are its own.
+
+    Parameters
+    ----------
+    damping, stiffness : tuple (cos, sin) of ndarray, shape (P, H + 1, n, n)
+        The series ``result`` was computed for.
+    period : float
+    result : BatchFloquet
+    systems : ndarray of int, shape (S,)
+        Indices into the P systems.
+    groups : sequence of index sequences, optional
+        See :func:`modes_from_samples`.
+
+    Returns
+    -------
+    FloquetModes
+        With S systems, in the order of ``systems``.
+    """
+    n = damping[0].shape[2]
+    S = len(systems)
+    parts: list[tuple[NDArray[np.intp], FloquetModes]] = []
+    left = np.ones(S, dtype=bool)
+    where = np.full(result.ftm.shape[0], -1)
+    for indices, phis in (result.samples or {}).values():
+        where[indices] = np.arange(len(indices))
+        mine = np.flatnonzero(where[systems] >= 0)
+        if mine.size:
+            chosen = systems[mine]
+            parts.append((mine, modes_from_samples(
+                result.exponents[chosen], result.vectors[chosen], phis[where[chosen]],
+                period, n, groups,
+            )))  # fmt: skip
+            left[mine] = False
+        where[indices] = -1
+    rest = np.flatnonzero(left)
+    if rest.size:
+        chosen = systems[rest]
+        parts.append((rest, fourier_modes(
+            (damping[0][chosen], damping[1][chosen]), (stiffness[0][chosen], stiffness[1][chosen]),
+            period, result.exponents[chosen], result.vectors[chosen], groups=groups,
+        )))  # fmt: skip
+    return _merged(parts, S)
+
+
+def _merged(parts: list[tuple[NDArray[np.intp], FloquetModes]], P: int) -> FloquetModes:
+    """One FloquetModes of P systems from parts (their positions, their modes)."""
     if len(parts) == 1:
         return parts[0][1]
     fields = {}

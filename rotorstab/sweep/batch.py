@@ -24,7 +24,7 @@ import numpy as np
 
 from rotorstab.errors import RotorstabError
 from rotorstab.floquet.batch import BatchFloquet, direct_fourier_batch
-from rotorstab.floquet.modes import FloquetModes, fourier_modes
+from rotorstab.floquet.modes import FloquetModes, batch_modes
 from rotorstab.model import RotorParameters
 from rotorstab.model.batch import (
     BladeSeriesBatch,
@@ -204,6 +204,7 @@ def _evaluate_group(
             2.0 * math.pi,
             tol,
             subintervals=SUBINTERVALS,
+            mode_samples=True,
             **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
         )
         healthy = (
@@ -214,14 +215,9 @@ def _evaluate_group(
         )
         chosen = np.flatnonzero(healthy)
         if chosen.size:
-            # The mode analysis of the healthy systems, stacked like the Floquet analysis.
-            modes = fourier_modes(
-                (damping[0][chosen], damping[1][chosen]),
-                (stiffness[0][chosen], stiffness[1][chosen]),
-                2.0 * math.pi,
-                result.exponents[chosen],
-                result.vectors[chosen],
-            )
+            # The mode analysis of the healthy systems, from the Φ(t) samples of their
+            # Chebyshev solutions.
+            modes = batch_modes(damping, stiffness, 2.0 * math.pi, result, chosen)
             _fill_entries(entries, members, part[chosen], trim, result, chosen, modes, method)
     return entries
 
