@@ -235,7 +235,7 @@ def _blocks(amp: Array, ops: Array, ends: Array, n: int, q: int) -> tuple[Array,
     """
     S, R2 = amp.shape[:2]
     J = ops.shape[1] // (q * q)
-    blocks = np.empty((S, n, n, J * q * q))
+    W = np.empty((S, J, n, q, n, q))
     u = np.empty((S, J, n, n, q))
     for i in range(n):
         for c in range(n):
@@ -243,12 +243,11 @@ def _blocks(amp: Array, ops: Array, ends: Array, n: int, q: int) -> tuple[Array,
             # matrix product over the stack: BLAS may sum a row in an order that depends
             # on how many rows it is given, and a row must not depend on its batch-mates.
             a = amp[:, None, :, i, c]  # (S, 1, 2R)
-            np.matmul(a, ops, out=blocks[:, i, c, None, :])
+            W[:, :, i, :, c, :] = (a @ ops).reshape(S, J, q, q)
             u[:, :, i, c, :] = (a[:, :, R2 // 2 :] @ ends).reshape(S, J, q)
     size = n * q
-    # One copy into W's (i, k) × (c, l) layout (cheaper than a strided write per block),
-    # then the identity on the diagonal through a strided view of it.
-    W = blocks.reshape(S, n, n, J, q, q).transpose(0, 3, 1, 4, 2, 5).reshape(S * J, size, size)
+    W = W.reshape(S * J, size, size)
+    # The identity on the diagonal through a strided view (fancy indexing costs more).
     W.reshape(S * J, size * size)[:, :: size + 1] += 1.0
     return W, u.reshape(S * J, n, size)
 
