@@ -21,11 +21,16 @@ timed separately, and the output files are not). Writes benchmarks/out/sweep_res
 
 from __future__ import annotations
 
+import argparse
+import importlib
+import io
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -79,76 +84,135 @@ def one(method: str, n: int, workers: int) -> dict:
 LAPACK = ("solve", "inv", "eig", "eigvals", "eigh", "svd", "slogdet", "det", "lstsq")
 
 
-def lapack_floor(n: int = 32, repeats: int = 7) -> dict:
+def package_at(commit: str) -> str:
+    """The ``rotorstab`` package of a git commit, importable beside today's under another name.
+
+    ``git archive`` of the commit's ``rotorstab/`` into a temporary folder, renamed
+    ``rotorstab_<commit>`` (every ``rotorstab`` identifier in its sources too) and put on
+    ``sys.path``: :func:`lapack_floor` then times it and today's code in turn in one
+    process, the "before" and "after" of a change side by side.
+    """
+    name = "rotorstab_" + re.sub(r"\W", "_", commit)
+    tmp = Path(tempfile.mkdtemp(prefix="rotorstab-before-"))
+    archive = subprocess.run(
+        ["git", "-C", str(HERE.parent), "archive", commit, "rotorstab"],
+        check=True, capture_output=True,
+    ).stdout  # fmt: skip
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(tmp, filter="data")
+    (tmp / "rotorstab").rename(tmp / name)
+    for path in (tmp / name).rglob("*.py"):
+        path.write_text(re.sub(r"\brotorstab\b", name, path.read_text()))
+    sys.path.insert(0, str(tmp))
+    return name
+
+
+def lapack_floor(n: int = 32, repeats: int = 7, packages: tuple[str, ...] = ("rotorstab",)) -> dict:
     """Per-point cost of the ``cheb`` batch path against its LAPACK calls alone.
 
     On an n × n subset of the map's ranges, in this process and with one BLAS thread
     (as the sweep runs its batches: :func:`rotorstab.floquet.single_threaded_blas`):
     the batch evaluator on the sweep's batches, once to fill the caches and once with
-    every numpy.linalg LAPACK call recorded (its arguments copied); then, ``repeats``
-    times in turn, the batch evaluator and the recorded calls alone replayed on the
-    same stacks, the best of each. Interleaving them lets both see the same load of a
-    busy machine. The ratio says how far the per-point cost is from what LAPACK itself
-    needs.
+    every numpy.linalg LAPACK call recorded (its arguments copied, memory layout kept);
+    then, ``repeats`` times in turn, the batch evaluator and the recorded calls alone
+    replayed on the same stacks, the best of each. Interleaving them lets both see the
+    same load of a busy machine. The ratio says how far the per-point cost is from what
+    LAPACK itself needs. With several ``packages`` (e.g. one of :func:`package_at`),
+    each is measured so, all in turn in every repeat; the result is that of the first,
+    the others' under ``"beside"``.
     """
     from rotorstab.floquet import single_threaded_blas
-    from rotorstab.sweep.batch import evaluate_items
-    from rotorstab.sweep.case import parse_case
-    from rotorstab.sweep.lazygrid import Grid
     from rotorstab.sweep.workers import vector_batch_size
 
-    case = parse_case(CASE.format(n=n, method="cheb"), "bench.yaml")
-    grid = Grid(case)
-    items = [(i, grid[i]) for i in range(len(grid))]
-    size = vector_batch_size(len(items), 1)
-    batches = [items[k : k + size] for k in range(0, len(items), size)]
-    args = (case.method, case.tol, dict(case.options), case.full_mbc)
     originals = {name: getattr(np.linalg, name) for name in LAPACK}
-    calls: list[tuple[str, list, dict]] = []
+    runs = []
+    for package in packages:
+        evaluate = importlib.import_module(f"{package}.sweep.batch").evaluate_items
+        parse_case = importlib.import_module(f"{package}.sweep.case").parse_case
+        case = parse_case(CASE.format(n=n, method="cheb"), "bench.yaml")
+        grid = importlib.import_module(f"{package}.sweep.lazygrid").Grid(case)
+        items = [(i, grid[i]) for i in range(len(grid))]
+        size = vector_batch_size(len(items), 1)
+        batches = [items[k : k + size] for k in range(0, len(items), size)]
+        args = (case.method, case.tol, dict(case.options), case.full_mbc)
+        runs.append({"package": package, "evaluate": evaluate, "batches": batches,
+                     "args": args, "calls": [], "points": len(items), "batch": size,
+                     "best": np.inf, "floor": np.inf, "best_cpu": np.inf,
+                     "floor_cpu": np.inf})  # fmt: skip
 
-    def recorder(name: str):
+    def recorder(name: str, calls: list):
         def call(*a, **k):
-            copied = [x.copy() if isinstance(x, np.ndarray) else x for x in a]
+            copied = [x.copy(order="K") if isinstance(x, np.ndarray) else x for x in a]
             calls.append((name, copied, k))
             return originals[name](*a, **k)
 
         return call
 
-    best = floor = best_cpu = floor_cpu = np.inf
     with single_threaded_blas():
-        for batch in batches:  # fills the caches
-            evaluate_items(batch, *args)
-        for name in LAPACK:
-            setattr(np.linalg, name, recorder(name))
-        try:
-            for batch in batches:
-                evaluate_items(batch, *args)
-        finally:
-            for name, function in originals.items():
-                setattr(np.linalg, name, function)
+        for run in runs:
+            for batch in run["batches"]:  # fills the caches
+                run["evaluate"](batch, *run["args"])
+            for name in LAPACK:
+                setattr(np.linalg, name, recorder(name, run["calls"]))
+            try:
+                for batch in run["batches"]:
+                    run["evaluate"](batch, *run["args"])
+            finally:
+                for name, function in originals.items():
+                    setattr(np.linalg, name, function)
         for _ in range(repeats):
-            t0, c0 = time.perf_counter(), time.process_time()
-            for batch in batches:
-                evaluate_items(batch, *args)
-            best = min(best, time.perf_counter() - t0)
-            best_cpu = min(best_cpu, time.process_time() - c0)
-            t0, c0 = time.perf_counter(), time.process_time()
-            for name, a, k in calls:
-                originals[name](*a, **k)
-            floor = min(floor, time.perf_counter() - t0)
-            floor_cpu = min(floor_cpu, time.process_time() - c0)
+            for run in runs:
+                t0, c0 = time.perf_counter(), time.process_time()
+                for batch in run["batches"]:
+                    run["evaluate"](batch, *run["args"])
+                run["best"] = min(run["best"], time.perf_counter() - t0)
+                run["best_cpu"] = min(run["best_cpu"], time.process_time() - c0)
+                t0, c0 = time.perf_counter(), time.process_time()
+                for name, a, k in run["calls"]:
+                    originals[name](*a, **k)
+                run["floor"] = min(run["floor"], time.perf_counter() - t0)
+                run["floor_cpu"] = min(run["floor_cpu"], time.process_time() - c0)
+    results = [_floor_result(run) for run in runs]
+    return {**results[0], "beside": results[1:]}
+
+
+def _floor_result(run: dict) -> dict:
     counts: dict[str, int] = {}
-    for name, _, _ in calls:
+    for name, _, _ in run["calls"]:
         counts[name] = counts.get(name, 0) + 1
-    points = len(items)
+    points, best, floor = run["points"], run["best"], run["floor"]
     return {
-        "points": points, "batch": size, "point_ms": best / points * 1e3,
-        "floor_ms": floor / points * 1e3, "ratio": best / floor,
+        "package": run["package"], "points": points, "batch": run["batch"],
+        "point_ms": best / points * 1e3, "floor_ms": floor / points * 1e3,
+        "ratio": best / floor,
         # CPU time of this process (one BLAS thread): what other jobs on a loaded
         # machine take of the wall time is not in it.
-        "point_cpu_ms": best_cpu / points * 1e3, "floor_cpu_ms": floor_cpu / points * 1e3,
-        "ratio_cpu": best_cpu / floor_cpu, "calls": counts,
+        "point_cpu_ms": run["best_cpu"] / points * 1e3,
+        "floor_cpu_ms": run["floor_cpu"] / points * 1e3,
+        "ratio_cpu": run["best_cpu"] / run["floor_cpu"], "calls": counts,
     }  # fmt: skip
+
+
+def floor_runs(runs: int, beside: str | None) -> None:
+    """``--floor``: :func:`lapack_floor` ``runs`` times; median and range of each ratio."""
+    packages = ("rotorstab", package_at(beside)) if beside else ("rotorstab",)
+    found = []
+    for k in range(runs):
+        result = lapack_floor(packages=packages)
+        found.append([result, *result["beside"]])
+        print(f"run {k + 1}: " + "; ".join(
+            f"{r['package']} {r['point_cpu_ms']:.3f} / {r['floor_cpu_ms']:.3f} ms = "
+            f"{r['ratio_cpu']:.2f}x CPU ({r['ratio']:.2f}x wall)" for r in found[-1]
+        ), file=sys.stderr)  # fmt: skip
+    for j, package in enumerate(packages):
+        rows = [run[j] for run in found]
+        print(f"{package}: calls {rows[0]['calls']}")
+        for key, label in (("point_cpu_ms", "per point, CPU ms"), ("floor_cpu_ms", "floor, CPU ms"),
+                           ("ratio_cpu", "ratio, CPU"), ("point_ms", "per point, wall ms"),
+                           ("floor_ms", "floor, wall ms"), ("ratio", "ratio, wall")):  # fmt: skip
+            values = [r[key] for r in rows]
+            print(f"  {label:20s} median {np.median(values):.3f}  range {min(values):.3f}–"
+                  f"{max(values):.3f}")  # fmt: skip
 
 
 def measure(method: str, n: int, workers: int) -> dict:
@@ -266,4 +330,12 @@ Raw: `{json.dumps({"cheb2": cheb2, "cheb1": cheb1, "rk45": rk2, "floor": floor})
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--floor", action="store_true", help="only the LAPACK-floor ratio")
+    parser.add_argument("--runs", type=int, default=5, help="--floor: runs (default 5)")
+    parser.add_argument("--beside", metavar="COMMIT", help="--floor: also a commit's code")
+    options = parser.parse_args()
+    if options.floor:
+        floor_runs(options.runs, options.beside)
+    else:
+        main()
