@@ -16,7 +16,7 @@ from rotorstab.floquet.batch import direct_fourier_batch
 from rotorstab.model import RotorParameters, blade_matrices, build_system, trim
 from rotorstab.model.batch import ParameterStack, blade_series_batch, trim_batch
 from rotorstab.sweep.batch import evaluate_items
-from rotorstab.sweep.point import evaluate_point_full
+from rotorstab.sweep.point import PARAMETER_COLUMNS, evaluate_point_full
 
 
 def _points(n: int, hinge: str, seed: int) -> list[RotorParameters]:
@@ -113,6 +113,9 @@ def test_batch_rows_agree_with_the_one_point_path():
     for i, point in enumerate(grid):
         row, exps = evaluate_point_full({**point, "index": i}, "cheb", tol, {}, False)
         got = batch[i]["row"]
+        assert list(got) == list(row)  # the same columns in the same order
+        for key in ("index", *PARAMETER_COLUMNS, "method", "reason", "critical_mode"):
+            assert got[key] == row[key]
         for key in ("theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual"):
             assert got[key] == row[key]  # the same trim, bit for bit
         assert abs(got["max_real_exponent"] - row["max_real_exponent"]) <= 2 * tol

@@ -13,6 +13,7 @@ that name them.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
@@ -32,6 +33,8 @@ __all__ = ["BladeSeriesBatch", "ParameterStack", "TrimBatch", "blade_series_batc
 _NUMERIC = ("p", "omega_zeta", "mu", "gamma", "ct_sigma", "sigma", "cd0", "zeta_beta", "zeta_zeta")
 #: The options the batch path carries (moment trim only: a periodic orbit is scalar).
 _OPTIONS = ("precone", "kp_beta", "kp_zeta", "elastic_coupling")
+_KEYS = _NUMERIC + _OPTIONS
+_STACKED = operator.attrgetter(*_KEYS)
 _STEP = 1e-30
 _PROBE = 1j * _STEP * np.eye(5)
 # Complex-step directions β, ζ, β', ζ', β'', ζ'' (as in perturbation.py).
@@ -79,9 +82,10 @@ class ParameterStack:
         inertias = {pt.inertia for pt in points}
         if len(inertias) != 1 or any(pt.trim != "moment" for pt in points):
             raise ValueError("a stack needs one inertia model and the moment trim")
-        values = {
-            k: np.array([float(getattr(pt, k)) for pt in points]) for k in _NUMERIC + _OPTIONS
-        }
+        # One attribute getter per point, one conversion of all (validated values are
+        # floats: the same numbers as float() of each).
+        table = np.array([_STACKED(pt) for pt in points], dtype=float).reshape(-1, len(_KEYS))
+        values = {k: np.ascontiguousarray(table[:, j]) for j, k in enumerate(_KEYS)}
         return cls(hinges.pop(), values, inertias.pop())
 
     @property

@@ -34,9 +34,11 @@ from rotorstab.model.batch import (
     trim_batch,
 )
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
+from rotorstab.model.parameters import CONTROLS
 from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
+    PARAMETER_COLUMNS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     empty_row,
@@ -71,6 +73,8 @@ SUBINTERVALS = 4
 ELASTIC_BANDWIDTH_RTOL = 1e-3
 
 Item = tuple[int, dict[str, Any]]
+#: Point keys that :func:`empty_row` copies into the row as they are (see _fill_entries).
+_ROW_KEYS = frozenset([*PARAMETER_COLUMNS, *CONTROLS, "rpm"])
 #: The row's columns a batch fills: the trim's, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀),
 #: λ, residual; the other float columns; then those that are never None.
 _RESULT_COLUMNS = (
@@ -290,16 +294,24 @@ def _fill_entries(
             f"terms={q}")
         for q in set(terms)
     }  # fmt: skip
+    # empty_row of a point whose keys are all columns is this template with the point's
+    # values (the same keys in the same order): one copy and one update per point.
+    template = empty_row(None, {}, method)
     for k, j in enumerate(where.tolist()):
         _, (index, point), _ = members[j]
-        row = empty_row(index, point, method)
+        if point.keys() <= _ROW_KEYS:
+            row = template.copy()
+            row["index"] = index
+            row.update(point)
+        else:
+            row = empty_row(index, point, method)
         nu = nus[k]
         stable = nu < 0.0
         row.update(zip(_RESULT_COLUMNS, (
             *numbers[k], nu, names[k][0] or None, stable, "ok" if stable else "unstable",
             *ran[terms[k]],
         ), strict=True))  # fmt: skip
-        entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
+        entries[j] = {"index": index, "row": row, "exponents": flat[k * count : (k + 1) * count]}
 
 
 def _finite_rows(numbers: np.ndarray) -> list[list[float | None]]:
