@@ -131,12 +131,10 @@ def _solve_at(
     size = n * q
     L = 2 * q - 1
     dc, ds = _derivative(cc, cs, omega)
+    amp = np.concatenate([cc, cs, kc - dc, ks - ds], axis=1)  # (P, 4(H+1), n, n)
     if 2 * H1 <= L:
-        # sin 0ωt = 0: its coefficients and operators are zero and are left out.
-        amp = np.concatenate([cc, cs[:, 1:], kc - dc, ks[:, 1:] - ds[:, 1:]], axis=1)
         ops, ends = _harmonic_operators(q, m, H1, omega, T)
     else:
-        amp = np.concatenate([cc, cs, kc - dc, ks - ds], axis=1)  # (P, 4(H+1), n, n)
         # Many harmonics (elastic coupling): first the Chebyshev coefficients of C and
         # R on each subinterval, one product per system, then their operators.
         basis = _harmonic_basis(m, H1, omega, T, L).transpose(1, 0, 2).reshape(2 * H1, m * L)
@@ -278,18 +276,16 @@ def _operator_tables(q: int) -> tuple[Array, Array, Array]:
 def _harmonic_operators(q: int, m: int, H1: int, omega: float, T: float) -> tuple[Array, Array]:
     """:func:`_blocks`' operators of the basis functions cos kωt, sin kωt (k < H1).
 
-    ``ops`` (2·B, m·q·q): h G Q(b) for the damping, then h² G² Q(b) for R; ``ends``
-    (B, m·q): w Q(b); each row the m subintervals' blocks side by side. The B = 2·H1 − 1
-    basis functions are cos kωt (k < H1), then sin kωt (0 < k < H1).
+    ``ops`` (4·H1, m·q·q): h G Q(b) for the damping, then h² G² Q(b) for R; ``ends``
+    (2·H1, m·q): w Q(b); each row the m subintervals' blocks side by side.
     """
     h = T / m
     L = 2 * q - 1
     GQ, GGQ, wQ = _operator_tables(q)
     flat = _harmonic_basis(m, H1, omega, T, L).reshape(m * 2 * H1, L)
 
-    def by_harmonic(X: Array) -> Array:  # (m·2H1, w) → (B, m·w), sin 0ωt left out
-        X = X.reshape(m, 2 * H1, -1).transpose(1, 0, 2).reshape(2 * H1, -1)
-        return np.delete(X, H1, axis=0)
+    def by_harmonic(X: Array) -> Array:  # (m·2H1, w) → (2H1, m·w)
+        return X.reshape(m, 2 * H1, -1).transpose(1, 0, 2).reshape(2 * H1, -1)
 
     damping = by_harmonic(h * (flat @ GQ.reshape(L, q * q)))
     restoring = by_harmonic((h * h) * (flat @ GGQ.reshape(L, q * q)))
