@@ -410,11 +410,13 @@ def direct_fourier_batch(
     mean_a[:, :n, n:] = np.eye(n)
     mean_a[:, n:, :n] = -kc[:, 0]
     mean_a[:, n:, n:] = -cc[:, 0]
-    harmonic = np.maximum(np.abs(cc[:, 1:]).max(axis=(2, 3)), np.abs(cs[:, 1:]).max(axis=(2, 3)))
-    harmonic = np.maximum(
-        harmonic,
-        np.maximum(np.abs(kc[:, 1:]).max(axis=(2, 3)), np.abs(ks[:, 1:]).max(axis=(2, 3))),
-    )
+    # The largest |coefficient| of each harmonic k ≥ 1, (P, H): elementwise maxima of the
+    # entries' planes (max is exact, and a reduction over such short axes costs more).
+    harmonic = np.abs(cc[:, 1:, 0, 0])
+    for series in (cc, cs, kc, ks):
+        for i in range(n):
+            for j in range(n):
+                np.maximum(harmonic, np.abs(series[:, 1:, i, j]), out=harmonic)
     scale = np.maximum(np.abs(mean_a).max(axis=(1, 2)), 1.0)
     constant = ~np.any(harmonic > 1e-14 * scale[:, None], axis=1)
     counted = max(bandwidth_rtol, 1e-14)
