@@ -9,7 +9,9 @@ then again in the same process ("warm": caches filled, the loky executor reused)
     extrapolated per point (rk45 is ~100× slower: the full map would take minutes);
 (c) the ``cheb`` sweep on 1 worker (in-process), for the 1 → 2 worker speed-up;
 (d) the per-point cost of the ``cheb`` batch path against its LAPACK calls alone
-    (:func:`lapack_floor`).
+    (:func:`lapack_floor`); ``--floor`` measures only that, ``--runs`` times (median
+    and range), and ``--beside COMMIT`` times that commit's code in turn in the same
+    process (before and after side by side).
 
 "points/s" is grid points over the wall time of the points stage of
 :func:`~rotorstab.sweep.runner.run_sweep` (journal included; the boundary refinement,
@@ -17,6 +19,7 @@ timed separately, and the output files are not). Writes benchmarks/out/sweep_res
 (ignored by git; ``make bench-update`` copies it over benchmarks/sweep_results.md).
 
     python benchmarks/bench_sweep.py
+    python benchmarks/bench_sweep.py --floor --runs 7 --beside fcdc385
 """
 
 from __future__ import annotations
@@ -50,11 +53,12 @@ solver:
   tol: 1.0e-8
 """
 TARGETS = {"points_per_s": 5000.0, "vs_rk45": 50.0, "speedup": 1.7}
-#: lapack_floor of commit 8dbad94 (benchmarks/README.md, "Per-point cost against the
-#: LAPACK floor"), beside which the report puts today's figures.
+#: lapack_floor of commit fcdc385, measured beside this code (``--floor --runs 7
+#: --beside fcdc385``, benchmarks/README.md, "Per-point cost against the LAPACK floor"),
+#: beside which the report puts today's figures.
 BEFORE_FLOOR = (
-    "0.32–0.35 ms a point against a floor of 0.056–0.063 ms in CPU time, 5.3–5.8× "
-    "(wall 0.41–0.54 ms, 4.9–7.7×)"
+    "0.173–0.190 ms a point against a floor of 0.056–0.061 ms in CPU time, 2.96–3.22× "
+    "(median 3.12×; wall 3.12–3.24×)"
 )
 
 
@@ -297,9 +301,9 @@ replayed alone on the same stacks, alternating with the evaluator, best of 7 eac
 {", ".join(f"{k} ×{v}" for k, v in floor["calls"].items())}) take {floor["floor_ms"]:.3f} ms a
 point: **{floor["ratio"]:.2f}×** the floor (target ≤ 3×). In CPU time of the process (what
 other jobs take of a loaded machine is not in it): {floor["point_cpu_ms"]:.3f} against
-{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**. Before the batch path was
-reworked for it (commit 8dbad94, the same measurement, six runs on the loaded machine,
-2026-12-18): {BEFORE_FLOOR}.
+{floor["floor_cpu_ms"]:.3f} ms, **{floor["ratio_cpu"]:.2f}×**. Before the mode analysis
+took its samples from the Chebyshev solutions (commit fcdc385, the same measurement beside
+this code, seven runs on the loaded machine, 2026-12-18): {BEFORE_FLOOR}.
 
 ## Memory (measured by hand with `/usr/bin/time -v`, not by this script)
 
