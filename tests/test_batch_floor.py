@@ -214,3 +214,30 @@ def test_batch_modes_from_chebyshev_samples_agree_with_the_runge_kutta_sampling(
     assert np.allclose(got.frequency, ref.frequency, rtol=0, atol=1e-12)
     assert np.allclose(got.energy, ref.energy, rtol=0, atol=1e-4)
     assert np.array_equal(got.shape, ref.shape)  # from the eigenvectors alone
+
+
+def test_a_system_does_not_depend_on_the_harmonics_of_its_stack_mates():
+    # Stacked with a system of 12 harmonics, a system of 5 is padded with zeros to 12:
+    # its sums over harmonics must still be its own (the same numbers as alone).
+    rng = np.random.default_rng(9)
+    C, K = _series(rng, 2, 12), _series(rng, 2, 12)
+    for series in (*C, *K):
+        series[0, 5:] = 0.0
+        series[:, 1:] *= 0.2
+    C[0][:, 0] += np.eye(2) * 0.2
+    K[0][:, 0] += np.diag([1.3, 0.6])
+    whole = batch.direct_fourier_batch(C, K, TWO_PI, 1e-9, mode_samples=True)
+    alone = batch.direct_fourier_batch(
+        (C[0][:1, :5], C[1][:1, :5]), (K[0][:1, :5], K[1][:1, :5]), TWO_PI, 1e-9,
+        mode_samples=True,
+    )  # fmt: skip
+    assert whole.ok.all() and alone.ok.all()
+    for name in ("ftm", "exponents", "error_estimate", "liouville", "terms", "vectors"):
+        assert np.array_equal(getattr(whole, name)[:1], getattr(alone, name))
+    from rotorstab.floquet.modes import fourier_modes
+
+    both = fourier_modes(C, K, TWO_PI, whole.exponents, whole.vectors)
+    one = fourier_modes((C[0][:1, :5], C[1][:1, :5]), (K[0][:1, :5], K[1][:1, :5]), TWO_PI,
+                        alone.exponents, alone.vectors)  # fmt: skip
+    for name in ("frequency", "damping_ratio", "energy", "shape"):
+        assert np.array_equal(getattr(both, name)[:1], getattr(one, name))

@@ -38,7 +38,13 @@ from rotorstab.floquet.chebyshev import (
     product_matrices,
 )
 from rotorstab.floquet.estimates import RESOLVED
-from rotorstab.floquet.mode_samples import KEY_BASE, sample_scale, sampling_keys
+from rotorstab.floquet.mode_samples import (
+    KEY_BASE,
+    harmonic_widths,
+    sample_scale,
+    sampling_keys,
+    with_width,
+)
 
 __all__ = ["TERM_LADDER", "BatchFloquet", "direct_fourier_batch"]
 
@@ -362,6 +368,8 @@ def direct_fourier_batch(
     ----------
     damping, stiffness : tuple (cos, sin) of ndarray, shape (P, H + 1, n, n)
         Fourier coefficients of C(t) and K(t), period ``period`` (both with the same H).
+        Each system is analysed with its own number of harmonics, not the stack's
+        (:func:`~rotorstab.floquet.mode_samples.harmonic_widths`).
     period : float
         T; the systems are analysed over one full period.
     tol : float
@@ -442,11 +450,17 @@ def direct_fourier_batch(
         last = above.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1)
         top = np.where(above.any(axis=1), last, 0) + 1
         radius = np.abs(np.linalg.eigvals(mean_a[periodic])).max(axis=1)
+        # Each system with its own number of harmonics (see harmonic_widths).
+        widths = harmonic_widths(cc, cs, kc, ks)
         if mode_samples:
             counts = np.zeros(P, dtype=np.int64)
-            scale = sample_scale((cc[periodic], cs[periodic]), (kc[periodic], ks[periodic]),
-                                 radius)  # fmt: skip
-            counts[periodic] = sampling_keys(T, None, scale) // KEY_BASE
+            for w in np.unique(widths[periodic]).tolist():
+                mine = np.flatnonzero(widths[periodic] == w)
+                idx = periodic[mine]
+                scale = sample_scale((with_width(cc[idx], w), with_width(cs[idx], w)),
+                                     (with_width(kc[idx], w), with_width(ks[idx], w)),
+                                     radius[mine])  # fmt: skip
+                counts[idx] = sampling_keys(T, None, scale) // KEY_BASE
             # Samples per subinterval a whole number: else the Runge–Kutta sampling.
             counts[counts % subintervals != 0] = 0
         h = T / subintervals
@@ -460,12 +474,12 @@ def direct_fourier_batch(
         while pending.size:
             next_pending = []
             next_rung = []
-            for r in np.unique(rung):
-                group = pending[rung == r]
+            for r, w in sorted({*zip(rung.tolist(), widths[pending].tolist(), strict=True)}):
+                group = pending[(rung == r) & (widths[pending] == w)]
                 q = TERM_LADDER[r]
-                Phi, tail, slope, solution = _solve_at(
-                    q, subintervals, (cc[group], cs[group]), (kc[group], ks[group]), omega, T
-                )
+                C = (with_width(cc[group], w), with_width(cs[group], w))
+                K = (with_width(kc[group], w), with_width(ks[group], w))
+                Phi, tail, slope, solution = _solve_at(q, subintervals, C, K, omega, T)
                 dphi = _TAIL_SAFETY * tail * np.maximum(1.0, np.linalg.norm(Phi, axis=(1, 2)))
                 finite = np.all(np.isfinite(Phi), axis=(1, 2)) & np.isfinite(dphi)
                 e = np.full(group.size, np.inf)

@@ -18,12 +18,15 @@ from numpy.typing import NDArray
 
 __all__ = [
     "KEY_BASE",
+    "MIN_WIDTH",
     "PLANE_STATES",
     "SAMPLES",
+    "harmonic_widths",
     "sample_count",
     "sample_scale",
     "sampled_transitions",
     "sampling_keys",
+    "with_width",
 ]
 
 Array = NDArray[np.float64]
@@ -148,6 +151,41 @@ def _plane_product(x: Array, y: Array) -> Array:
         for j in range(1, inner):
             row += x[i, j][None] * y[j]
     return out
+
+
+#: Fewest harmonics (0 and 1) a system's Fourier series is analysed with: see
+#: :func:`harmonic_widths`. (2 keeps the widths the sweeps' series have always had:
+#: 4 for a blade, 2 or 4 in multi-blade coordinates.)
+MIN_WIDTH = 2
+
+
+def harmonic_widths(*series: Array) -> NDArray[np.int64]:
+    """Each system's harmonics up to its last nonzero one, rounded up to a power of two.
+
+    Stacked series of shape (P, H + 1, n, n) share H + 1 = the largest count of their
+    systems; the zeros padding the others would enter a system's sums over harmonics
+    (and their rounding) according to its batch-mates. The engines analyse the systems
+    in sets of one width (at least :data:`MIN_WIDTH`), each system's series cut or
+    padded with zeros to it (:func:`with_width`): a system's numbers are then its own.
+
+    Returns
+    -------
+    ndarray of int, shape (P,)
+    """
+    present = np.zeros(series[0].shape[:2], dtype=bool)
+    for a in series:
+        present |= np.any(a != 0.0, axis=(2, 3))
+    count = present.shape[1]
+    own = count - np.argmax(present[:, ::-1], axis=1)  # 0 … count (all zero: count)
+    own = np.where(present.any(axis=1), own, 1)
+    return np.left_shift(1, np.ceil(np.log2(np.maximum(own, MIN_WIDTH))).astype(np.int64))
+
+
+def with_width(a: Array, width: int) -> Array:
+    """Series (P, H + 1, n, n) cut or padded with zero harmonics to ``width`` harmonics."""
+    if a.shape[1] >= width:
+        return a[:, :width]
+    return np.pad(a, ((0, 0), (0, width - a.shape[1]), (0, 0), (0, 0)))
 
 
 def sample_scale(

@@ -39,10 +39,12 @@ from rotorstab.floquet.mode_samples import (
     KEY_BASE,
     PLANE_STATES,
     SAMPLES,
+    harmonic_widths,
     sample_count,
     sample_scale,
     sampled_transitions,
     sampling_keys,
+    with_width,
 )
 from rotorstab.floquet.system import PeriodicSystem
 
@@ -417,6 +419,32 @@ def fourier_modes(
     """
     cc, cs = (np.asarray(a, dtype=float) for a in damping)
     kc, ks = (np.asarray(a, dtype=float) for a in stiffness)
+    exponents = np.asarray(exponents)
+    vectors = np.asarray(vectors)
+    # Each system with its own number of harmonics (see harmonic_widths).
+    widths = harmonic_widths(cc, cs, kc, ks)
+    parts = []
+    for w in np.unique(widths).tolist():
+        which = np.flatnonzero(widths == w)
+        cut = [with_width(a[which], w) for a in (cc, cs, kc, ks)]
+        parts.append((which, _fourier_modes(
+            *cut, period, exponents[which], vectors[which], samples, groups,
+        )))  # fmt: skip
+    return _merged(parts, cc.shape[0])
+
+
+def _fourier_modes(
+    cc: Array,
+    cs: Array,
+    kc: Array,
+    ks: Array,
+    period: float,
+    exponents: CArray,
+    vectors: CArray,
+    samples: int | None,
+    groups: Sequence[Sequence[int]] | None,
+) -> FloquetModes:
+    """:func:`fourier_modes` of systems whose series have one width."""
     P, H1, n, _ = cc.shape
     omega = 2.0 * math.pi / period
     # Coefficient and state-matrix rows [-K, -C] together: one einsum per time grid.

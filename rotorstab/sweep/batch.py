@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -26,13 +25,7 @@ from rotorstab.errors import RotorstabError
 from rotorstab.floquet.batch import BatchFloquet, direct_fourier_batch
 from rotorstab.floquet.modes import FloquetModes, batch_modes
 from rotorstab.model import RotorParameters
-from rotorstab.model.batch import (
-    BladeSeriesBatch,
-    ParameterStack,
-    TrimBatch,
-    blade_series_batch,
-    trim_batch,
-)
+from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
 from rotorstab.model.parameters import CONTROLS
 from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
@@ -200,73 +193,43 @@ def _evaluate_group(
         # So do trims outside the small-angle model (docs/model-options.md, "Validity").
         & _inside_model(stack, trim)
     )
+    damping = (series.damping_cos, series.damping_sin)
+    stiffness = (series.stiffness_cos, series.stiffness_sin)
+    result = direct_fourier_batch(
+        damping,
+        stiffness,
+        2.0 * math.pi,
+        tol,
+        subintervals=SUBINTERVALS,
+        mode_samples=True,
+        **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
+    )
+    healthy = (
+        settled
+        & result.ok
+        & np.isfinite(result.max_real_exponent)
+        & (result.liouville <= liouville_limit(result.multipliers))
+    )
     entries: list[dict[str, Any] | None] = [None] * len(members)
-    for part, damping, stiffness in _bandwidth_parts(series):
-        result = direct_fourier_batch(
-            damping,
-            stiffness,
-            2.0 * math.pi,
-            tol,
-            subintervals=SUBINTERVALS,
-            mode_samples=True,
-            **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
-        )
-        healthy = (
-            settled[part]
-            & result.ok
-            & np.isfinite(result.max_real_exponent)
-            & (result.liouville <= liouville_limit(result.multipliers))
-        )
-        chosen = np.flatnonzero(healthy)
-        if chosen.size:
-            # The mode analysis of the healthy systems, from the Φ(t) samples of their
-            # Chebyshev solutions.
-            modes = batch_modes(damping, stiffness, 2.0 * math.pi, result, chosen)
-            _fill_entries(entries, members, part[chosen], trim, result, chosen, modes, method)
+    chosen = np.flatnonzero(healthy)
+    if chosen.size:
+        # The mode analysis of the healthy systems, from the Φ(t) samples of their
+        # Chebyshev solutions.
+        modes = batch_modes(damping, stiffness, 2.0 * math.pi, result, chosen)
+        _fill_entries(entries, members, chosen, trim, result, modes, method)
     return entries
-
-
-def _bandwidth_parts(
-    series: BladeSeriesBatch,
-) -> Iterator[tuple[np.ndarray, tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]:
-    """The points of a stack in sets analysed together, with their (cos, sin) series.
-
-    Without elastic coupling every series has harmonics 0…3: one set. With it each
-    point's harmonics end where its own do; the points are set apart by that count
-    rounded up to a power of two and their series cut (or padded with zeros) to it, so
-    that the arithmetic of a point (sums over harmonics) does not depend on how many
-    harmonics its batch-mates have: the same rows whatever the batch.
-    """
-    arrays = (series.damping_cos, series.damping_sin, series.stiffness_cos, series.stiffness_sin)
-    count = arrays[0].shape[1]
-    if count <= 4:
-        yield np.arange(arrays[0].shape[0]), arrays[:2], arrays[2:]
-        return
-    present = np.zeros(arrays[0].shape[:2], dtype=bool)
-    for a in arrays:
-        present |= np.any(a != 0.0, axis=(2, 3))
-    own = count - np.argmax(present[:, ::-1], axis=1)  # harmonics up to the last nonzero
-    width = np.left_shift(1, np.ceil(np.log2(np.maximum(own, 4))).astype(np.int64))
-    for w in np.unique(width).tolist():
-        part = np.flatnonzero(width == w)
-        cut = [a[part, :w] for a in arrays]
-        if w > count:
-            pad = ((0, 0), (0, w - count), (0, 0), (0, 0))
-            cut = [np.pad(a, pad) for a in cut]
-        yield part, (cut[0], cut[1]), (cut[2], cut[3])
 
 
 def _fill_entries(
     entries: list[dict[str, Any] | None],
     members: list[tuple[int, Item, RotorParameters]],
-    where: np.ndarray,
+    chosen: np.ndarray,
     trim: TrimBatch,
     result: BatchFloquet,
-    chosen: np.ndarray,
     modes: FloquetModes,
     method: str,
 ) -> None:
-    """The journal entries of the points ``where`` of the group (``chosen`` of ``result``)."""
+    """The journal entries of the group's points ``chosen``, whose modes are ``modes``."""
     names = mode_names(BLADE_COORDINATES, modes)
     # The exponent rows of all chosen points in one call, then cut per point; the
     # per-point numbers as Python floats in one conversion each (the same values as
@@ -283,7 +246,7 @@ def _fill_entries(
     # Python float or None, as _finite makes them, from one conversion of all points.
     numbers = _finite_rows(
         np.column_stack([
-            trim.unknowns[where], trim.inflow[where], trim.residual[where],
+            trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen],
             np.abs(modes.frequency[:, 0]), modes.damping_ratio[:, 0],
             result.error_estimate[chosen], result.liouville[chosen],
         ])
@@ -297,7 +260,7 @@ def _fill_entries(
     # empty_row of a point whose keys are all columns is this template with the point's
     # values (the same keys in the same order): one copy and one update per point.
     template = empty_row(None, {}, method)
-    for k, j in enumerate(where.tolist()):
+    for k, j in enumerate(chosen.tolist()):
         _, (index, point), _ = members[j]
         if point.keys() <= _ROW_KEYS:
             row = template.copy()
