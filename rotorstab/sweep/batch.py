@@ -32,6 +32,7 @@ from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
     PARAMETER_COLUMNS,
+    SHAPE_DECIMALS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
     empty_row,
@@ -238,8 +239,7 @@ def _fill_entries(
     flat = _exponent_rows(
         result.exponents[chosen].ravel(), result.multipliers[chosen].ravel(),
         modes.frequency.ravel(), modes.damping_ratio.ravel(),
-        [name for row in names for name in row],
-        [shape for rows in shape_rows(modes.shape) for shape in rows],
+        [name for row in names for name in row], _shape_lists(modes.shape),
     )  # fmt: skip
     # The trim columns as _fill_trim fills them for a moment trim (no orbit, the thrust
     # given), without a TrimState per point, and the other float columns: each a
@@ -275,6 +275,19 @@ def _fill_entries(
             *ran[terms[k]],
         ), strict=True))  # fmt: skip
         entries[j] = {"index": index, "row": row, "exponents": flat[k * count : (k + 1) * count]}
+
+
+def _shape_lists(shapes: np.ndarray) -> list[list[float]]:
+    """The items of :func:`~rotorstab.sweep.point.shape_rows` of all modes of (P, N, n) shapes.
+
+    When every shape is finite (the rule for healthy points) the rounded pairs of all
+    modes in one conversion (the same numbers); otherwise shape_rows itself.
+    """
+    modes = shapes.shape[0] * shapes.shape[1]
+    pairs = np.stack([shapes.real, shapes.imag], axis=-1).reshape(modes, -1)
+    if pairs.shape[1] and np.all(np.isfinite(pairs)):
+        return np.round(pairs, SHAPE_DECIMALS).tolist()
+    return [shape for rows in shape_rows(shapes) for shape in rows]
 
 
 def _finite_rows(numbers: np.ndarray) -> list[list[float | None]]:
