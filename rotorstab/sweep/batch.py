@@ -22,17 +22,19 @@ from typing import Any
 import numpy as np
 
 from rotorstab.errors import RotorstabError
-from rotorstab.floquet.batch import direct_fourier_batch
-from rotorstab.floquet.modes import fourier_modes
+from rotorstab.floquet.batch import BatchFloquet, direct_fourier_batch
+from rotorstab.floquet.modes import FloquetModes, batch_modes
 from rotorstab.model import RotorParameters
 from rotorstab.model.batch import ParameterStack, TrimBatch, blade_series_batch, trim_batch
 from rotorstab.model.modes import BLADE_COORDINATES, mode_names
+from rotorstab.model.parameters import CONTROLS
 from rotorstab.model.trim import ANGLE_LIMIT, PITCH_LIMIT
 from rotorstab.sweep.point import (
     _NUMERICAL_FAILURES,
+    PARAMETER_COLUMNS,
+    SHAPE_DECIMALS,
     TRIM_ANGLE_LIMIT,
     TRIM_RESIDUAL_LIMIT,
-    _finite,
     empty_row,
     evaluate_point_full,
     exponent_entries,
@@ -65,8 +67,15 @@ SUBINTERVALS = 4
 ELASTIC_BANDWIDTH_RTOL = 1e-3
 
 Item = tuple[int, dict[str, Any]]
-#: The row's trim columns, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀), λ, residual.
-_TRIM_COLUMNS = ("theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual")
+#: Point keys that :func:`empty_row` copies into the row as they are (see _fill_entries).
+_ROW_KEYS = frozenset([*PARAMETER_COLUMNS, *CONTROLS, "rpm"])
+#: The row's columns a batch fills: the trim's, in the order of (θ₀, θ₁c, θ₁s, β₀, ζ₀),
+#: λ, residual; the other float columns; then those that are never None.
+_RESULT_COLUMNS = (
+    "theta0", "theta1c", "theta1s", "beta0", "zeta0", "lambda", "trim_residual",
+    "critical_frequency", "critical_damping_ratio", "error_estimate", "liouville",
+    "max_real_exponent", "critical_mode", "stable", "status", "method", "work",
+)  # fmt: skip
 
 
 def _test_kill_hook(items: list[Item]) -> None:
@@ -111,10 +120,11 @@ def evaluate_items(
         _test_kill_hook(items)
     out: dict[int, dict[str, Any]] = {}
     groups: dict[tuple, list[tuple[int, Item, RotorParameters]]] = {}
+    batched = vectorizable(method, options)
     for position, item in enumerate(items):
         _, point = item
         params = None
-        if vectorizable(method, options):
+        if batched:
             try:
                 params = RotorParameters.from_mapping(point)
             except RotorstabError:
@@ -175,38 +185,52 @@ def _evaluate_group(
     # by the 10th): the small ones must not set the first number of terms (the tail
     # test still accepts or refuses each solve). Without it the engine is unchanged.
     elastic = bool(np.any(stack.values["elastic_coupling"] != 0.0))
-    result = direct_fourier_batch(
-        (series.damping_cos, series.damping_sin),
-        (series.stiffness_cos, series.stiffness_sin),
-        2.0 * math.pi,
-        tol,
-        subintervals=SUBINTERVALS,
-        **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
-    )
-    healthy = (
+    settled = (
         trim.converged
         & series.valid
-        & result.ok
-        & np.isfinite(result.max_real_exponent)
-        & (result.liouville <= liouville_limit(result.multipliers))
         & (trim.residual <= TRIM_RESIDUAL_LIMIT)
         # Folded-blade trim roots go to the one-point path, which marks them suspect.
         & np.all(np.abs(trim.unknowns[:, 3:5]) <= TRIM_ANGLE_LIMIT, axis=1)
         # So do trims outside the small-angle model (docs/model-options.md, "Validity").
         & _inside_model(stack, trim)
     )
-    # The mode analysis of the healthy systems, stacked like the Floquet analysis.
+    damping = (series.damping_cos, series.damping_sin)
+    stiffness = (series.stiffness_cos, series.stiffness_sin)
+    result = direct_fourier_batch(
+        damping,
+        stiffness,
+        2.0 * math.pi,
+        tol,
+        subintervals=SUBINTERVALS,
+        mode_samples=True,
+        **({"bandwidth_rtol": ELASTIC_BANDWIDTH_RTOL} if elastic else {}),
+    )
+    healthy = (
+        settled
+        & result.ok
+        & np.isfinite(result.max_real_exponent)
+        & (result.liouville <= liouville_limit(result.multipliers))
+    )
     entries: list[dict[str, Any] | None] = [None] * len(members)
     chosen = np.flatnonzero(healthy)
-    if not chosen.size:
-        return entries
-    modes = fourier_modes(
-        (series.damping_cos[chosen], series.damping_sin[chosen]),
-        (series.stiffness_cos[chosen], series.stiffness_sin[chosen]),
-        2.0 * math.pi,
-        result.exponents[chosen],
-        result.vectors[chosen],
-    )
+    if chosen.size:
+        # The mode analysis of the healthy systems, from the Φ(t) samples of their
+        # Chebyshev solutions.
+        modes = batch_modes(damping, stiffness, 2.0 * math.pi, result, chosen)
+        _fill_entries(entries, members, chosen, trim, result, modes, method)
+    return entries
+
+
+def _fill_entries(
+    entries: list[dict[str, Any] | None],
+    members: list[tuple[int, Item, RotorParameters]],
+    chosen: np.ndarray,
+    trim: TrimBatch,
+    result: BatchFloquet,
+    modes: FloquetModes,
+    method: str,
+) -> None:
+    """The journal entries of the group's points ``chosen``, whose modes are ``modes``."""
     names = mode_names(BLADE_COORDINATES, modes)
     # The exponent rows of all chosen points in one call, then cut per point; the
     # per-point numbers as Python floats in one conversion each (the same values as
@@ -215,43 +239,64 @@ def _evaluate_group(
     flat = _exponent_rows(
         result.exponents[chosen].ravel(), result.multipliers[chosen].ravel(),
         modes.frequency.ravel(), modes.damping_ratio.ravel(),
-        [name for row in names for name in row],
-        [shape for rows in shape_rows(modes.shape) for shape in rows],
+        [name for row in names for name in row], _shape_lists(modes.shape),
     )  # fmt: skip
     # The trim columns as _fill_trim fills them for a moment trim (no orbit, the thrust
-    # given), without a TrimState per point.
-    trims = np.column_stack(
-        [trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen]]
-    ).tolist()
+    # given), without a TrimState per point, and the other float columns: each a
+    # Python float or None, as _finite makes them, from one conversion of all points.
+    numbers = _finite_rows(
+        np.column_stack([
+            trim.unknowns[chosen], trim.inflow[chosen], trim.residual[chosen],
+            np.abs(modes.frequency[:, 0]), modes.damping_ratio[:, 0],
+            result.error_estimate[chosen], result.liouville[chosen],
+        ])
+    )  # fmt: skip
     nus, terms = result.max_real_exponent[chosen].tolist(), result.terms[chosen].tolist()
-    errors, liouville = result.error_estimate[chosen].tolist(), result.liouville[chosen].tolist()
-    frequency = np.abs(modes.frequency[:, 0]).tolist()
-    damping = modes.damping_ratio[:, 0].tolist()
     ran = {  # the method and work columns of each number of terms
         q: (method_that_ran(method, {"terms": q}), f"subintervals={SUBINTERVALS if q else 1};"
             f"terms={q}")
         for q in set(terms)
     }  # fmt: skip
+    # empty_row of a point whose keys are all columns is this template with the point's
+    # values (the same keys in the same order): one copy and one update per point.
+    template = empty_row(None, {}, method)
     for k, j in enumerate(chosen.tolist()):
         _, (index, point), _ = members[j]
-        row = empty_row(index, point, method)
-        row.update(zip(_TRIM_COLUMNS, map(_finite, trims[k]), strict=True))
+        if point.keys() <= _ROW_KEYS:
+            row = template.copy()
+            row["index"] = index
+            row.update(point)
+        else:
+            row = empty_row(index, point, method)
         nu = nus[k]
         stable = nu < 0.0
-        row.update(
-            max_real_exponent=nu,
-            critical_frequency=_finite(frequency[k]),
-            critical_damping_ratio=_finite(damping[k]),
-            critical_mode=names[k][0] or None,
-            stable=stable,
-            status="ok" if stable else "unstable",
-            method=ran[terms[k]][0],
-            work=ran[terms[k]][1],
-            error_estimate=_finite(errors[k]),
-            liouville=_finite(liouville[k]),
-        )
-        entries[j] = _entry(index, row, flat[k * count : (k + 1) * count])
-    return entries
+        row.update(zip(_RESULT_COLUMNS, (
+            *numbers[k], nu, names[k][0] or None, stable, "ok" if stable else "unstable",
+            *ran[terms[k]],
+        ), strict=True))  # fmt: skip
+        entries[j] = {"index": index, "row": row, "exponents": flat[k * count : (k + 1) * count]}
+
+
+def _shape_lists(shapes: np.ndarray) -> list[list[float]]:
+    """The items of :func:`~rotorstab.sweep.point.shape_rows` of all modes of (P, N, n) shapes.
+
+    When every shape is finite (the rule for healthy points) the rounded pairs of all
+    modes in one conversion (the same numbers); otherwise shape_rows itself.
+    """
+    modes = shapes.shape[0] * shapes.shape[1]
+    pairs = np.stack([shapes.real, shapes.imag], axis=-1).reshape(modes, -1)
+    if pairs.shape[1] and np.all(np.isfinite(pairs)):
+        return np.round(pairs, SHAPE_DECIMALS).tolist()
+    return [shape for rows in shape_rows(shapes) for shape in rows]
+
+
+def _finite_rows(numbers: np.ndarray) -> list[list[float | None]]:
+    """Rows of ``numbers`` (P, k) as Python floats, None where not finite (as _finite)."""
+    rows = numbers.tolist()
+    finite = np.isfinite(numbers)
+    for p in np.flatnonzero(~finite.all(axis=1)).tolist():
+        rows[p] = [v if ok else None for v, ok in zip(rows[p], finite[p].tolist(), strict=True)]
+    return rows
 
 
 def _exponent_rows(
