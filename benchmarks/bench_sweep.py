@@ -136,7 +136,8 @@ def lapack_floor(n: int = 32, repeats: int = 7, packages: tuple[str, ...] = ("ro
         case = parse_case(CASE.format(n=n, method="cheb"), "bench.yaml")
         grid = importlib.import_module(f"{package}.sweep.lazygrid").Grid(case)
         items = [(i, grid[i]) for i in range(len(grid))]
-        size = vector_batch_size(len(items), 1)
+        # The batches of the map's sweep (10⁴ points, 2 workers), not of this subset.
+        size = vector_batch_size(10_000, 2)
         batches = [items[k : k + size] for k in range(0, len(items), size)]
         args = (case.method, case.tol, dict(case.options), case.full_mbc)
         runs.append({"package": package, "evaluate": evaluate, "batches": batches,

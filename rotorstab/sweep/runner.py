@@ -277,7 +277,7 @@ def run_sweep(
             def compute_grid(indices: np.ndarray) -> Any:
                 return stream(
                     evaluate_packed, _Items(indices, grid), (*args, prefix), workers=workers,
-                    vectorized=True, backend=backend, dead=dead,
+                    vectorized=True, backend=backend, dead=dead, heavy=case.full_mbc,
                 )  # fmt: skip
 
             for batch in cached_batches(

@@ -112,24 +112,31 @@ def _run_vectorized(func: Callable[..., list[R]], batch: list[Any], args: tuple)
 
 
 #: Bounds of the batch size of vectorized work: a batch of 16 already amortizes most
-#: of the Python overhead; beyond 256 the arrays outgrow the caches and results
+#: of the Python overhead; a single blade's point costs 9 % less in batches of 512
+#: than of 256 (measured side by side, benchmarks/README.md), and beyond that results
 #: arrive (and are journaled) too rarely.
 MIN_VECTOR_BATCH = 16
-MAX_VECTOR_BATCH = 256
+MAX_VECTOR_BATCH = 512
+#: The bound for heavy systems (multi-blade coordinates: 4b + 3 states and more): a
+#: batch of 256 b = 5 points already takes ~270 MB in each process (512: ~560 MB).
+MAX_HEAVY_BATCH = 256
 
 
-def vector_batch_size(num_items: int, workers: int, shared: bool = False) -> int:
+def vector_batch_size(
+    num_items: int, workers: int, shared: bool = False, heavy: bool = False
+) -> int:
     """Items per task for vectorized work (about four tasks per worker, bounded).
 
     ``shared``: the stage goes to a pool already running, this process computing one
     chunk beside it (:func:`stream`): then one chunk each (bounded). Each call of the
     batch path has a fixed cost of a few milliseconds (trim iterations, the Floquet
     and mode set-up on small stacks), which a refinement round of a few hundred points
-    cut into eight chunks paid eight times.
+    cut into eight chunks paid eight times. ``heavy``: at most :data:`MAX_HEAVY_BATCH`.
     """
     parts = workers + 1 if shared else 4 * max(workers, 1)
     target = math.ceil(num_items / parts)
-    return max(MIN_VECTOR_BATCH, min(MAX_VECTOR_BATCH, target))
+    largest = min(MAX_VECTOR_BATCH, MAX_HEAVY_BATCH) if heavy else MAX_VECTOR_BATCH
+    return max(MIN_VECTOR_BATCH, min(largest, target))
 
 
 def _isolated(
@@ -413,6 +420,7 @@ def stream(
     vectorized: bool = False,
     backend: str = "loky",
     dead: Callable[[Any, str], R] | None = None,
+    heavy: bool = False,
 ) -> Iterator[list[R]]:
     """Apply ``func(item, *args)`` to every item, yielding each batch's results.
 
@@ -443,6 +451,9 @@ def stream(
         ``dead(item, reason) -> result`` stands in for the result of an item whose
         worker process died under it (killed, out of memory) twice in its batch and
         once more on its own; without it, such a death raises RuntimeError.
+    heavy : bool
+        Vectorized items are large systems (multi-blade coordinates): the default
+        batches are smaller (:func:`vector_batch_size`).
 
     Yields
     ------
@@ -467,7 +478,7 @@ def stream(
     if size is None and vectorized:
         # A stage shared with a running pool (see the head start below): a chunk each.
         shared = forked and HEAD_START and KILL_INDEX_VARIABLE not in os.environ
-        size = vector_batch_size(total, workers, shared and forkpool.started(workers))
+        size = vector_batch_size(total, workers, shared and forkpool.started(workers), heavy)
     size = size or batch_size(total, workers)
     runner = _run_vectorized if vectorized else _run_batch
 
