@@ -18,6 +18,13 @@ r = b for odd b and b/2 for even b (only harmonics that are multiples of r are
 present). The series are returned over that reduced period 2π/r, harmonic j standing
 for ψ-harmonic j·r; each point is checked for it (the other harmonics must be at
 rounding level), and a point that fails is reported, not guessed.
+
+Each point is transformed with its own number of blade harmonics (its last nonzero
+one, rounded up to a power of two: :func:`~rotorstab.floquet.mode_samples.harmonic_widths`,
+at least the rigid blade's 4), on the sample grid that number sets, in sets of one
+width: with elastic coupling the blade series of a stack end at different harmonics,
+and a grid (and sums over harmonics) set by the stack's widest would make a point's
+numbers depend on its batch-mates.
 """
 
 from __future__ import annotations
@@ -28,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rotorstab.model.batch import BladeSeriesBatch
+from rotorstab.floquet.mode_samples import harmonic_widths, with_width
+from rotorstab.model.batch import BLADE_SAMPLES, BladeSeriesBatch
 from rotorstab.model.multiblade import _kron_i2, _sandwich, mbc_transform
 from rotorstab.model.perturbation import NOISE_RTOL
 
@@ -36,6 +44,10 @@ __all__ = ["MbcSeriesBatch", "mbc_repeats", "mbc_series_batch"]
 
 TWO_PI = 2.0 * math.pi
 Array = NDArray[np.float64]
+#: Fewest blade harmonics a point is transformed with: the rigid blade's 0…3 (its
+#: series' full width, so that points without elastic coupling keep the grid they
+#: have always had).
+MIN_BLADE_WIDTH = BLADE_SAMPLES // 2
 
 
 def mbc_repeats(blades: int) -> int:
@@ -105,15 +117,43 @@ def mbc_series_batch(series: BladeSeriesBatch, blades: int) -> MbcSeriesBatch:
     Returns
     -------
     MbcSeriesBatch
-        Over the reduced period 2π/r (:func:`mbc_repeats`), J = ⌊(H + 2⌊b/2⌋)/r⌋.
+        Over the reduced period 2π/r (:func:`mbc_repeats`), J = ⌊(W − 1 + 2⌊b/2⌋)/r⌋ for
+        the largest of the points' blade widths W (powers of two ≥ :data:`MIN_BLADE_WIDTH`);
+        a point's harmonics beyond its own are zero.
     """
     b = int(blades)
     cc, cs = series.damping_cos, series.damping_sin
     kc, ks = series.stiffness_cos, series.stiffness_sin
+    widths = np.maximum(harmonic_widths(cc, cs, kc, ks), MIN_BLADE_WIDTH)
+    parts = []
+    for w in np.unique(widths).tolist():
+        idx = np.flatnonzero(widths == w)
+        cut = [with_width(a[idx], w) for a in (cc, cs, kc, ks)]
+        parts.append((idx, _mbc_series(*cut, b)))
+    if len(parts) == 1:
+        return parts[0][1]
+    top = max(part.damping_cos.shape[1] for _, part in parts)
+    P, n = cc.shape[0], 2 * b
+    merged = {
+        name: np.zeros((P, top, n, n))
+        for name in ("damping_cos", "damping_sin", "stiffness_cos", "stiffness_sin")
+    }
+    valid = np.zeros(P, dtype=bool)
+    for idx, part in parts:
+        for name, out in merged.items():
+            a = getattr(part, name)
+            out[idx, : a.shape[1]] = a
+        valid[idx] = part.valid
+    return MbcSeriesBatch(**merged, repeats=mbc_repeats(b), valid=valid)
+
+
+def _mbc_series(cc: Array, cs: Array, kc: Array, ks: Array, b: int) -> MbcSeriesBatch:
+    """:func:`mbc_series_batch` of points that share the blade harmonics 0…H (given)."""
     P, H1 = cc.shape[:2]
     # L has harmonics up to ⌊(b − 1)/2⌋ (its differential column does not depend on ψ),
     # so the products have degree ≤ H + 2⌊b/2⌋; more than twice that many samples
-    # resolve them exactly. The count depends only on (H, b), not on the stack's values.
+    # resolve them exactly. The count depends only on (H, b), which the caller makes
+    # each point's own.
     degree = (H1 - 1) + 2 * (b // 2)
     samples = 1 << (2 * degree + 1).bit_length()
     psi = TWO_PI * np.arange(samples) / samples
