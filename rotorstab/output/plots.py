@@ -33,6 +33,7 @@ from matplotlib.patches import Patch
 from rotorstab.floquet import APPROXIMATE_METHODS
 from rotorstab.model.parameters import PARAMETERS
 from rotorstab.output.atomic import atomic_write_bytes
+from rotorstab.output.shading import shade
 
 __all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
 
@@ -245,7 +246,8 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
 
     The plane is ``result.plane_axes`` = (y, x), default p up and ω_ζ across. The
     unstable regions are shaded from the refined boundary (``result.regions``: the
-    unstable part of every refined cell), and the refined curves drawn over them; a
+    unstable part of every refined cell, one :class:`~rotorstab.sweep.regions.PlaneRegions`
+    per plane), and the refined curves drawn over them; a
     series without a curve is listed as stable everywhere (or unstable everywhere).
     With the hinge sequence as the only panel key, both sequences share one panel,
     flap-lag solid and lag-flap dashed, as in Kaza & Kvaternik (1979).
@@ -369,13 +371,8 @@ class _Plane:
             mine = [c for c in curves if _matches(c.fixed, these)]
             patches = [r for r in regions if _matches(r.fixed, these)]
             nu = table["max_real_exponent"][group]
-            if patches:
-                from matplotlib.collections import PolyCollection
-
-                ax.add_collection(PolyCollection(
-                    [np.column_stack([r.x, r.y]) for r in patches], facecolors=[color],
-                    edgecolors="none", alpha=_UNSTABLE_ALPHA, zorder=1,
-                ))  # fmt: skip
+            if patches:  # each plane's polygons (compact arrays), paths made as drawn
+                shade(ax, patches, color, _UNSTABLE_ALPHA)
                 shaded = True
             elif not regions and np.nanmax(nu, initial=-np.inf) > 0:
                 shaded |= self._grid_shading(ax, table, group, color)

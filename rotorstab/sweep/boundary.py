@@ -40,6 +40,7 @@ from rotorstab.sweep.case import Case
 from rotorstab.sweep.point import _NUMERICAL_FAILURES, max_real_exponent_at
 from rotorstab.sweep.refine import Mesh, Node
 from rotorstab.sweep.refined import RefinedPoints, boundary_plane, build_meshes
+from rotorstab.sweep.regions import PlaneRegions, Region, RegionsBuilder
 from rotorstab.sweep.workers import stream
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "RESIDUAL_LIMIT",
     "BoundaryCurve",
     "Crossing",
+    "PlaneRegions",
     "Region",
     "find_boundaries",
     "plane_axes",
@@ -108,15 +110,6 @@ class BoundaryCurve:
     def closed(self) -> bool:
         """Whether the curve returns to its first point (an enclosed band)."""
         return len(self.x) > 2 and self.x[0] == self.x[-1] and self.y[0] == self.y[-1]
-
-
-@dataclass
-class Region:
-    """The unstable part of one leaf cell: a polygon in the plane's (x, y)."""
-
-    fixed: dict[str, Any]
-    x: NDArray[np.float64]
-    y: NDArray[np.float64]
 
 
 @dataclass
@@ -186,7 +179,8 @@ def find_boundaries(
         Empty when the plane's two keys are not both swept.
     stats : dict
         ``{"vertices", "edges", "refined", "dropped"}``, and ``"regions"`` (list of
-        :class:`Region`) and ``"crossings"`` (list of :class:`Crossing`, 1-D sweeps).
+        :class:`~rotorstab.sweep.regions.PlaneRegions`, one per plane with an unstable
+        polygon) and ``"crossings"`` (list of :class:`Crossing`, 1-D sweeps).
     """
     if meshes is None:
         if points is None:
@@ -235,7 +229,7 @@ def trace(
     stats["edges"] = len(edges)
 
     curves: list[BoundaryCurve] = []
-    regions: list[Region] = []
+    regions: list[PlaneRegions] = []  # compact: one pair of arrays per plane
     crossings: list[Crossing] = []
     for m, (mesh, segments, pieces) in enumerate(planes):
         keys = [a.key for a in mesh.axes]
@@ -272,6 +266,7 @@ def trace(
                 res.append(res[0])
             if xs:
                 curves.append(_curve(len(curves), mesh, keys, xs, ys, res))
+        shading = RegionsBuilder(mesh.fixed)
         for polygon, _ in pieces:
             px, py = [], []
             for item in polygon:
@@ -283,7 +278,10 @@ def trace(
                     x, y = mesh.coordinates(item)
                 px.append(x)
                 py.append(y)
-            regions.append(Region(dict(mesh.fixed), np.array(px), np.array(py)))
+            shading.add(px, py)
+        packed = shading.build()
+        if packed is not None:
+            regions.append(packed)
     stats["regions"] = regions
     stats["crossings"] = crossings
     return curves, stats

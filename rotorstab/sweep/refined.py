@@ -277,7 +277,8 @@ def refine_groups(
     ------
     list of Mesh
         Refined in place (``refine: off``: just the grid), at most about
-        :data:`GROUP_NODES` grid nodes at a time, in mesh order.
+        :data:`GROUP_NODES` grid nodes at a time, in mesh order; the list is emptied
+        when the next group is asked for (keep what you need of a group before).
     """
     mode = getattr(case, "refine", "auto")
     resolution = float(getattr(case, "resolution", None) or 1e-3)
@@ -334,7 +335,10 @@ def refine_groups(
                 limited += m.stats.limited
                 budget_hit |= m.stats.budget
         yield group
-        group, nodes = [], 0
+        # Emptied, not replaced: the caller's reference to the traced group goes too, so
+        # that two groups' meshes (~1 kB a node) are never held at once.
+        group.clear()
+        nodes = 0
     if mode != "off" and finest:
         summary.update(
             added=added,
