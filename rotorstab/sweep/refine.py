@@ -54,6 +54,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rotorstab.sweep.leaves import Leaves
+
 __all__ = [
     "DEFAULT_RESOLUTION",
     "NEAR_CIRCLE",
@@ -214,8 +216,11 @@ class Mesh:
         self.dist.update(zip(nodes, dist.ravel().tolist(), strict=True))
         self.rows = {y: list(xs) for y in ys}
         self.cols = {x: list(ys) for x in xs}
+        # The cells share the nodes' int objects (made anew, they took 112 bytes a cell);
+        # cy has one more row for a plane of a single row.
+        cy = [*ys, len(ys) * sy]
         self.cells: list[Cell] = [
-            (i * sx, (i + 1) * sx, *((j * sy, (j + 1) * sy) if len(axes) == 2 else (0, 0)))
+            (xs[i], xs[i + 1], *((cy[j], cy[j + 1]) if len(axes) == 2 else (0, 0)))
             for j in range(max(ny - 1, 1) if len(axes) == 2 else 1)
             for i in range(nx - 1)
         ]
@@ -467,7 +472,9 @@ def refine_meshes(
     """
     # Level 0 on the grid's arrays: only cells with a flagged side are looked at again.
     active = {(id(m), c): (m, c) for m in meshes for c in m.candidates()}
-    leaves = {id(m): _Leaves(m) for m in meshes}
+    leaves = {
+        id(m): Leaves(m.cells, m.axes[0].scale, _scale_y(m), len(m.axes) == 2) for m in meshes
+    }
     total = 0
     while active:
         splits: list[tuple[Mesh, Cell, bool, bool]] = []
@@ -525,45 +532,8 @@ def refine_meshes(
     return total
 
 
-class _Leaves:
-    """The leaf cells of a mesh, grouped by the grid cell they lie in."""
-
-    def __init__(self, mesh: Mesh) -> None:
-        self.sx = mesh.axes[0].scale
-        self.sy = mesh.axes[1].scale if len(mesh.axes) == 2 else 1
-        self.by_coarse: dict[tuple[int, int], set[Cell]] = {}
-        self.parents: dict[Cell, list[Cell]] = {}
-        for cell in mesh.cells:
-            self.by_coarse.setdefault(self._key(cell), set()).add(cell)
-
-    def _key(self, cell: Cell) -> tuple[int, int]:
-        return cell[0] // self.sx, cell[2] // self.sy
-
-    def replace(self, cell: Cell, children: list[Cell]) -> None:
-        group = self.by_coarse[self._key(cell)]
-        group.discard(cell)
-        group.update(children)
-        self.parents[cell] = children
-
-    def undo(self, cell: Cell) -> None:
-        group = self.by_coarse[self._key(cell)]
-        group.difference_update(self.parents.pop(cell))
-        group.add(cell)
-
-    def around(self, node: Node) -> list[Cell]:
-        """The leaves with ``node`` on their boundary."""
-        x, y = node
-        out = []
-        for cx in {x // self.sx, (x - 1) // self.sx}:
-            for cy in {y // self.sy, (y - 1) // self.sy}:
-                for cell in sorted(self.by_coarse.get((cx, cy), ())):
-                    i0, i1, j0, j1 = cell
-                    if i0 <= x <= i1 and j0 <= y <= j1 and (x in (i0, i1) or y in (j0, j1)):
-                        out.append(cell)
-        return out
-
-    def all(self) -> list[Cell]:
-        return sorted(c for group in self.by_coarse.values() for c in group)
+def _scale_y(mesh: Mesh) -> int:
+    return mesh.axes[1].scale if len(mesh.axes) == 2 else 1
 
 
 def _width(mesh: Mesh, cell: Cell, axis: int) -> float:

@@ -16,6 +16,7 @@ their parameters, so it computes only what is missing, mid-refinement too.
 
 from __future__ import annotations
 
+import array
 import hashlib
 import itertools
 import math
@@ -122,19 +123,22 @@ class RefinedPoints:
     grid_dist : ndarray, shape (N,)
         Lock-in distance of each grid point (NaN: none, or not computed).
     known : dict
-        :func:`identity_key` of a refined point's :func:`point_identity` →
-        ``(index, offset, nu, dist)`` of its journal entry.
-    used : list of int
+        :func:`identity_key` of a refined point's :func:`point_identity` → its place
+        in the flat arrays that :meth:`lookup` reads (a 10⁶-point map has ~2·10⁵
+        refined points: a tuple of four numbers each took ~0.2 kB more).
+    used : array of int64
         Indices of the refined points this run's refinement asked for, in order.
     """
 
     def __init__(self, total: int) -> None:
         self.total = total
         self.grid_dist = np.full(total, np.nan)
-        self.known: dict[bytes, tuple[int, int, float, float]] = {}
+        self.known: dict[bytes, int] = {}
         self.taken: set[int] = set()
-        self.used: list[int] = []
-        self._offsets: dict[int, int] = {}
+        self.used = array.array("q")
+        # Per known point, in the order recorded: index, journal offset, ν, distance.
+        self._index, self._offset = array.array("q"), array.array("q")
+        self._nu, self._dist = array.array("d"), array.array("d")
         self._sequence = 0
 
     @staticmethod
@@ -156,9 +160,17 @@ class RefinedPoints:
             return
         value = row.get("max_real_exponent")
         nu = math.nan if value is None or row.get("status") == "failed" else float(value)
-        self.known[key] = (index, offset, nu, entry_distance(entry))
+        self.known[key] = len(self._index)
+        self._index.append(index)
+        self._offset.append(offset)
+        self._nu.append(nu)
+        self._dist.append(entry_distance(entry))
         self.taken.add(index)
-        self._offsets[index] = offset
+
+    def lookup(self, key: bytes) -> tuple[int, int, float, float]:
+        """``(index, offset, nu, dist)`` of the known point of :func:`identity_key` ``key``."""
+        k = self.known[key]
+        return self._index[k], self._offset[k], self._nu[k], self._dist[k]
 
     def next_index(self) -> int:
         """The index of the next refinement request (N + its place in the sequence)."""
@@ -175,7 +187,16 @@ class RefinedPoints:
 
     def offsets(self) -> np.ndarray:
         """Journal offsets of the refined points used, by index (int64)."""
-        return np.array([self._offsets[i] for i in sorted(self.used)], dtype=np.int64)
+        used = np.sort(np.frombuffer(self.used, dtype=np.int64))
+        index = np.frombuffer(self._index, dtype=np.int64)[::-1]  # the last of an index wins
+        offset = np.frombuffer(self._offset, dtype=np.int64)[::-1]
+        indices, first = np.unique(index, return_index=True)
+        at = np.searchsorted(indices, used)
+        found = at < indices.size
+        found[found] = indices[at[found]] == used[found]
+        if not found.all():
+            raise KeyError(int(used[~found][0]))
+        return offset[first[at]].astype(np.int64)
 
     def entries(self, path: Any) -> Iterator[dict[str, Any]]:
         """The journal entries of the refined points used, by index (read from disk)."""
@@ -294,7 +315,7 @@ def refine_groups(
             key = identity_key(point_identity(point))
             if key in refined.known:
                 refined.skip()
-                index, _, value, dist = refined.known[key]
+                index, _, value, dist = refined.lookup(key)
                 out[position] = (value, dist)
             else:
                 index = refined.next_index()
