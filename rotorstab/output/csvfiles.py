@@ -16,7 +16,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
@@ -135,20 +135,20 @@ def boundary_rows(
     other_keys: Sequence[str],
     plane: Sequence[str] = ("p", "omega_zeta"),
     constants: dict[str, Any] | None = None,
-) -> list[dict[str, Any]]:
+) -> Iterator[dict[str, Any]]:
     """One row per point of each :class:`~rotorstab.sweep.runner.BoundaryCurve`, in order.
+
+    Made as they are written: a 10⁶-point map has ~3·10⁴ of them, ~0.5 kB each as a dict.
 
     ``plane`` is (y, x): the curve's ``y`` and ``x`` coordinates go to those columns. A
     key of ``other_keys`` is taken from the curve's fixed values (a swept parameter),
     else from ``constants`` (a parameter the case fixes).
     """
     constants = constants or {}
-    rows = []
     y_key, x_key = plane
     for curve in boundaries:
         fixed = {key: curve.fixed.get(key, constants.get(key)) for key in other_keys}
         ys = np.asarray(curve.y if curve.y is not None else curve.p)
         xs = np.asarray(curve.x if curve.x is not None else curve.omega_zeta)
         for y, x in zip(ys, xs, strict=True):
-            rows.append({"curve": curve.curve, **fixed, y_key: y, x_key: x})
-    return rows
+            yield {"curve": curve.curve, **fixed, y_key: y, x_key: x}
