@@ -17,6 +17,8 @@ their parameters, so it computes only what is missing, mid-refinement too.
 from __future__ import annotations
 
 import array
+import ctypes
+import functools
 import hashlib
 import itertools
 import math
@@ -360,6 +362,7 @@ def refine_groups(
         # that two groups' meshes (~1 kB a node) are never held at once.
         group.clear()
         nodes = 0
+        release_free_memory()
     if mode != "off" and finest:
         summary.update(
             added=added,
@@ -370,6 +373,26 @@ def refine_groups(
             finest=finest,
             finest_relative={k: (v / spans[k] if spans[k] else None) for k, v in finest.items()},
         )
+
+
+@functools.cache
+def _malloc_trim() -> Callable[[int], int] | None:
+    try:
+        return ctypes.CDLL(None).malloc_trim  # glibc
+    except (OSError, AttributeError):
+        return None
+
+
+def release_free_memory() -> None:
+    """Hand the C heap's free pages back to the system (glibc's ``malloc_trim``).
+
+    A traced group's meshes and the refinement's arrays are freed, but glibc keeps most
+    of their pages: the process would stay at its largest group's size, and so would the
+    child forked from it to draw the figures. Elsewhere (no glibc) nothing is done.
+    """
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
 
 
 def refinement_notes(summary: dict[str, Any], stats: dict[str, Any]) -> list[str]:
