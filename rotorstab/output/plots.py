@@ -173,26 +173,37 @@ def _table(result: Any, keys: Sequence[str]) -> Table:
     return out
 
 
+#: Points grouped per pass of :func:`_groups` (bounds its temporaries: sorting all of a
+#: 10⁶-point map's values at once took ~60 MB beside the table).
+_GROUP_CHUNK = 1 << 16
+
+
 def _groups(table: Table, keys: Sequence[str], members: np.ndarray | None = None) -> dict:
     """Positions of the points (of ``members``) grouped by their values of ``keys``.
 
-    Groups in first-appearance (grid) order; each maps the tuple of values to an array
-    of positions into the table.
+    Groups in first-appearance (grid) order; each maps the tuple of values (those of the
+    group's first point) to an array of positions into the table.
     """
     if members is None:
         members = np.arange(len(table["max_real_exponent"]))
     if not keys or not members.size:
         return {(): members}
-    codes = np.zeros(members.size, dtype=np.int64)
-    for key in keys:
-        uniques, inverse = np.unique(table[key][members], return_inverse=True)
-        codes = codes * len(uniques) + inverse.reshape(-1)
-    found, first = np.unique(codes, return_index=True)
-    groups: dict[tuple, np.ndarray] = {}
-    for code in found[np.argsort(first)]:
-        sel = members[codes == code]
-        groups[tuple(table[k][sel[0]] for k in keys)] = sel
-    return groups
+    columns = [table[key] for key in keys]
+    codes = np.empty(members.size, dtype=np.int64)
+    found: dict[tuple, int] = {}  # each group's values -> its number, in order of appearance
+    for start in range(0, members.size, _GROUP_CHUNK):
+        sel = members[start : start + _GROUP_CHUNK]
+        local = np.zeros(sel.size, dtype=np.int64)
+        for column in columns:
+            uniques, inverse = np.unique(column[sel], return_inverse=True)
+            local = local * len(uniques) + inverse.reshape(-1)
+        distinct, first = np.unique(local, return_index=True)
+        number = np.empty(distinct.size, dtype=np.int64)
+        for k in np.argsort(first, kind="stable"):
+            values = tuple(column[sel[first[k]]] for column in columns)
+            number[k] = found.setdefault(values, len(found))
+        codes[start : start + sel.size] = number[np.searchsorted(distinct, local)]
+    return {values: members[codes == code] for values, code in found.items()}
 
 
 def _plane_grid(table: Table, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
