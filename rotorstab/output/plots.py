@@ -206,6 +206,16 @@ def _groups(table: Table, keys: Sequence[str], members: np.ndarray | None = None
     return {values: members[codes == code] for values, code in found.items()}
 
 
+def _extent(values: np.ndarray, members: np.ndarray) -> tuple[float, float]:
+    """(min, max) of ``values[members]`` as floats, a chunk at a time (no 10⁶-point copies)."""
+    lows, highs = [], []
+    for start in range(0, members.size, _GROUP_CHUNK):
+        part = values[members[start : start + _GROUP_CHUNK]].astype(float)
+        lows.append(part.min())
+        highs.append(part.max())
+    return np.min(lows), np.max(highs)
+
+
 def _plane_grid(table: Table, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ω_ζ values, p values, Z) with Z[i, j] = max_real_exponent at (p_i, ω_j); NaN if missing.
 
@@ -372,8 +382,6 @@ class _Plane:
     ) -> list:
         """Shade, draw boundaries and marked points of one panel; the legend handles."""
         handles: list = []
-        all_x = table[self.x_key][points].astype(float)
-        all_y = table[self.y_key][points].astype(float)
         shaded = False
         for values, group in _groups(table, self.series_keys, points).items():
             these = dict(zip(self.series_keys, values, strict=True))
@@ -416,9 +424,9 @@ class _Plane:
                         zorder=5)  # fmt: skip
                 handles.append(Line2D([], [], ls="", marker=marker, mfc="none", mec=color,
                                       color=color, mew=1.2, label=status))  # fmt: skip
-        if all_x.size:
-            ax.set_xlim(all_x.min(), all_x.max())
-            ax.set_ylim(all_y.min(), all_y.max())
+        if points.size:
+            ax.set_xlim(*_extent(table[self.x_key], points))
+            ax.set_ylim(*_extent(table[self.y_key], points))
         ax.grid(True, lw=0.4, alpha=0.5)
         return handles
 
