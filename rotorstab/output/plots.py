@@ -33,6 +33,7 @@ from matplotlib.patches import Patch
 from rotorstab.floquet import APPROXIMATE_METHODS
 from rotorstab.model.parameters import PARAMETERS
 from rotorstab.output.atomic import atomic_write_bytes
+from rotorstab.output.shading import shade
 
 __all__ = ["SYMBOLS", "label_value", "plot_boundary", "plot_exponents", "title_lines"]
 
@@ -172,26 +173,47 @@ def _table(result: Any, keys: Sequence[str]) -> Table:
     return out
 
 
+#: Points grouped per pass of :func:`_groups` (bounds its temporaries: sorting all of a
+#: 10⁶-point map's values at once took ~60 MB beside the table).
+_GROUP_CHUNK = 1 << 16
+
+
 def _groups(table: Table, keys: Sequence[str], members: np.ndarray | None = None) -> dict:
     """Positions of the points (of ``members``) grouped by their values of ``keys``.
 
-    Groups in first-appearance (grid) order; each maps the tuple of values to an array
-    of positions into the table.
+    Groups in first-appearance (grid) order; each maps the tuple of values (those of the
+    group's first point) to an array of positions into the table.
     """
     if members is None:
         members = np.arange(len(table["max_real_exponent"]))
     if not keys or not members.size:
         return {(): members}
-    codes = np.zeros(members.size, dtype=np.int64)
-    for key in keys:
-        uniques, inverse = np.unique(table[key][members], return_inverse=True)
-        codes = codes * len(uniques) + inverse.reshape(-1)
-    found, first = np.unique(codes, return_index=True)
-    groups: dict[tuple, np.ndarray] = {}
-    for code in found[np.argsort(first)]:
-        sel = members[codes == code]
-        groups[tuple(table[k][sel[0]] for k in keys)] = sel
-    return groups
+    columns = [table[key] for key in keys]
+    codes = np.empty(members.size, dtype=np.int64)
+    found: dict[tuple, int] = {}  # each group's values -> its number, in order of appearance
+    for start in range(0, members.size, _GROUP_CHUNK):
+        sel = members[start : start + _GROUP_CHUNK]
+        local = np.zeros(sel.size, dtype=np.int64)
+        for column in columns:
+            uniques, inverse = np.unique(column[sel], return_inverse=True)
+            local = local * len(uniques) + inverse.reshape(-1)
+        distinct, first = np.unique(local, return_index=True)
+        number = np.empty(distinct.size, dtype=np.int64)
+        for k in np.argsort(first, kind="stable"):
+            values = tuple(column[sel[first[k]]] for column in columns)
+            number[k] = found.setdefault(values, len(found))
+        codes[start : start + sel.size] = number[np.searchsorted(distinct, local)]
+    return {values: members[codes == code] for values, code in found.items()}
+
+
+def _extent(values: np.ndarray, members: np.ndarray) -> tuple[float, float]:
+    """(min, max) of ``values[members]`` as floats, a chunk at a time (no 10⁶-point copies)."""
+    lows, highs = [], []
+    for start in range(0, members.size, _GROUP_CHUNK):
+        part = values[members[start : start + _GROUP_CHUNK]].astype(float)
+        lows.append(part.min())
+        highs.append(part.max())
+    return np.min(lows), np.max(highs)
 
 
 def _plane_grid(table: Table, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -245,7 +267,8 @@ def plot_boundary(result: Any, path: str | os.PathLike[str]) -> Path:
 
     The plane is ``result.plane_axes`` = (y, x), default p up and ω_ζ across. The
     unstable regions are shaded from the refined boundary (``result.regions``: the
-    unstable part of every refined cell), and the refined curves drawn over them; a
+    unstable part of every refined cell, one :class:`~rotorstab.sweep.regions.PlaneRegions`
+    per plane), and the refined curves drawn over them; a
     series without a curve is listed as stable everywhere (or unstable everywhere).
     With the hinge sequence as the only panel key, both sequences share one panel,
     flap-lag solid and lag-flap dashed, as in Kaza & Kvaternik (1979).
@@ -359,8 +382,6 @@ class _Plane:
     ) -> list:
         """Shade, draw boundaries and marked points of one panel; the legend handles."""
         handles: list = []
-        all_x = table[self.x_key][points].astype(float)
-        all_y = table[self.y_key][points].astype(float)
         shaded = False
         for values, group in _groups(table, self.series_keys, points).items():
             these = dict(zip(self.series_keys, values, strict=True))
@@ -369,13 +390,8 @@ class _Plane:
             mine = [c for c in curves if _matches(c.fixed, these)]
             patches = [r for r in regions if _matches(r.fixed, these)]
             nu = table["max_real_exponent"][group]
-            if patches:
-                from matplotlib.collections import PolyCollection
-
-                ax.add_collection(PolyCollection(
-                    [np.column_stack([r.x, r.y]) for r in patches], facecolors=[color],
-                    edgecolors="none", alpha=_UNSTABLE_ALPHA, zorder=1,
-                ))  # fmt: skip
+            if patches:  # each plane's polygons (compact arrays), paths made as drawn
+                shade(ax, patches, color, _UNSTABLE_ALPHA)
                 shaded = True
             elif not regions and np.nanmax(nu, initial=-np.inf) > 0:
                 shaded |= self._grid_shading(ax, table, group, color)
@@ -408,9 +424,9 @@ class _Plane:
                         zorder=5)  # fmt: skip
                 handles.append(Line2D([], [], ls="", marker=marker, mfc="none", mec=color,
                                       color=color, mew=1.2, label=status))  # fmt: skip
-        if all_x.size:
-            ax.set_xlim(all_x.min(), all_x.max())
-            ax.set_ylim(all_y.min(), all_y.max())
+        if points.size:
+            ax.set_xlim(*_extent(table[self.x_key], points))
+            ax.set_ylim(*_extent(table[self.y_key], points))
         ax.grid(True, lw=0.4, alpha=0.5)
         return handles
 
