@@ -29,12 +29,13 @@ def test_figures_drawn_in_a_child_are_the_files_drawn_here(tmp_path):
     assert _files(tmp_path / "child") == _files(tmp_path / "here")  # PNG bytes included
 
 
-def test_a_child_that_fails_is_not_trusted_the_figure_is_drawn_here(tmp_path, monkeypatch):
+def failing_in_children(monkeypatch) -> list[int]:
+    """Make plot_boundary crash in any child; the pids it drew in (here) go in the list."""
     from rotorstab.output import plots
 
     parent = os.getpid()
     real = plots.plot_boundary
-    drawn_by = []
+    drawn_by: list[int] = []
 
     def fails_in_the_child(result, path):
         if os.getpid() != parent:
@@ -43,8 +44,13 @@ def test_a_child_that_fails_is_not_trusted_the_figure_is_drawn_here(tmp_path, mo
         return real(result, path)
 
     monkeypatch.setattr(plots, "plot_boundary", fails_in_the_child)
+    return drawn_by
+
+
+def test_a_child_that_fails_is_not_trusted_the_figure_is_drawn_here(tmp_path, monkeypatch):
+    drawn_by = failing_in_children(monkeypatch)
     files = write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, beside=True)
-    assert drawn_by == [parent]
+    assert drawn_by == [os.getpid()]
     assert (tmp_path / "boundary.png") in files and (tmp_path / "boundary.png").stat().st_size
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 import pytest
+from test_output_beside import failing_in_children
 from test_output_files import PLANE_CASE, synthetic_result
 from typer.testing import CliRunner
 
@@ -60,23 +61,11 @@ def test_the_easel_draws_the_files_drawn_here_in_its_child(tmp_path, monkeypatch
 
 
 def test_a_child_that_fails_is_not_trusted_the_figure_is_drawn_here(tmp_path, monkeypatch):
-    from rotorstab.output import plots
-
-    parent = os.getpid()
-    real = plots.plot_boundary
-    drawn_by = []
-
-    def fails_in_the_child(result, path):
-        if os.getpid() != parent:
-            os._exit(3)  # as a crash of the child would: no file, a bad exit status
-        drawn_by.append(os.getpid())
-        return real(result, path)
-
-    monkeypatch.setattr(plots, "plot_boundary", fails_in_the_child)
+    drawn_by = failing_in_children(monkeypatch)
     easel = Easel(["plots"])
     assert easel.ready(timeout=60)
     files = write_outputs(synthetic_result(PLANE_CASE, tmp_path), command=COMMAND, easel=easel)
-    assert drawn_by == [parent]
+    assert drawn_by == [os.getpid()]
     assert (tmp_path / "boundary.png") in files and (tmp_path / "boundary.png").stat().st_size
 
 

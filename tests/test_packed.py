@@ -8,6 +8,7 @@ import pickle
 import sqlite3
 
 import pytest
+from test_sweep_run import CASE
 
 from rotorstab.sweep import forkpool
 from rotorstab.sweep import workers as workers_module
@@ -19,17 +20,6 @@ from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.packed import Packed, evaluate_packed
 from rotorstab.sweep.records import encode_entry, record_spans
 from rotorstab.sweep.runner import run_sweep
-
-CASE = """
-name: packed
-parameters:
-  p: {start: 1.0, stop: 1.3, num: 4}
-  omega_zeta: {start: 0.9, stop: 1.7, num: 5}
-  mu: [0.0, 0.3]
-solver:
-  method: cheb
-  tol: 1.0e-8
-"""
 
 
 @pytest.fixture(scope="module")

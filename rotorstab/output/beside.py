@@ -18,13 +18,12 @@ draws them from the same results, and each is written atomically.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from rotorstab.output.easel import Drawing
 from rotorstab.sweep import forkpool
 
 __all__ = ["Beside", "Figure", "draw_all"]
@@ -47,9 +46,10 @@ class Beside:
     def __init__(self, result: Any, figures: list[Figure]) -> None:
         self._result, self._figures = result, figures
         with forkpool.signals_held():
-            self._pid: int | None = os.fork()
-            if self._pid == 0:  # the child: draw, then leave at once, without running
+            pid = os.fork()
+            if pid == 0:  # the child: draw, then leave at once, without running
                 self._child()  # the parent's atexit handlers or flushing its buffers
+        self._drawing = Drawing(pid, figures)
 
     def _child(self) -> None:
         code = 1
@@ -64,25 +64,12 @@ class Beside:
 
     def result(self) -> list[Path]:
         """The figures' paths once the child has drawn them (drawn here if it failed)."""
-        pid = self._pid
-        if pid is not None:
-            try:
-                _, status = os.waitpid(pid, 0)
-            except BaseException:  # Ctrl-C while it draws: it goes too
-                self.cancel()
-                raise
-            self._pid = None
-            if os.waitstatus_to_exitcode(status) == 0:
-                return [Path(path) for _, path in self._figures]
-        return self._draw()
+        drawn = self._drawing.result()
+        return drawn if drawn is not None else self._draw()
 
     def cancel(self) -> None:
         """End the child (the tables failed, or Ctrl-C): no figure without its tables."""
-        pid, self._pid = self._pid, None
-        if pid is not None:
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
+        self._drawing.cancel()
 
     def _draw(self) -> list[Path]:
         return [draw(self._result, path) for draw, path in self._figures]
