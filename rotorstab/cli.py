@@ -438,8 +438,7 @@ def sweep(
     docs/dynamic-inflow.md.
     """
     # Imported here so that `rotorstab --help` and `--version` stay fast.
-    from rotorstab.output import Easel, figure_modules, write_outputs
-    from rotorstab.output.easel import MAX_PAYLOAD_POINTS
+    from rotorstab.output import open_easel, write_outputs
     from rotorstab.output.progress import progress_reporter
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
@@ -460,12 +459,7 @@ def sweep(
     )  # fmt: skip
     started = _dt.datetime.now(_dt.UTC)
     seen = {"done": 0}
-    # With a second worker, the figure modules are imported in a child forked as the
-    # sweep starts, on the time its stages leave a core idle (rotorstab.output.easel).
-    # (Not for a map too large to send it: its figures are drawn beside the tables.)
-    sent = workers > 1 and backend == "loky" and case.num_points() <= MAX_PAYLOAD_POINTS
-    modules = figure_modules(case) if sent else []
-    easel: list[Easel] = []
+    easel = None
     try:
         when_done = "refining the stability boundaries" if plane_axes(case) else None
         reporter = progress_reporter(quiet=quiet, description=case.name, when_done=when_done)
@@ -477,19 +471,19 @@ def sweep(
                 def progress(done: int, total: int) -> None:
                     seen["done"] = done
                     report(done, total)
-                    if modules and not easel:
-                        easel.append(Easel(modules))
 
                 # Looked up at call time (not imported by name) so that tests can patch it.
                 pool = {} if backend == "loky" else {"backend": backend, "scheduler": scheduler}
+                # With a second worker, the figure modules are imported in a child forked
+                # now, on the time the sweep leaves a core idle (rotorstab.output.easel).
+                easel = open_easel(case, workers, backend)
                 result = runner.run_sweep(
                     case, out_dir, workers=workers, progress=progress, lock=lock,
                     cache=not no_cache, **pool,
                 )  # fmt: skip
             files = write_outputs(
-                result, command=command, started=started, beside=workers > 1,
-                easel=easel[0] if easel else None,
-            )  # fmt: skip
+                result, command=command, started=started, beside=workers > 1, easel=easel
+            )
     except KeyboardInterrupt:
         from rotorstab.sweep.forkpool import discard_pool
 
@@ -510,8 +504,8 @@ def sweep(
             resume = f"no point is saved ({journal} does not exist)"
         _fail(_os_message(error, resume), EXIT_OS_ERROR)
     finally:
-        for child in easel:  # (write_outputs closed it, unless it did not get that far)
-            child.close()
+        if easel is not None:  # (write_outputs closed it, unless it did not get that far)
+            easel.close()
 
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
     try:

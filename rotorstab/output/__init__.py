@@ -17,7 +17,7 @@ from typing import Any
 
 from rotorstab.output.beside import Beside, Figure, draw_all
 from rotorstab.output.csvfiles import boundary_columns, boundary_rows, write_csv
-from rotorstab.output.easel import Drawing, Easel
+from rotorstab.output.easel import MAX_PAYLOAD_POINTS, Drawing, Easel
 from rotorstab.output.provenance import provenance, write_run_json
 from rotorstab.output.reports import write_reports
 from rotorstab.output.tables import write_point_tables
@@ -28,7 +28,7 @@ from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.refined import exponent_rows, point_rows
 from rotorstab.sweep.runner import POINT_COLUMNS, SweepResult, exponent_columns
 
-__all__ = ["Easel", "figure_modules", "write_outputs"]
+__all__ = ["Easel", "open_easel", "write_outputs"]
 
 #: The stability plane; boundary.csv and boundary.png exist when both are swept.
 PLANE = ("p", "omega_zeta")
@@ -124,15 +124,21 @@ def _figures(result: SweepResult, out: Path) -> list[Figure]:
     Their modules import matplotlib (about half a second) when a figure is drawn, in
     the process that draws it: a one-point sweep writes tables alone.
     """
-    figures: list[Figure] = []
-    swept = list(result.case.swept())
-    if result.plane_axes is not None:
-        figures.append((_Lazy("plots", "plot_boundary"), out / "boundary.png"))
+    specs = _figure_specs(result.case, result.plane_axes is not None)
+    return [(_Lazy(module, name), out / file) for module, name, file in specs]
+
+
+def _figure_specs(case: Any, plane: bool) -> list[tuple[str, str, str]]:
+    """(module of ``rotorstab.output``, function, file) of each figure of a sweep."""
+    specs = []
+    swept = list(case.swept())
+    if plane:
+        specs.append(("plots", "plot_boundary", "boundary.png"))
     elif swept:
-        figures.append((_Lazy("modeplots", "plot_modes"), out / "exponents.png"))
-    if result.case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
-        figures.append((_Lazy("bladepath", "plot_blade_path"), out / "path.png"))
-    return figures
+        specs.append(("modeplots", "plot_modes", "exponents.png"))
+    if case.blade is not None and swept:  # the blade's path in the p–ω_ζ plane
+        specs.append(("bladepath", "plot_blade_path", "path.png"))
+    return specs
 
 
 class _Lazy:
@@ -149,18 +155,14 @@ class _Lazy:
         return draw(result, path)
 
 
-def figure_modules(case: Any) -> list[str]:
-    """The modules of ``rotorstab.output`` that draw the figures of a sweep of ``case``.
+def open_easel(case: Any, workers: int, backend: str) -> Easel | None:
+    """An :class:`~rotorstab.output.easel.Easel` for the figures of a sweep of ``case``.
 
-    What an :class:`~rotorstab.output.easel.Easel` imports ahead (as :func:`_figures`
-    draws them).
+    None when it would not be used: one worker, a dask cluster, no figure, or a map too
+    large to send it (:data:`~rotorstab.output.easel.MAX_PAYLOAD_POINTS`; its figures are
+    drawn beside the tables).
     """
-    swept = list(case.swept())
-    modules = []
-    if plane_axes(case) is not None:
-        modules.append("plots")
-    elif swept:
-        modules.append("modeplots")
-    if case.blade is not None and swept:
-        modules.append("bladepath")
-    return modules
+    if workers < 2 or backend != "loky" or case.num_points() > MAX_PAYLOAD_POINTS:
+        return None
+    modules = [module for module, _, _ in _figure_specs(case, plane_axes(case) is not None)]
+    return Easel(modules) if modules else None
