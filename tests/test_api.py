@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 
 import numpy as np
 
@@ -52,6 +53,57 @@ def test_single_threaded_blas_limits_scipy_s_own_blas_too():
         "with single_threaded_blas():\n"
         "    blas = [i for i in threadpool_info() if i['user_api'] == 'blas']\n"
         "assert len(blas) >= 1 and all(i['num_threads'] == 1 for i in blas), blas\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_scipy_loaded_inside_a_block_is_limited_there_and_restored_after():
+    # The limit no longer imports scipy.linalg (0.3 s): a block that loads it (the
+    # LAPACK calls of the multi-blade path, an integrator) must still hold scipy's own
+    # OpenBLAS to one thread, and put it back as it was when the block ends.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from threadpoolctl import threadpool_info\n"
+        "from rotorstab.floquet import single_threaded_blas\n"
+        "from rotorstab.floquet.lapack import solve_transposed\n"
+        "import numpy as np\n"
+        "with single_threaded_blas():\n"
+        "    assert 'scipy.linalg' not in sys.modules\n"
+        "    solve_transposed(np.eye(3), np.ones((3, 1)))\n"
+        "    assert 'scipy.linalg' in sys.modules\n"
+        "    inside = [i for i in threadpool_info() if i['user_api'] == 'blas']\n"
+        "after = {i['filepath']: i['num_threads'] for i in threadpool_info()\n"
+        "         if i['user_api'] == 'blas'}\n"
+        "import os\n"
+        "assert len(inside) == 2, inside  # numpy's and scipy's\n"
+        "assert all(i['num_threads'] == 1 for i in inside), inside\n"
+        "assert all(n == os.cpu_count() for n in after.values()), after\n"
+    )
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": str(os.cpu_count())}
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120, env=env)
+
+
+def test_a_single_blade_sweep_never_imports_scipy(tmp_path):
+    # Everything a single-blade batched sweep computes is numpy's: importing scipy.linalg
+    # for the thread limit alone cost every such run 0.3 s before its first point.
+    import subprocess
+    import sys
+
+    case = tmp_path / "case.yaml"
+    case.write_text("parameters:\n  p: [1.1, 1.2]\n  omega_zeta: [0.7, 1.4]\n  mu: 0.3\n")
+    code = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from rotorstab.sweep.case import load_case\n"
+        "from rotorstab.sweep.runner import run_sweep\n"
+        f"result = run_sweep(load_case(Path({str(case)!r})), Path({str(tmp_path / 'out')!r}),"
+        " workers=1)\n"
+        "assert sum(result.counts.values()) == 4, result.counts\n"
+        "loaded = sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')\n"
+        "assert not loaded, loaded[:5]\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 

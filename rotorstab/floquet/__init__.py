@@ -13,15 +13,10 @@ from __future__ import annotations
 import inspect
 import math
 import sys
-import threading
 import types
-from collections.abc import Iterator
-from contextlib import contextmanager
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from rotorstab.errors import FloquetInputError
 from rotorstab.floquet.averaged import Averaged
@@ -32,6 +27,7 @@ from rotorstab.floquet.fourier import FourierSeries as FourierSeries  # re-expor
 from rotorstab.floquet.hill import Hill
 from rotorstab.floquet.integrators import BDF, DOP853, LSODA, RK45, Radau, tolerances_for
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.floquet.threads import single_threaded_blas
 
 # Only the call and the registries: pydoc documents every class named in __all__ in
 # full, which buried the function's documentation under 26 kB of class pages. The
@@ -142,45 +138,6 @@ def floquet(
     with single_threaded_blas():
         transition = solver.transition(system, t_end, tol)
         return analyse(system, transition, solver.name, tol)
-
-
-@lru_cache(maxsize=1)
-def _controller() -> ThreadpoolController:
-    # The controller sees only the BLAS libraries loaded when it is made, and scipy
-    # brings its own OpenBLAS, separate from numpy's: load it first, or scipy's LAPACK
-    # (every solve and eigen-analysis here) kept its threads inside the limit.
-    import scipy.linalg  # noqa: F401
-
-    return ThreadpoolController()
-
-
-_LIMITED = threading.local()
-
-
-@contextmanager
-def single_threaded_blas() -> Iterator[None]:
-    """Run BLAS/LAPACK on one thread inside the block (re-entrant).
-
-    Floquet problems are small dense matrices (tens to a few hundred rows): a second
-    BLAS thread only adds synchronisation, and on a busy 2-core machine it made a
-    140×140 solve 50 times slower (measured: 9.7 ms against 0.19 ms). Sweeps get their
-    parallelism from worker processes instead. Setting and restoring the limit costs
-    about 20 µs; inside an enclosing block (a sweep worker's batch, a timing loop)
-    nested blocks cost nothing.
-    """
-    if getattr(_LIMITED, "depth", 0):
-        _LIMITED.depth += 1
-        try:
-            yield
-        finally:
-            _LIMITED.depth -= 1
-        return
-    with _controller().limit(limits=1, user_api="blas"):
-        _LIMITED.depth = 1
-        try:
-            yield
-        finally:
-            _LIMITED.depth = 0
 
 
 class _CallableModule(types.ModuleType):

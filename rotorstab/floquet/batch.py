@@ -430,7 +430,9 @@ def direct_fourier_batch(
     counted = max(bandwidth_rtol, 1e-14)
 
     if np.any(constant):
-        from scipy.linalg import expm
+        from rotorstab.floquet.threads import scipy_linalg
+
+        expm = scipy_linalg().expm
 
         idx = np.flatnonzero(constant)
         phi[idx] = expm(T * mean_a[idx])

@@ -270,7 +270,9 @@ class _ChebBase(FloquetMethod):
         if not (self.config["expm_constant"] and system.is_constant):
             return None
         A = system.state_matrix(0.0)
-        from scipy.linalg import expm  # only here: saves every sweep worker ~0.1 s
+        from rotorstab.floquet.threads import scipy_linalg
+
+        expm = scipy_linalg().expm  # only here: saves every sweep worker ~0.3 s
 
         with np.errstate(over="ignore", invalid="ignore"):
             scaled = t_end * A

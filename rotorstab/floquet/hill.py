@@ -102,7 +102,9 @@ def constant_transition(A: Array, t_end: float) -> Transition:
     t_end : float
         Time over which Φ is wanted.
     """
-    from scipy.linalg import expm
+    from rotorstab.floquet.threads import scipy_linalg
+
+    expm = scipy_linalg().expm
 
     with np.errstate(over="ignore", invalid="ignore"):
         scaled = t_end * A
@@ -355,7 +357,9 @@ def _independent(x0: CArray) -> bool:
 
 def _solve(problem: _Problem, N: int, t_end: float) -> tuple[Array, CArray, float]:
     """Φ(t_end), the chosen exponents, and Φ's imaginary part in exponent units, for N."""
-    from scipy.linalg import expm, schur
+    from rotorstab.floquet.threads import scipy_linalg
+
+    expm, schur = scipy_linalg().expm, scipy_linalg().schur
 
     L = problem.matrix(N)
     values, vectors = np.linalg.eig(L)

@@ -13,6 +13,7 @@ from rotorstab.errors import ConvergenceError, FloquetInputError
 from rotorstab.floquet.base import FloquetMethod, Transition
 from rotorstab.floquet.estimates import change_of, pieces_for_decay
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.floquet.threads import limit_late_blas
 
 __all__ = [
     "BDF",
@@ -192,6 +193,8 @@ class ScipyIntegrator(FloquetMethod):
         # Imported here: scipy.integrate costs ~0.15 s, paid by every sweep worker
         # at start-up although most sweeps never integrate.
         from scipy.integrate import solve_ivp
+
+        limit_late_blas()  # its implicit methods factorize with scipy.linalg
 
         single = self.config["passes"] == "single"
 

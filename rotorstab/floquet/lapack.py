@@ -33,9 +33,9 @@ _LAPACK: ModuleType | None = None
 def _lapack() -> ModuleType:
     global _LAPACK
     if _LAPACK is None:
-        from scipy.linalg import lapack
+        from rotorstab.floquet.threads import scipy_linalg
 
-        _LAPACK = lapack
+        _LAPACK = scipy_linalg().lapack
     return _LAPACK
 
 

@@ -47,6 +47,7 @@ from rotorstab.floquet.mode_samples import (
     with_width,
 )
 from rotorstab.floquet.system import PeriodicSystem
+from rotorstab.floquet.threads import limit_late_blas
 
 __all__ = [
     "SAMPLES",
@@ -569,6 +570,8 @@ def _match(wanted: CArray, found: CArray) -> NDArray[np.intp]:
     """For each wanted eigenvalue, the index of a distinct nearest found one."""
     from scipy.optimize import linear_sum_assignment
 
+    limit_late_blas()  # scipy.optimize loads scipy.linalg
+
     cost = np.abs(wanted[:, None] - found[None, :])
     cost = np.where(np.isfinite(cost), cost, 1e300)
     rows, cols = linear_sum_assignment(cost)
@@ -598,6 +601,8 @@ def assign(cost: Array) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     the smaller side is assigned completely).
     """
     from scipy.optimize import linear_sum_assignment
+
+    limit_late_blas()  # scipy.optimize loads scipy.linalg
 
     rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, 1e6))
     return rows, cols

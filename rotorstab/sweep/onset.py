@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from rotorstab.errors import ConfigError
+from rotorstab.floquet.threads import limit_late_blas
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.boundary import REFINE_TOL
 from rotorstab.sweep.case import Case
@@ -245,6 +246,8 @@ def _refine(
 ) -> Onset | None:
     """Brent's method on max ν between a and b; None when the bracket does not hold."""
     from scipy.optimize import brentq
+
+    limit_late_blas()  # scipy.optimize loads scipy.linalg
 
     def f(x: float) -> float:
         return max_real_exponent_at({**base, key: float(x)}, case.method, tol,
