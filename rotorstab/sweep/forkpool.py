@@ -150,15 +150,12 @@ class ForkPool:
         self,
         fn: Callable[..., Any],
         tasks: Iterable[tuple[int, tuple]],
-        here: tuple[int, Callable[[], Any]] | None = None,
     ) -> Iterator[tuple[int, Any]]:
         """``(k, fn(*args))`` for every ``(k, args)`` of ``tasks``, as they finish.
 
         Tasks are taken from ``tasks`` lazily, :data:`IN_FLIGHT_PER_WORKER` per worker
-        at a time. ``here = (k, call)``: once the first tasks are sent, ``call()`` runs
-        in this process while the workers compute, and ``(k, call())`` comes first.
-        Raises :class:`BrokenProcessPool` when a worker dies (the pool is then marked
-        broken); closing the iterator early cancels the tasks not started.
+        at a time. Raises :class:`BrokenProcessPool` when a worker dies (the pool is
+        then marked broken); closing the iterator early cancels the tasks not started.
         Other exceptions (Ctrl-C) leave the tasks to :meth:`terminate`: cancelled
         futures of a pool that then breaks make Python 3.11's executor raise
         InvalidStateError in its thread.
@@ -176,8 +173,6 @@ class ForkPool:
             for _ in range(IN_FLIGHT_PER_WORKER * self.workers):
                 if not submit_next():
                     break
-            if here is not None:
-                yield here[0], here[1]()
             while pending:
                 # With a timeout: a signal delivered to one of the executor's threads
                 # does not interrupt an untimed wait here, and Ctrl-C would go unheard.

@@ -127,13 +127,15 @@ def vector_batch_size(
 ) -> int:
     """Items per task for vectorized work (about four tasks per worker, bounded).
 
-    ``shared``: the stage goes to a pool already running, this process computing one
-    chunk beside it (:func:`stream`): then one chunk each (bounded). Each call of the
-    batch path has a fixed cost of a few milliseconds (trim iterations, the Floquet
-    and mode set-up on small stacks), which a refinement round of a few hundred points
-    cut into eight chunks paid eight times. ``heavy``: at most :data:`MAX_HEAVY_BATCH`.
+    ``shared``: the stage goes to a pool already running (:func:`stream`): then one
+    chunk per worker (bounded). Each call of the batch path has a fixed cost of a few
+    milliseconds (trim iterations, the Floquet and mode set-up on small stacks), which
+    a refinement round of a few hundred points cut into eight chunks paid eight times.
+    This process computes none of it: a third process on a 2-core machine made the
+    refinement rounds 5–15 % and the boundary's root finding 15–30 % slower (measured
+    side by side at 10⁴ points). ``heavy``: at most :data:`MAX_HEAVY_BATCH`.
     """
-    parts = workers + 1 if shared else 4 * max(workers, 1)
+    parts = workers if shared else 4 * max(workers, 1)
     target = math.ceil(num_items / parts)
     largest = min(MAX_VECTOR_BATCH, MAX_HEAVY_BATCH) if heavy else MAX_VECTOR_BATCH
     return max(MIN_VECTOR_BATCH, min(largest, target))
@@ -300,13 +302,8 @@ def _fork_pass(
     ids: Sequence[int],
     args: tuple,
     workers: int,
-    own: int | None = None,
 ) -> Iterator[tuple[int, list[R]]]:
-    """:func:`_pool_pass` on the pool forked from this process (same contract).
-
-    ``own``: a chunk (not in ``ids``) this process computes while the workers take
-    the first of ``ids``; it comes first.
-    """
+    """:func:`_pool_pass` on the pool forked from this process (same contract)."""
     pool = forkpool.fork_pool(workers, (os.environ.get(KILL_INDEX_VARIABLE),))
     dispatched: list[int] = []
     done: set[int] = set()
@@ -316,9 +313,8 @@ def _fork_pass(
             dispatched.append(k)
             yield k, (func, chunk_of(k), args)
 
-    here = None if own is None else (own, lambda: runner(func, chunk_of(own), args))
     try:
-        for k, out in pool.imap_unordered(runner, tasks(), here):
+        for k, out in pool.imap_unordered(runner, tasks()):
             done.add(k)
             yield k, out
     except BrokenProcessPool as exc:
@@ -491,7 +487,6 @@ def stream(
             yield runner(func, chunk_of(k), args)
         return
     first = 0
-    own: int | None = None  # a chunk this process computes beside a running fork pool
     if backend == "loky" and HEAD_START and KILL_INDEX_VARIABLE not in os.environ:
         # A loky worker costs its imports of numpy, scipy and rotorstab (about a second
         # of CPU), a forked one a few milliseconds: compute here meanwhile, start the
@@ -505,11 +500,8 @@ def stream(
             left = spent / first * (n_chunks - first) if first else 0.0
             if forked:
                 if n_chunks - first >= 2 and forkpool.started(workers):
-                    # A running fork pool costs a millisecond a chunk: share even a
-                    # small stage (a refinement round) with it, computing one chunk
-                    # here meanwhile.
-                    own = first
-                    first += 1
+                    # A running fork pool costs a millisecond a chunk: hand it even a
+                    # small stage (a refinement round).
                     break
                 if n_chunks - first >= 2 and left > start_cost:
                     break
@@ -535,8 +527,7 @@ def stream(
         todo: Sequence[int] = range(first, n_chunks)
         while todo:
             if forked:
-                passing = _fork_pass(runner, func, chunk_of, todo, args, workers, own)
-                own = None
+                passing = _fork_pass(runner, func, chunk_of, todo, args, workers)
             else:
                 passing = _pool_pass(runner, func, chunk_of, todo, args, workers, backend)
             try:
