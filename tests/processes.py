@@ -53,3 +53,23 @@ def wait_gone(pids: list[int], seconds: float) -> list[int]:
     while time.monotonic() < deadline and any(alive(p) for p in pids):
         time.sleep(0.1)
     return [p for p in pids if alive(p)]
+
+
+def is_worker(pid: int) -> bool:
+    """A sweep's worker: forked (named by rotorstab.sweep.forkpool), or loky's."""
+    from rotorstab.sweep.forkpool import WORKER_NAME
+
+    try:
+        if (Path("/proc") / str(pid) / "comm").read_text().strip() == WORKER_NAME:
+            return True
+        return b"popen_loky" in (Path("/proc") / str(pid) / "cmdline").read_bytes()
+    except OSError:
+        return False
+
+
+def parent_of(pid: int) -> int | None:
+    """The OS parent of a process (None once it is gone)."""
+    try:
+        return int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, ValueError, IndexError):
+        return None

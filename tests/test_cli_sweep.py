@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import LONG_CASE, alive, descendants
+from processes import LONG_CASE, alive, descendants, is_worker
 from typer.testing import CliRunner
 
 from rotorstab.cli import app
@@ -274,13 +274,16 @@ def test_sigterm_takes_the_ctrl_c_path_and_leaves_no_workers(tmp_path):
     # Once, SIGTERM killed the main process alone and its two loky workers (and the
     # resource tracker) lived on for minutes.
     proc, _command, _out, _journal = _start_long_sweep(tmp_path)
-    # The sweep computes in its own process while its pool starts: wait for the workers.
+    # The sweep computes in its own process while its pool starts: wait for the workers
+    # (its first child is the figure easel).
     deadline = time.monotonic() + 60
     children = descendants(proc.pid)
-    while not children and time.monotonic() < deadline and proc.poll() is None:
+    while not any(map(is_worker, children)) and time.monotonic() < deadline:
+        if proc.poll() is not None:
+            break
         time.sleep(0.05)
         children = descendants(proc.pid)
-    if not children:
+    if not any(map(is_worker, children)):
         proc.kill()
         pytest.fail("no worker processes were seen")
     stderr = _interrupt(proc, signal.SIGTERM)

@@ -7,6 +7,7 @@ import marshal
 import pickle
 import sqlite3
 
+import numpy as np
 import pytest
 from test_sweep_run import CASE
 
@@ -17,7 +18,7 @@ from rotorstab.sweep.cache import CACHE_NAME, PointCache, encoded_entry
 from rotorstab.sweep.case import parse_case
 from rotorstab.sweep.journal import JOURNAL_NAME
 from rotorstab.sweep.lazygrid import Grid
-from rotorstab.sweep.packed import Packed, evaluate_packed
+from rotorstab.sweep.packed import Packed, Received, evaluate_packed, summarize
 from rotorstab.sweep.records import encode_entry, record_spans
 from rotorstab.sweep.runner import run_sweep
 
@@ -42,13 +43,47 @@ def test_a_packed_batch_carries_the_bytes_made_from_its_entries(case, tmp_path, 
         if refined:
             for entry in plain:
                 entry["refined"] = True
-        assert isinstance(batch, Packed) and list(batch) == plain
+        # A grid batch comes back without its entries (decoded from its records).
+        assert isinstance(batch, Received if not refined else Packed)
+        assert list(batch) == plain and len(batch) == len(plain)
         assert batch.records == [encode_entry(entry) for entry in plain]
         assert batch.cache == [
             (cache.key(point), encoded_entry(entry))
             for (_, point), entry in zip(items, plain, strict=True)
         ]
     assert evaluate_packed(items, *_args(case)).cache is None  # no cache, no keys
+
+
+def test_a_grid_batch_s_summary_records_what_its_entries_do(case, tmp_path):
+    # The store and the refinement's view after record_summary, against the same
+    # entries recorded one by one: a failed row, a worker-died row, a point recorded
+    # before (kept) and one whose earlier row was a worker-died stand-in (replaced).
+    from rotorstab.sweep.refined import RefinedPoints
+    from rotorstab.sweep.runner import _dead_entry, _record
+    from rotorstab.sweep.store import ResultStore
+
+    grid = Grid(case)
+    entries = evaluate_items([(i, grid[i]) for i in range(12)], *_args(case))
+    entries[3]["row"] = {**entries[3]["row"], "status": "failed", "max_real_exponent": None}
+    entries[5] = _dead_entry((5, grid[5]), "worker died: test", method=case.method)
+    dead = _dead_entry((7, grid[7]), "worker died: earlier", method=case.method)
+    stores = []
+    for by_summary in (False, True):
+        store = ResultStore(tmp_path / f"{by_summary}.bin", grid, case.swept())
+        view = RefinedPoints(len(grid))
+        store.record(entries[2], 1)  # journaled before: kept
+        store.record(dead, 2)  # a stand-in read back: replaced
+        store.missing()
+        batch = Packed(entries)
+        batch.summary = summarize(entries) if by_summary else None
+        _record(batch, list(range(100, 112)), store, view)
+        stores.append((store, view))
+    (one, one_view), (two, two_view) = stores
+    for name in ("offsets", "max_real", "status", "n_exponents", "retry"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(one, name), err_msg=name)
+    assert two.done == one.done == 12
+    np.testing.assert_array_equal(two_view.grid_dist, one_view.grid_dist)
+    assert one.offsets[2] == 1 and one.offsets[7] == 107  # the two rules above held
 
 
 def _journal_records(folder):

@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import LONG_CASE, alive, descendants, wait_gone
+from processes import LONG_CASE, alive, descendants, is_worker, parent_of, wait_gone
 
 from rotorstab.sweep import parentwatch, records
 from rotorstab.sweep import workers as workers_module
@@ -81,13 +81,14 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         while time.monotonic() < deadline and proc.poll() is None:
             # A point is in, and the pool (started while the sweep computes) is up.
             if journal.exists() and len(record_spans(journal.read_bytes())) >= 2:
-                children = descendants(proc.pid)
-                workers = [p for p in children if _is_worker(p, proc.pid)]
+                children = descendants(proc.pid)  # the workers, and the figure easel
+                workers = [p for p in children if is_worker(p)]
                 if len(workers) == 2:
                     break
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep finished before it could be killed"
-        assert len(workers) == 2, children  # the workers' OS parent is the sweep itself
+        assert len(workers) == 2, children
+        assert all(parent_of(p) == proc.pid for p in workers)  # forked by the sweep itself
         os.kill(proc.pid, signal.SIGKILL)  # the main process only, not its group
         proc.wait(timeout=30)
         assert wait_gone(children, 10) == []
@@ -99,15 +100,6 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers(tmp_path):
         if proc.poll() is None:
             proc.kill()
         proc.communicate(timeout=30)
-
-
-def _is_worker(pid: int, sweep: int) -> bool:
-    """A loky worker, or a worker forked from the sweep (its command line is the sweep's)."""
-    try:
-        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-        return b"popen_loky" in cmdline or cmdline == Path(f"/proc/{sweep}/cmdline").read_bytes()
-    except OSError:
-        return False
 
 
 WATCHED_CHILD = """

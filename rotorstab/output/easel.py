@@ -216,6 +216,7 @@ def _child(read: int, told: int, modules: list[str], parent: int) -> None:
     try:
         forkpool.child_signals()  # Ctrl-C is the parent's; SIGTERM ends it
         watch_parent(parent)
+        forkpool.name_process(forkpool.EASEL_NAME)
         niceness = os.getpriority(os.PRIO_PROCESS, 0)
         os.setpriority(os.PRIO_PROCESS, 0, min(niceness + IMPORT_NICENESS, 19))
         for module in modules:

@@ -45,10 +45,13 @@ from typing import Any
 from rotorstab.sweep.parentwatch import watch_parent
 
 __all__ = [
+    "EASEL_NAME",
     "FORK_AVAILABLE",
     "FORK_VARIABLE",
+    "WORKER_NAME",
     "ForkPool",
     "fork_pool",
+    "name_process",
     "use_fork",
 ]
 
@@ -74,10 +77,29 @@ def use_fork() -> bool:
     return FORK_AVAILABLE and os.environ.get(FORK_VARIABLE, "1") != "0"
 
 
+#: The names (Linux's ``comm``, what ``top`` and ``ps -o comm`` show) of the children
+#: forked by a sweep: its workers, and the figure easel (rotorstab.output.easel).
+WORKER_NAME = "rotorstab:work"
+EASEL_NAME = "rotorstab:easel"
+
+
 def _child_start(main_pid: int) -> None:
     """Initializer of every forked worker: leave Ctrl-C to the parent, watch it."""
     child_signals()
     watch_parent(main_pid)
+    name_process(WORKER_NAME)
+
+
+def name_process(name: str) -> None:
+    """Give this process a name of its own (``prctl(PR_SET_NAME)``; best effort).
+
+    A forked child keeps its parent's command line: without a name the workers and the
+    easel look like more copies of the sweep.
+    """
+    with contextlib.suppress(Exception):  # not Linux, or no libc: the name is cosmetic
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(15, name.encode()[:15], 0, 0, 0)
 
 
 def child_signals() -> None:

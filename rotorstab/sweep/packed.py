@@ -12,18 +12,39 @@ list, so that every consumer still works) carrying their encodings, which
 
 The bytes are those the sweep's process would have made: the same functions of the
 same entries (the journal and the cache read back equal values; tested).
+
+A grid batch also carries its :data:`SUMMARY` (what the sweep's process keeps of each
+point: :meth:`~rotorstab.sweep.store.ResultStore.record_summary`), and travels back
+without its entries: a worker pickles it as a :class:`Received` (records, cache rows,
+summary), whose entries are decoded from the records only if someone asks for them.
+Pickling 512 entries cost the worker 2 ms and the sweep's process 5 ms to unpickle,
+with the GIL held, a batch (the entries are also a quarter of the bytes).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from collections.abc import Sequence
+from typing import Any, overload
 
+import numpy as np
+
+from rotorstab.sweep import records
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.cache import encoded_entry, point_key
-from rotorstab.sweep.records import encode_entry
-from rotorstab.sweep.store import worker_died
+from rotorstab.sweep.refined import entry_distance
+from rotorstab.sweep.store import STATUS_CODES, worker_died
 
-__all__ = ["Packed", "evaluate_packed"]
+__all__ = ["SUMMARY", "Packed", "Received", "evaluate_packed", "summarize"]
+
+#: Per point of a grid batch: what :class:`~rotorstab.sweep.store.ResultStore` and
+#: :class:`~rotorstab.sweep.refined.RefinedPoints` keep of its entry (max_real NaN
+#: where the row has none; status as :data:`~rotorstab.sweep.store.STATUS_CODES`;
+#: ``died``: a worker-died stand-in row; ``distance``: :func:`entry_distance`).
+SUMMARY = np.dtype([
+    ("index", "<i8"), ("max_real", "<f8"), ("status", "i1"), ("n_exponents", "<u2"),
+    ("died", "?"), ("distance", "<f8"),
+])  # fmt: skip
 
 
 class Packed(list):
@@ -40,6 +61,63 @@ class Packed(list):
 
     records: list[bytes]
     cache: list[tuple[bytes, bytes]] | None
+    #: :func:`summarize` of a grid batch; None for refined points (whose entries the
+    #: refinement reads: they travel whole).
+    summary: np.ndarray | None = None
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        if self.summary is None:
+            return super().__reduce_ex__(protocol)
+        return Received, (self.records, self.cache, self.summary)
+
+
+class Received(Sequence[dict[str, Any]]):
+    """A grid batch as the sweep's process gets it from a worker (see the module notes).
+
+    Its entries are decoded from ``records`` when read (the same values,
+    :func:`~rotorstab.sweep.records.decode_entry`); the sweep itself reads only
+    ``records``, ``cache`` and ``summary``, which are those of the :class:`Packed`.
+    """
+
+    def __init__(
+        self,
+        records: list[bytes],
+        cache: list[tuple[bytes, bytes]] | None,
+        summary: np.ndarray,
+    ) -> None:
+        self.records, self.cache, self.summary = records, cache, summary
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    @overload
+    def __getitem__(self, k: int) -> dict[str, Any]: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> list[dict[str, Any]]: ...
+
+    def __getitem__(self, k: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        return records.decode_entry(memoryview(self.records[k])[records.FRAME.size :])
+
+    def __reduce__(self) -> Any:
+        return Received, (self.records, self.cache, self.summary)
+
+
+def summarize(entries: Sequence[dict[str, Any]]) -> np.ndarray:
+    """The :data:`SUMMARY` of journal entries, shape (len(entries),)."""
+    failed = STATUS_CODES["failed"]
+    rows = []
+    for entry in entries:
+        row = entry["row"]
+        value = row.get("max_real_exponent")
+        rows.append((
+            entry["index"], math.nan if value is None else float(value),
+            STATUS_CODES.get(row.get("status"), failed), len(entry["exponents"]),
+            worker_died(row), entry_distance(entry),
+        ))  # fmt: skip
+    return np.array(rows, dtype=SUMMARY)
 
 
 def evaluate_packed(
@@ -72,7 +150,8 @@ def evaluate_packed(
     if refined:
         for entry in batch:
             entry["refined"] = True
-    batch.records = [encode_entry(entry) for entry in batch]
+    batch.records = [records.encode_entry(entry) for entry in batch]
+    batch.summary = None if refined else summarize(batch)
     batch.cache = None
     if cache_prefix is not None:
         points = dict(items)

@@ -152,6 +152,10 @@ class RefinedPoints:
         """Record a grid entry's lock-in distance."""
         self.grid_dist[entry["index"]] = entry_distance(entry)
 
+    def note_many(self, indices: np.ndarray, distances: np.ndarray) -> None:
+        """:meth:`note` of grid points ``indices``, their lock-in ``distances`` known."""
+        self.grid_dist[indices] = distances
+
     def record(self, entry: dict[str, Any], offset: int) -> None:
         """Record a refined entry (the first one of a point wins)."""
         index, row = entry.get("index"), entry.get("row")

@@ -285,9 +285,7 @@ def run_sweep(
             ):
                 offsets = journal.append(batch)
                 journal.sync()
-                for entry, offset in zip(batch, offsets, strict=True):
-                    if store.record(entry, offset):
-                        refined.note(entry)
+                _record(batch, offsets, store, refined)
                 if progress is not None:
                     progress(store.done, total)
             points_done = time.perf_counter()
@@ -348,6 +346,21 @@ def run_sweep(
         crossings=stats.get("crossings", []),
         cached=points_cache.hits if points_cache is not None else 0,
     )
+
+
+def _record(
+    batch: Sequence[dict[str, Any]], offsets: list[int], store: ResultStore,
+    refined: RefinedPoints,
+) -> None:  # fmt: skip
+    """Note a journaled batch of grid entries in the store and the refinement's view."""
+    summary = getattr(batch, "summary", None)  # made by the worker (sweep/packed.py)
+    if summary is not None and len(np.unique(summary["index"])) == len(summary):
+        taken = store.record_summary(summary, offsets)
+        refined.note_many(summary["index"][taken], summary["distance"][taken])
+        return
+    for entry, offset in zip(batch, offsets, strict=True):
+        if store.record(entry, offset):
+            refined.note(entry)
 
 
 @contextlib.contextmanager

@@ -115,6 +115,25 @@ class ResultStore:
             self.done += 1
         return True
 
+    def record_summary(self, summary: np.ndarray, offsets: Sequence[int]) -> np.ndarray:
+        """:meth:`record` of a batch of distinct points from its summary; which were taken.
+
+        ``summary``: :data:`rotorstab.sweep.packed.SUMMARY` records (what each entry's
+        row says), ``offsets`` their journal offsets. Returns a bool mask, True where
+        :meth:`record` would have returned True.
+        """
+        index = summary["index"]
+        taken = (self.offsets[index] < 0) | self.retry[index]
+        where = index[taken]
+        self.offsets[where] = np.asarray(offsets, dtype=np.int64)[taken]
+        self.max_real[where] = summary["max_real"][taken]
+        self.status[where] = summary["status"][taken]
+        self.n_exponents[where] = summary["n_exponents"][taken]
+        retry = summary["died"][taken] & (not self._started)
+        self.retry[where] = retry
+        self.done += int(np.count_nonzero(~retry))
+        return taken
+
     def missing(self) -> np.ndarray:
         """Grid indices not computed yet, ascending.
 
