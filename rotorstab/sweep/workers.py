@@ -362,6 +362,10 @@ POOL_START_S = 1.0
 #: The same for a pool forked from this process (:mod:`rotorstab.sweep.forkpool`): its
 #: workers start in milliseconds, with everything this process has imported.
 FORK_START_S = 0.05
+#: Items a vectorized stage computes here first, to time them, before it decides to
+#: fork a pool (:func:`stream`): enough that the batch's fixed cost (a few ms) does not
+#: dominate the estimate.
+PROBE_ITEMS = 64
 #: In-process work left below which a stage does not hand its rest to a running pool.
 POOL_DISPATCH_S = 0.1
 
@@ -478,8 +482,10 @@ def stream(
     size = size or batch_size(total, workers)
     runner = _run_vectorized if vectorized else _run_batch
 
+    base = 0  # items computed before the chunks (a forked stage's probe, below)
+
     def chunk_of(k: int) -> list[Any]:
-        return list(items[k * size : (k + 1) * size])
+        return list(items[base + k * size : base + (k + 1) * size])
 
     n_chunks = math.ceil(total / size)
     if workers == 1 and backend == "loky":
@@ -495,9 +501,19 @@ def stream(
         # a pool at all.
         start_cost = FORK_START_S if forked else POOL_START_S
         pool = None if forked else _warming.get(workers)  # a loky pool started earlier
-        spent = 0.0
+        spent, done = 0.0, 0
+        if forked and vectorized and n_chunks >= 2 and not forkpool.started(workers):
+            # A few points tell what the stage will cost: a whole first chunk (512
+            # points, 0.1-0.15 s) computed here left the second core idle meanwhile.
+            # The children are forked after it, with whatever it loaded and built.
+            base = min(PROBE_ITEMS, size)
+            started = time.perf_counter()
+            out = runner(func, list(items[:base]), args)
+            spent, done = time.perf_counter() - started, base
+            n_chunks = math.ceil((total - base) / size)
+            yield out
         while first < n_chunks:
-            left = spent / first * (n_chunks - first) if first else 0.0
+            left = spent / done * (total - done) if done else 0.0
             if forked:
                 if n_chunks - first >= 2 and forkpool.started(workers):
                     # A running fork pool costs a millisecond a chunk: hand it even a
@@ -514,8 +530,10 @@ def stream(
                 if warm and n_chunks - first >= 2 and left > POOL_DISPATCH_S:
                     break
             started = time.perf_counter()
-            out = runner(func, chunk_of(first), args)
+            chunk = chunk_of(first)
+            out = runner(func, chunk, args)
             spent += time.perf_counter() - started
+            done += len(chunk)
             first += 1
             yield out
     session = contextlib.nullcontext()
