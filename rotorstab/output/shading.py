@@ -13,7 +13,7 @@ the same order, so the pixels are the same.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -46,11 +46,7 @@ class CompactPolygons(PolyCollection):
         """Every polygon as a closed path (made now; kept only while drawing)."""
         if self._drawing is not None:
             return self._drawing
-        return [
-            Path(np.concatenate([xy, xy[:1]]), closed=True) if len(xy) else Path(xy)
-            for plane in self._planes
-            for xy in plane.polygons()
-        ]
+        return _closed_paths(xy for plane in self._planes for xy in plane.polygons())
 
     def draw(self, renderer: Any) -> None:
         """Draw with one set of paths (matplotlib asks for them more than once)."""
@@ -59,6 +55,36 @@ class CompactPolygons(PolyCollection):
             super().draw(renderer)
         finally:
             self._drawing = None
+
+
+def _closed_paths(polygons: Iterable[np.ndarray]) -> list[Path]:
+    """``Path(closed xy, closed=True)`` of each polygon (``Path(xy)`` of an empty one).
+
+    Made the way matplotlib makes its own paths in bulk (``Path._fast_from_codes_and_verts``,
+    the attributes copied from one constructed path, the codes shared by polygons of
+    a size): the constructor's checks cost 7 µs a path, a quarter of drawing a 10⁴-point
+    map, whose polygons matplotlib asks for three times. The same vertices, codes and
+    simplification settings: the same pixels (tests/test_regions.py).
+    """
+    fast = getattr(Path, "_fast_from_codes_and_verts", None)
+    paths: list[Path] = []
+    codes: dict[int, np.ndarray] = {}
+    template: Path | None = None
+    for xy in polygons:
+        if not len(xy):
+            paths.append(Path(xy))
+            continue
+        vertices = np.concatenate([xy, xy[:1]])
+        if template is None or fast is None:
+            template = Path(vertices, closed=True)
+            codes.setdefault(len(vertices), template.codes)
+            paths.append(template)
+            continue
+        shared = codes.get(len(vertices))
+        if shared is None:
+            shared = codes[len(vertices)] = Path(vertices, closed=True).codes
+        paths.append(fast(vertices, shared, internals_from=template))
+    return paths
 
 
 def shade(ax: Axes, planes: Sequence[PlaneRegions], color: Any, alpha: float) -> None:
