@@ -6,9 +6,11 @@ they share one policy:
 * ``workers == 1`` runs in this process, no pool (fast start, plain tracebacks).
 * ``workers >= 2`` also starts in this process, and starts the pool only when the
   work left outweighs its start-up (:data:`FORK_START_S`, :data:`POOL_START_S`); this
-  process computes until the workers are up and hands them only the rest. A stage is
-  thus never slower than ``workers == 1`` by more than the pool costs, and a small
-  one never starts it.
+  process computes until the workers are up (a forked pool: a probe of
+  :data:`PROBE_ITEMS` points) and hands them only the rest. A stage is thus never
+  slower than ``workers == 1`` by more than the pool costs, and a small one never
+  starts it. Once a forked pool runs, later stages (the refinement's and boundary's
+  rounds) go to its workers alone.
 * Local workers are forked from this process where that is safe (Linux, CPython
   < 3.12: :mod:`rotorstab.sweep.forkpool`): they start in milliseconds with every
   module and table already loaded. Elsewhere (or with ``ROTORSTAB_FORK=0``) they are
