@@ -47,13 +47,14 @@ solver:
 #: Speed-ups (``--workers 1`` wall over ``--workers 2`` wall) measured before, beside
 #: which each run prints its own: the issue's report (a user's 2-core machine, loky
 #: workers started at once), the head start (loky workers started once the timed work
-#: outweighs them) and the fork pool (workers forked from the sweep, figures drawn
-#: beside the tables), both of 2026-12-18 (benchmarks/README.md).
+#: outweighs them), the fork pool (workers forked from the sweep, figures drawn
+#: beside the tables) and the easel (workers encoding their results, the figure's
+#: imports ahead of it), all of 2026-12-18 (benchmarks/README.md).
 BEFORE = {
-    1: ("–", "1.01×", "0.91×"),
-    96: ("0.83× (smoke)", "0.95×", "0.95×"),
-    1600: ("0.72×", "0.99×", "0.92×"),
-    10000: ("1.3×", "1.11×", "1.21×"),
+    1: ("–", "1.01×", "0.91×", "0.96×"),
+    96: ("0.83× (smoke)", "0.95×", "0.95×", "1.18×"),
+    1600: ("0.72×", "0.99×", "0.92×", "1.14×"),
+    10000: ("1.3×", "1.11×", "1.21×", "1.48×"),
 }
 
 
@@ -111,8 +112,8 @@ def main() -> None:
     lines += [
         "",
         "| points | --workers 1 | --workers 2 | speed-up (paired: median, min–max) |"
-        " before: reported | before: head start | before: fork pool |",
-        "|---|---|---|---|---|---|---|",
+        " before: reported | before: head start | before: fork pool | before: easel |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for size in sizes:
@@ -128,7 +129,7 @@ def main() -> None:
             # machine's load drifting than the ratio of the medians.
             ratios = [one / two for one, two in zip(runs[1], runs[2], strict=True)]
             ratio = f"{statistics.median(ratios):.2f}× ({min(ratios):.2f}–{max(ratios):.2f})"
-            before = " | ".join(BEFORE.get(size, ("", "", "")))
+            before = " | ".join(BEFORE.get(size, ("", "", "", "")))
             lines.append(f"| {size} | {_stats(runs[1])} | {_stats(runs[2])} | {ratio} | {before} |")
             print(lines[-1], flush=True)
             if size == 1:
