@@ -7,7 +7,6 @@ Floquet numerics), and the rotor model in :mod:`rotorstab.model`.
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
 from rotorstab.errors import ConfigError, ConvergenceError, FloquetInputError, RotorstabError
@@ -15,11 +14,6 @@ from rotorstab.errors import ConfigError, ConvergenceError, FloquetInputError, R
 if TYPE_CHECKING:
     from rotorstab import floquet  # the subpackage, callable as floquet(system, ...)
     from rotorstab.floquet import METHODS, FloquetResult, FourierSeries, PeriodicSystem
-
-try:
-    __version__ = version("rotorstab")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.0.0+unknown"
 
 __all__ = [
     "METHODS",
@@ -41,6 +35,17 @@ _FROM_FLOQUET = ("METHODS", "FloquetResult", "FourierSeries", "PeriodicSystem")
 
 
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        # Looked up on first use: importlib.metadata is a tenth of what the command
+        # imports before it can take a Ctrl-C as its own (rotorstab.launch).
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            found = version("rotorstab")
+        except PackageNotFoundError:  # running from a source tree never installed
+            found = "0.0.0+unknown"
+        globals()["__version__"] = found
+        return found
     if name == "floquet":
         return importlib.import_module("rotorstab.floquet")
     if name in _FROM_FLOQUET:

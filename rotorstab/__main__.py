@@ -1,5 +1,5 @@
 """``python -m rotorstab`` runs the command-line tool."""
 
-from rotorstab.cli import main
+from rotorstab.launch import main
 
 main()

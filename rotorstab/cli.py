@@ -32,7 +32,7 @@ from typing import Annotated, Any, NoReturn, TypeVar
 import typer
 
 from rotorstab import __version__
-from rotorstab.errors import ConfigError, RotorstabError
+from rotorstab.errors import ConfigError, RotorstabError, from_ctrl_c
 
 __all__ = ["app", "main"]
 
@@ -493,7 +493,7 @@ def sweep(
             saved = f"{seen['done']} points saved in {journal}; rerun the same command to resume"
         else:  # the folder went away under the run
             saved = f"no point is saved ({journal} does not exist)"
-        typer.echo(f"rotorstab: interrupted; {saved}", err=True)
+        _say_interrupted(f"rotorstab: interrupted; {saved}")
         raise typer.Exit(EXIT_INTERRUPTED) from None
     except OSError as error:  # e.g. the disk filled up: what was journaled stays
         journal = out_dir / JOURNAL_NAME
@@ -691,10 +691,9 @@ def compare(
                 stop.rows, stop.references, out_dir, spec=describe(spec), command=command,
                 started=started,
             )  # fmt: skip
-            typer.echo(
+            _say_interrupted(
                 f"rotorstab compare: interrupted; {len(stop.rows)} rows of "
-                f"{len(stop.references)} rotors written to {out_dir}/",
-                err=True,
+                f"{len(stop.references)} rotors written to {out_dir}/"
             )
         raise KeyboardInterrupt from None
     files = write_compare(
@@ -727,6 +726,7 @@ def main(argv: list[str] | None = None) -> None:
     previous = signal.getsignal(signal.SIGTERM)
     if previous in (signal.SIG_DFL, None):
         signal.signal(signal.SIGTERM, _terminate)
+    _said.clear()
     try:
         # standalone_mode=False: usage errors reach us, to be printed as one line
         # (click's own rendering is a framed box of several lines).
@@ -747,13 +747,45 @@ def main(argv: list[str] | None = None) -> None:
         typer.echo(f"rotorstab: error: {_one_line(str(error))}", err=True)
         sys.exit(EXIT_ERROR)
     except (KeyboardInterrupt, typer.Abort):
-        typer.echo("rotorstab: interrupted", err=True)
+        _say_interrupted("rotorstab: interrupted", unless_said=True)
+        sys.exit(EXIT_INTERRUPTED)
+    except RuntimeError as error:
+        if not from_ctrl_c(error):
+            raise
+        _say_interrupted("rotorstab: interrupted", unless_said=True)
         sys.exit(EXIT_INTERRUPTED)
     finally:
         # Restored unless a SIGTERM came (then it stays ignored until the exit).
         if previous in (signal.SIG_DFL, None) and signal.getsignal(signal.SIGTERM) is _terminate:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        _forget_handled_interrupt()
+    if code == EXIT_INTERRUPTED:
+        # typer turns a KeyboardInterrupt outside a command's own handling (while it
+        # reads the case, say) into this status, silently.
+        _say_interrupted("rotorstab: interrupted", unless_said=True)
     sys.exit(code if isinstance(code, int) else 0)
+
+
+_said: list[str] = []  # what a command said of its interruption (main clears it)
+
+
+def _say_interrupted(message: str, *, unless_said: bool = False) -> None:
+    """Tell stderr that the command was interrupted (``unless_said``: if nothing did)."""
+    if not (unless_said and _said):
+        typer.echo(message, err=True)
+        _said.append(message)
+
+
+def _forget_handled_interrupt() -> None:
+    """Make the exit status ours even after a Ctrl-C inside exec'd source.
+
+    CPython notes a KeyboardInterrupt that leaves source run by ``exec`` (a dataclass's
+    methods are made so, while a module imports) as unhandled, even once it is caught,
+    and at the exit of ``python -m`` then kills itself with SIGINT (status -2) instead of
+    exiting with ours (130): 2 of 60 sweeps interrupted during their imports did. Running
+    any exec'd source clears that note.
+    """
+    exec("None", {})
 
 
 # click's exception classes, found from typer's public BadParameter (typer ≥ 0.2x carries

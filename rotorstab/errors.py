@@ -1,4 +1,7 @@
-"""The project's exceptions: one base class, turned into exit code 2 only at the CLI edge."""
+"""The project's exceptions: one base class, turned into exit code 2 only at the CLI edge.
+
+Also :func:`from_ctrl_c`, which tells an error that a Ctrl-C caused.
+"""
 
 from __future__ import annotations
 
@@ -21,3 +24,20 @@ class FloquetInputError(RotorstabError, ValueError):
 
 class ConvergenceError(RotorstabError, ArithmeticError):
     """An iteration (trim, adaptive expansion, integrator) did not reach its tolerance."""
+
+
+def from_ctrl_c(error: BaseException) -> bool:
+    """Whether ``error`` is a KeyboardInterrupt, or an error raised because of one.
+
+    Python turns a KeyboardInterrupt raised while a class is made (a dataclass field's
+    ``__set_name__``, as a module imports) into ``RuntimeError: Error calling
+    __set_name__``, with the interrupt as its cause.
+    """
+    seen: set[int] = set()
+    cause: BaseException | None = error
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False

@@ -15,7 +15,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "rotorstab"
 
 # Lower number = lower layer. The package's own __init__/__main__ are the façade.
 # blade/ (rotating-blade structural dynamics) sits beside model/: neither imports the other.
-LAYERS = {"errors": 0, "floquet": 1, "model": 2, "blade": 2, "sweep": 3, "output": 4, "cli": 5}
+# launch.py, the entry point, only imports cli.py (and errors.py).
+LAYERS = {
+    "errors": 0, "floquet": 1, "model": 2, "blade": 2, "sweep": 3, "output": 4, "cli": 5,
+    "launch": 6,
+}  # fmt: skip
 FACADE = {"__init__", "__main__"}
 
 

@@ -77,15 +77,19 @@ class Easel:
         read, write = os.pipe()
         status, told = os.pipe()  # the child says "ready" on it once imported
         parent = os.getpid()
-        with forkpool.signals_held():
-            pid = os.fork()
-            if pid == 0:  # the child: it never returns into the caller's code
-                os.close(write)
-                os.close(status)
-                _child(read, told, modules, parent)
-        os.close(read)
-        os.close(told)
-        self._pid, self._write, self._status = pid, write, status
+        try:
+            with forkpool.signals_held():
+                pid = os.fork()
+                if pid == 0:  # the child: it never returns into the caller's code
+                    os.close(write)
+                    os.close(status)
+                    _child(read, told, modules, parent)
+                os.close(read)
+                os.close(told)
+                self._pid, self._write, self._status = pid, write, status
+        except BaseException:  # a Ctrl-C delivered as the fork ends: no child left
+            self.close()
+            raise
 
     def ready(self, timeout: float = 0.0) -> bool:
         """Whether the child has imported the figure modules (waiting up to ``timeout`` s)."""

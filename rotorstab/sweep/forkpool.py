@@ -121,16 +121,37 @@ _HELD = {signal.SIGINT, signal.SIGTERM}
 def signals_held() -> Iterator[None]:
     """Hold Ctrl-C and SIGTERM while forking; they are delivered right after.
 
-    A signal whose handler raised during ``fork()`` hit Python's at-fork hooks: the
-    KeyboardInterrupt was lost (printed as unraisable) and the logging module's lock,
-    taken before the fork, was never released. The children inherit the held mask and
-    release it once their own handlers are set (:func:`child_signals`).
+    A signal whose handler raised during ``fork()`` hit Python's at-fork hooks (the
+    logging module's lock release is one): the KeyboardInterrupt was lost (printed as
+    unraisable, and the sweep went on) and the lock, taken before the fork, was never
+    released. Blocking the signals in this thread is not enough: the kernel then hands
+    them to another thread of the process (OpenBLAS's), whose C handler marks them for
+    this thread's next bytecode, in a hook or not. So, in the main thread, the Python
+    handlers are also replaced by one that only notes the signal, and the noted signal
+    goes to the real handler once the fork is done and the handlers are back. The
+    children inherit the held mask and release it once their own handlers are set
+    (:func:`child_signals`).
     """
+    noted: list[int] = []
+    handlers: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        # (None: a handler not set from Python, left alone.)
+        handlers = {s: h for s in _HELD if (h := signal.getsignal(s)) is not None}
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
     try:
+        for signum in handlers:
+            signal.signal(signum, lambda signum, frame: noted.append(signum))
         yield
     finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        if noted:
+            handler = handlers[noted[0]]
+            if callable(handler):
+                handler(noted[0], None)  # KeyboardInterrupt (the CLI's SIGTERM too)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(noted[0])  # what it would have done: end the process
 
 
 class ForkPool:
