@@ -8,7 +8,9 @@ the window it cannot cover is the interpreter's own start.
 
 from __future__ import annotations
 
+import signal
 import sys
+from typing import Any
 
 from rotorstab.errors import from_ctrl_c
 
@@ -17,6 +19,10 @@ __all__ = ["main"]
 
 def main() -> None:
     """Import the command-line tool and run it (see :func:`rotorstab.cli.main`)."""
+    # SIGTERM takes the Ctrl-C path here too (rotorstab.cli.main sets its own after).
+    default = signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None)
+    if default:
+        signal.signal(signal.SIGTERM, _terminated)
     try:
         from rotorstab.cli import main as cli_main
     except (KeyboardInterrupt, RuntimeError) as error:
@@ -25,4 +31,11 @@ def main() -> None:
         sys.stderr.write("rotorstab: interrupted\n")
         exec("None", {})  # clears CPython's note of it: rotorstab.cli._forget_handled_interrupt
         sys.exit(130)
+    if default and signal.getsignal(signal.SIGTERM) is _terminated:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     cli_main()
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once, as rotorstab.cli's
+    raise KeyboardInterrupt

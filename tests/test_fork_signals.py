@@ -171,3 +171,12 @@ def test_the_cli_exits_130_on_such_an_error(monkeypatch, capsys, tmp_path):
         cli.main(["sweep", str(tmp_path / "case.yaml"), "-q"])
     assert exit.value.code == 130
     assert capsys.readouterr().err == "rotorstab: interrupted\n"
+
+
+def test_a_sigterm_while_the_command_imports_takes_the_same_path():
+    code = INTERRUPTED_IMPORT.replace(
+        "raise KeyboardInterrupt", "import os, signal, time; os.kill(os.getpid(), signal.SIGTERM)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 130, done.stderr
+    assert done.stderr == "rotorstab: interrupted\n"
