@@ -124,14 +124,26 @@ def test_a_ctrl_c_while_the_command_imports_exits_130_with_one_line():
     assert done.stderr == "rotorstab: interrupted\n"
 
 
-def test_a_ctrl_c_that_typer_turns_into_130_is_still_reported(monkeypatch, capsys, tmp_path):
+def _interrupt(path):
+    raise KeyboardInterrupt
+
+
+def _interrupt_making_a_class(path):
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as interrupt:
+        raise RuntimeError("Error calling __set_name__") from interrupt
+
+
+@pytest.mark.parametrize("interrupted", [_interrupt, _interrupt_making_a_class])
+def test_a_ctrl_c_while_the_case_is_read_exits_130_with_its_line(
+    monkeypatch, capsys, tmp_path, interrupted
+):
     # Outside a command's own handling (here while the case file is read), typer turns
-    # the KeyboardInterrupt into exit status 130 without a word.
+    # a KeyboardInterrupt into exit status 130 without a word; and one raised while a
+    # class is made arrives as a RuntimeError (below), which went out as a traceback.
     from rotorstab import cli
     from rotorstab.sweep import case as case_module
-
-    def interrupted(path):
-        raise KeyboardInterrupt
 
     monkeypatch.setattr(case_module, "load_case", interrupted)
     with pytest.raises(SystemExit) as exit:
@@ -154,23 +166,6 @@ def test_a_ctrl_c_that_python_turns_into_a_runtime_error_is_an_interruption():
         type("Made", (), {"field": Field()})
     assert from_ctrl_c(caught.value)
     assert not from_ctrl_c(RuntimeError("a real error"))
-
-
-def test_the_cli_exits_130_on_such_an_error(monkeypatch, capsys, tmp_path):
-    from rotorstab import cli
-    from rotorstab.sweep import case as case_module
-
-    def interrupted(path):
-        try:
-            raise KeyboardInterrupt
-        except KeyboardInterrupt as interrupt:
-            raise RuntimeError("Error calling __set_name__") from interrupt
-
-    monkeypatch.setattr(case_module, "load_case", interrupted)
-    with pytest.raises(SystemExit) as exit:
-        cli.main(["sweep", str(tmp_path / "case.yaml"), "-q"])
-    assert exit.value.code == 130
-    assert capsys.readouterr().err == "rotorstab: interrupted\n"
 
 
 def test_a_sigterm_while_the_command_imports_takes_the_same_path():
