@@ -48,6 +48,38 @@ def test_a_ctrl_c_delivered_during_a_fork_reaches_the_code_after_it():
     assert "Exception ignored" not in done.stderr
 
 
+# The same Ctrl-C as the fork of fork_child ends: it reaches the caller, and the child
+# (which would sleep for a minute) is gone by then.
+INTERRUPTED_FORK_CHILD = """
+import os, signal, threading, time
+from rotorstab.sweep import forkpool
+
+os.register_at_fork(after_in_parent=lambda: time.sleep(0.3))
+threading.Thread(target=lambda: (time.sleep(0.1), os.kill(os.getpid(), signal.SIGINT))).start()
+forked = []
+real_fork = os.fork
+os.fork = lambda: forked.append(real_fork()) or forked[-1]
+try:
+    forkpool.fork_child(lambda: time.sleep(60))
+    print("lost")
+except KeyboardInterrupt:
+    try:
+        os.kill(forked[0], 0)
+        print("child left")
+    except ProcessLookupError:
+        print("caught, no child")
+"""
+
+
+@pytest.mark.skipif(not forkpool.FORK_AVAILABLE, reason="needs a fork start")
+def test_fork_child_leaves_no_child_when_a_ctrl_c_comes_as_it_forks():
+    done = subprocess.run(
+        [sys.executable, "-c", INTERRUPTED_FORK_CHILD], capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert done.stdout.strip() == "caught, no child", done.stderr
+
+
 def test_signals_held_puts_the_handlers_back():
     import signal
 

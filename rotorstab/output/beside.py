@@ -45,16 +45,9 @@ class Beside:
 
     def __init__(self, result: Any, figures: list[Figure]) -> None:
         self._result, self._figures = result, figures
-        try:
-            with forkpool.signals_held():
-                pid = os.fork()
-                if pid == 0:  # the child: draw, then leave at once, without running
-                    self._child()  # the parent's atexit handlers or flushing its buffers
-                self._drawing = Drawing(pid, figures)
-        except BaseException:  # a Ctrl-C delivered as the fork ends: no child left
-            if hasattr(self, "_drawing"):
-                self._drawing.cancel()
-            raise
+        # The child draws, then leaves at once, without running the parent's atexit
+        # handlers or flushing its buffers.
+        self._drawing = Drawing(forkpool.fork_child(self._child), figures)
 
     def _child(self) -> None:
         code = 1

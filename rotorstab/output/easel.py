@@ -31,7 +31,6 @@ import importlib
 import os
 import pickle
 import select
-import signal
 import struct
 from pathlib import Path
 from typing import Any
@@ -77,19 +76,21 @@ class Easel:
         read, write = os.pipe()
         status, told = os.pipe()  # the child says "ready" on it once imported
         parent = os.getpid()
+
+        def child() -> None:  # never returns into the caller's code
+            os.close(write)
+            os.close(status)
+            _child(read, told, modules, parent)
+
         try:
-            with forkpool.signals_held():
-                pid = os.fork()
-                if pid == 0:  # the child: it never returns into the caller's code
-                    os.close(write)
-                    os.close(status)
-                    _child(read, told, modules, parent)
-                os.close(read)
-                os.close(told)
-                self._pid, self._write, self._status = pid, write, status
-        except BaseException:  # a Ctrl-C delivered as the fork ends: no child left
-            self.close()
+            pid = forkpool.fork_child(child)
+        except BaseException:
+            for fd in (read, write, status, told):
+                os.close(fd)
             raise
+        os.close(read)
+        os.close(told)
+        self._pid, self._write, self._status = pid, write, status
 
     def ready(self, timeout: float = 0.0) -> bool:
         """Whether the child has imported the figure modules (waiting up to ``timeout`` s)."""
@@ -145,7 +146,7 @@ class Easel:
         self._write = self._status = None
         pid, self._pid = self._pid, None
         if pid is not None:
-            _end(pid)
+            forkpool.end_child(pid)
 
     def __enter__(self) -> Easel:
         return self
@@ -180,7 +181,7 @@ class Drawing:
         """End the child (the tables failed, or Ctrl-C): no figure without its tables."""
         pid, self._pid = self._pid, None
         if pid is not None:
-            _end(pid)
+            forkpool.end_child(pid)
 
 
 def _points(result: Any) -> int:
@@ -188,13 +189,6 @@ def _points(result: Any) -> int:
     points = getattr(result, "points", None)
     refinement = getattr(result, "refinement", None) or {}
     return (len(points) if points is not None else 0) + int(refinement.get("added") or 0)
-
-
-def _end(pid: int) -> None:
-    with contextlib.suppress(OSError):
-        os.kill(pid, signal.SIGKILL)
-    with contextlib.suppress(OSError):
-        os.waitpid(pid, 0)
 
 
 def _write_all(fd: int, data: bytes) -> None:

@@ -50,6 +50,8 @@ __all__ = [
     "FORK_VARIABLE",
     "WORKER_NAME",
     "ForkPool",
+    "end_child",
+    "fork_child",
     "fork_pool",
     "name_process",
     "use_fork",
@@ -152,6 +154,37 @@ def signals_held() -> Iterator[None]:
                 handler(noted[0], None)  # KeyboardInterrupt (the CLI's SIGTERM too)
             elif handler == signal.SIG_DFL:
                 signal.raise_signal(noted[0])  # what it would have done: end the process
+
+
+def fork_child(child: Callable[[], Any]) -> int:
+    """Fork a child that runs ``child()`` and leaves (with ``os._exit``); its pid.
+
+    Forked under :func:`signals_held`. A Ctrl-C or SIGTERM noted during the fork is
+    delivered once it is done, here in the parent: the child is then ended first, so
+    that none is left behind. ``child`` must not return (if it does, the child exits 1).
+    """
+    pid = 0
+    try:
+        with signals_held():
+            pid = os.fork()
+            if pid == 0:
+                try:
+                    child()
+                finally:
+                    os._exit(1)
+    except BaseException:
+        if pid > 0:
+            end_child(pid)
+        raise
+    return pid
+
+
+def end_child(pid: int) -> None:
+    """Kill a forked child (SIGKILL) and reap it; nothing if it is gone already."""
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(OSError):
+        os.waitpid(pid, 0)
 
 
 class ForkPool:
