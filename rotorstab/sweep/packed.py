@@ -23,7 +23,6 @@ with the GIL held, a batch (the entries are also a quarter of the bytes).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, overload
 
@@ -33,7 +32,7 @@ from rotorstab.sweep import records
 from rotorstab.sweep.batch import evaluate_items
 from rotorstab.sweep.cache import encoded_entry, point_key
 from rotorstab.sweep.refined import entry_distance
-from rotorstab.sweep.store import STATUS_CODES, worker_died
+from rotorstab.sweep.store import entry_numbers, worker_died
 
 __all__ = ["SUMMARY", "Packed", "Received", "evaluate_packed", "summarize"]
 
@@ -101,22 +100,10 @@ class Received(Sequence[dict[str, Any]]):
             return [self[i] for i in range(*k.indices(len(self)))]
         return records.decode_entry(memoryview(self.records[k])[records.FRAME.size :])
 
-    def __reduce__(self) -> Any:
-        return Received, (self.records, self.cache, self.summary)
-
 
 def summarize(entries: Sequence[dict[str, Any]]) -> np.ndarray:
     """The :data:`SUMMARY` of journal entries, shape (len(entries),)."""
-    failed = STATUS_CODES["failed"]
-    rows = []
-    for entry in entries:
-        row = entry["row"]
-        value = row.get("max_real_exponent")
-        rows.append((
-            entry["index"], math.nan if value is None else float(value),
-            STATUS_CODES.get(row.get("status"), failed), len(entry["exponents"]),
-            worker_died(row), entry_distance(entry),
-        ))  # fmt: skip
+    rows = [(entry["index"], *entry_numbers(entry), entry_distance(entry)) for entry in entries]
     return np.array(rows, dtype=SUMMARY)
 
 

@@ -30,7 +30,9 @@ from rotorstab.sweep.journal import check_in_place
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.point import PARAMETER_COLUMNS
 
-__all__ = ["STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "worker_died"]
+__all__ = [
+    "STATUS_CODES", "ExponentRows", "PointRows", "ResultStore", "entry_numbers", "worker_died",
+]  # fmt: skip
 
 #: Status of a point → its code in :attr:`ResultStore.status` (-1: not computed yet).
 STATUS_CODES = {"ok": 0, "unstable": 1, "failed": 2, "suspect": 3}
@@ -103,13 +105,12 @@ class ResultStore:
         replacing = bool(self.offsets[index] >= 0)
         if replacing and not self.retry[index]:
             return False  # the first entry of a point wins (as on resume)
-        row = entry["row"]
         self.offsets[index] = offset
-        value = row.get("max_real_exponent")
-        self.max_real[index] = math.nan if value is None else float(value)
-        self.status[index] = STATUS_CODES.get(row.get("status"), STATUS_CODES["failed"])
-        self.n_exponents[index] = len(entry["exponents"])
-        retry = not self._started and worker_died(row)
+        max_real, status, n_exponents, died = entry_numbers(entry)
+        self.max_real[index] = max_real
+        self.status[index] = status
+        self.n_exponents[index] = n_exponents
+        retry = not self._started and died
         self.retry[index] = retry
         if not retry:
             self.done += 1
@@ -212,6 +213,23 @@ class ResultStore:
         out["max_real_exponent"] = self.max_real.copy()
         out["status"] = _STATUS_NAMES[np.maximum(self.status, 0)]
         return out
+
+
+def entry_numbers(entry: dict[str, Any]) -> tuple[float, int, int, bool]:
+    """What the store keeps of a journal entry (also a worker's summary of it).
+
+    Returns ``(max real exponent, status code, number of exponents, died)``: NaN where
+    the row has no max real exponent; the code of :data:`STATUS_CODES` (unknown:
+    failed); ``died``: the row stands in for a killed worker (:func:`worker_died`).
+    """
+    row = entry["row"]
+    value = row.get("max_real_exponent")
+    return (
+        math.nan if value is None else float(value),
+        STATUS_CODES.get(row.get("status"), STATUS_CODES["failed"]),
+        len(entry["exponents"]),
+        worker_died(row),
+    )
 
 
 def worker_died(row: dict[str, Any]) -> bool:
