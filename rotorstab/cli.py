@@ -32,7 +32,12 @@ from typing import Annotated, Any, NoReturn, TypeVar
 import typer
 
 from rotorstab import __version__
-from rotorstab.errors import ConfigError, RotorstabError, from_ctrl_c
+from rotorstab.errors import (
+    ConfigError,
+    RotorstabError,
+    forget_handled_interrupt,
+    from_ctrl_c,
+)
 
 __all__ = ["app", "main"]
 
@@ -758,7 +763,7 @@ def main(argv: list[str] | None = None) -> None:
         # Restored unless a SIGTERM came (then it stays ignored until the exit).
         if previous in (signal.SIG_DFL, None) and signal.getsignal(signal.SIGTERM) is _terminate:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        _forget_handled_interrupt()
+        forget_handled_interrupt()
     if code == EXIT_INTERRUPTED:
         # typer turns a KeyboardInterrupt outside a command's own handling (while it
         # reads the case, say) into this status, silently.
@@ -774,18 +779,6 @@ def _say_interrupted(message: str, *, unless_said: bool = False) -> None:
     if not (unless_said and _said):
         typer.echo(message, err=True)
         _said.append(message)
-
-
-def _forget_handled_interrupt() -> None:
-    """Make the exit status ours even after a Ctrl-C inside exec'd source.
-
-    CPython notes a KeyboardInterrupt that leaves source run by ``exec`` (a dataclass's
-    methods are made so, while a module imports) as unhandled, even once it is caught,
-    and at the exit of ``python -m`` then kills itself with SIGINT (status -2) instead of
-    exiting with ours (130): 2 of 60 sweeps interrupted during their imports did. Running
-    any exec'd source clears that note.
-    """
-    exec("None", {})
 
 
 # click's exception classes, found from typer's public BadParameter (typer ≥ 0.2x carries

@@ -12,7 +12,7 @@ import signal
 import sys
 from typing import Any
 
-from rotorstab.errors import from_ctrl_c
+from rotorstab.errors import forget_handled_interrupt, from_ctrl_c
 
 __all__ = ["main"]
 
@@ -29,7 +29,7 @@ def main() -> None:
         if not from_ctrl_c(error):
             raise
         sys.stderr.write("rotorstab: interrupted\n")
-        exec("None", {})  # clears CPython's note of it: rotorstab.cli._forget_handled_interrupt
+        forget_handled_interrupt()
         sys.exit(130)
     if default and signal.getsignal(signal.SIGTERM) is _terminated:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -98,13 +98,13 @@ try:
     note = ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt")
 except ValueError:
     print("no note"); sys.exit(0)
-from rotorstab.cli import _forget_handled_interrupt
+from rotorstab.errors import forget_handled_interrupt
 try:
     exec("raise KeyboardInterrupt")
 except KeyboardInterrupt:
     pass
 before = note.value
-_forget_handled_interrupt()
+forget_handled_interrupt()
 print("note", before, note.value)
 """
 
@@ -126,7 +126,7 @@ def test_every_way_out_of_the_cli_clears_it(monkeypatch, argv):
     from rotorstab import cli
 
     calls = []
-    monkeypatch.setattr(cli, "_forget_handled_interrupt", lambda: calls.append(1))
+    monkeypatch.setattr(cli, "forget_handled_interrupt", lambda: calls.append(1))
     with pytest.raises(SystemExit):
         cli.main(argv)
     assert calls == [1]
