@@ -20,14 +20,20 @@ from rotorstab.sweep import forkpool
 # inside the hook, printed as unraisable and lost. Blocking the signal did not stop it:
 # the kernel gave it to another thread (here the one that sends it), whose C handler
 # marked it for the main thread.
-LOST_IN_A_FORK_HOOK = """
+#
+# Both scripts send the Ctrl-C 0.1 s in, while the parent is in a 0.3 s after-fork hook.
+_DURING_A_FORK = """
 import os, signal, threading, time
-from rotorstab.sweep.forkpool import signals_held
+from rotorstab.sweep import forkpool
 
 os.register_at_fork(after_in_parent=lambda: time.sleep(0.3))
 threading.Thread(target=lambda: (time.sleep(0.1), os.kill(os.getpid(), signal.SIGINT))).start()
+"""
+LOST_IN_A_FORK_HOOK = (
+    _DURING_A_FORK
+    + """
 try:
-    with signals_held():
+    with forkpool.signals_held():
         pid = os.fork()
         if pid == 0:
             os._exit(0)
@@ -37,25 +43,12 @@ try:
 except KeyboardInterrupt:
     print("caught")
 """
-
-
-@pytest.mark.skipif(not forkpool.FORK_AVAILABLE, reason="needs a fork start")
-def test_a_ctrl_c_delivered_during_a_fork_reaches_the_code_after_it():
-    done = subprocess.run(
-        [sys.executable, "-c", LOST_IN_A_FORK_HOOK], capture_output=True, text=True, timeout=60
-    )
-    assert done.stdout.strip() == "caught", done.stderr
-    assert "Exception ignored" not in done.stderr
-
-
+)
 # The same Ctrl-C as the fork of fork_child ends: it reaches the caller, and the child
 # (which would sleep for a minute) is gone by then.
-INTERRUPTED_FORK_CHILD = """
-import os, signal, threading, time
-from rotorstab.sweep import forkpool
-
-os.register_at_fork(after_in_parent=lambda: time.sleep(0.3))
-threading.Thread(target=lambda: (time.sleep(0.1), os.kill(os.getpid(), signal.SIGINT))).start()
+INTERRUPTED_FORK_CHILD = (
+    _DURING_A_FORK
+    + """
 forked = []
 real_fork = os.fork
 os.fork = lambda: forked.append(real_fork()) or forked[-1]
@@ -69,15 +62,21 @@ except KeyboardInterrupt:
     except ProcessLookupError:
         print("caught, no child")
 """
+)
 
 
 @pytest.mark.skipif(not forkpool.FORK_AVAILABLE, reason="needs a fork start")
-def test_fork_child_leaves_no_child_when_a_ctrl_c_comes_as_it_forks():
+@pytest.mark.parametrize(
+    ("script", "expected"),
+    [(LOST_IN_A_FORK_HOOK, "caught"), (INTERRUPTED_FORK_CHILD, "caught, no child")],
+    ids=["signals_held", "fork_child"],
+)
+def test_a_ctrl_c_delivered_during_a_fork_reaches_the_code_after_it(script, expected):
     done = subprocess.run(
-        [sys.executable, "-c", INTERRUPTED_FORK_CHILD], capture_output=True, text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert done.stdout.strip() == "caught, no child", done.stderr
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60
+    )
+    assert done.stdout.strip() == expected, done.stderr
+    assert "Exception ignored" not in done.stderr
 
 
 def test_signals_held_puts_the_handlers_back():
