@@ -241,6 +241,27 @@ def test_lock_number():
     assert uniform().lock_number() is None
 
 
+def test_fine_sparse_model_shift_sits_among_the_wanted_modes():
+    # A 1,024-element model (8,202 unknowns, sparse): the shift-invert Lanczos solver
+    # converges with the spread of 1/(ω² + s) over the wanted modes, and a shift that
+    # grew with the mesh (1e-6 of the mean K_ii/M_ii: 1.7e9 rad²/s² here, against ω₁²
+    # ≈ 1e3) made it take seconds a speed, minutes at 2,000 elements. The shift must
+    # stay on the wanted modes' scale and the frequencies be those of a fine dense model.
+    from rotorstab.blade.modes import _shift
+
+    blade = load_blade(CONFIGS / "hingeless-blade.yaml")
+    model = build_model(blade, 1024)
+    assert __import__("scipy.sparse").sparse.issparse(model.mass)
+    omega = blade.rpm * math.pi / 30.0
+    fine = natural_modes(model, blade.rpm, 10)
+    shift = _shift(model, model.stiffness(omega), omega, 10)
+    assert 2 * omega**2 < shift < fine.omega[-1] ** 2
+    # 128 elements are within 5e-9 of 320 (docs/blade.md, convergence table).
+    dense = natural_modes(build_model(blade, 128), blade.rpm, 10)
+    np.testing.assert_allclose(fine.omega[:6], dense.omega[:6], rtol=2e-8)
+    assert fine.types == dense.types
+
+
 def test_sparse_path_agrees_with_dense(monkeypatch):
     # Beyond DENSE_LIMIT unknowns the matrices are sparse and ARPACK solves them: the same
     # modes (a fine station table must not need gigabytes of dense matrices).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -10,7 +11,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from scipy.optimize import linear_sum_assignment
 
-from rotorstab.blade.fe import BladeModel
+from rotorstab.blade.fe import BladeModel, build_model
 from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.floquet import single_threaded_blas
 
@@ -96,8 +97,7 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
     # entries (a hinged blade with EI = 10⁸ m Ω² R⁴ got p² = 0.91 instead of 1.375);
     # inverted, they are the best conditioned. s > 0 keeps K + s M positive where K has
     # rigid-body modes; 2 Ω² covers the centrifugal softening of lag, axial and torsion.
-    diag = stiffness.diagonal() / model.mass.diagonal()
-    shift = 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
+    shift = _shift(model, stiffness, omega, count)
     lam = shapes = None
     for _ in range(4):
         try:
@@ -123,6 +123,47 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
         )
     energy = model.field_energy(shapes, omega, np.maximum(lam, 0.0))
     return Modes(rpm=float(rpm), omega=np.sqrt(np.maximum(lam, 0.0)), shapes=shapes, energy=energy)
+
+
+#: Elements of the coarse model whose eigenvalues set a fine sparse model's shift.
+COARSE_ELEMENTS = 16
+#: The shift of a sparse model, as a fraction of the coarse model's highest wanted ω².
+COARSE_SHIFT_FRACTION = 0.1
+
+
+def _shift(
+    model: BladeModel, stiffness: Any, omega: float, count: int, *, coarse: bool = True
+) -> float:
+    """The shift s of ``K q = ω² M q`` at ``omega`` (rad/s) for the ``count`` lowest modes.
+
+    ``stiffness`` is ``model.stiffness(omega)``; ``coarse=False`` keeps the dense
+    models' shift (the coarse model's own, also when it is sparse).
+
+    Dense models: ``2 Ω² + 1e-6 mean(K_ii / M_ii)``, far above the lowest ω² but harmless
+    to a direct solver. That term grows as h⁻⁴ with the mesh, and a Lanczos solver
+    converges with the spread of μ = 1/(ω² + s) over the wanted modes: at 1,024
+    elements (s ≈ 1.7e9 rad²/s² against ω₁² ≈ 1e3) ARPACK took 3 s a speed, at 2,000
+    elements 400 s. Sparse models therefore take ``2 Ω²`` plus a tenth of the highest
+    wanted ω² of a :data:`COARSE_ELEMENTS`-element model of the same blade (an upper
+    bound of the fine one's, a few milliseconds): 0.25 s at 1,024 elements and 1.3 s at
+    2,000, the frequencies unchanged to 1e-9 (rounding of the fine model).
+    """
+    diag = stiffness.diagonal() / model.mass.diagonal()
+    shift = 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
+    if not (coarse and scipy.sparse.issparse(model.mass)):
+        return shift
+    rough_model = build_model(model.blade, COARSE_ELEMENTS)
+    rough_stiffness = rough_model.stiffness(omega)
+    rough_shift = _shift(rough_model, rough_stiffness, omega, count, coarse=False)
+    try:
+        rough, _ = _lowest(
+            rough_model.mass, rough_stiffness, rough_shift,
+            min(count, rough_model.mass.shape[0]),
+        )  # fmt: skip
+    except (np.linalg.LinAlgError, RuntimeError):
+        return shift  # no positive shift there either: natural_modes retries larger ones
+    top = float(np.max(rough))
+    return 2 * omega**2 + COARSE_SHIFT_FRACTION * top if top > 0 else shift
 
 
 def _lowest(mass, stiffness, shift: float, count: int) -> tuple[np.ndarray, np.ndarray]:
