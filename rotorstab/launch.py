@@ -2,7 +2,7 @@
 
 A Ctrl-C while the tool still imports (its first tenth of a second or so) ended it
 with a traceback, killed by SIGINT; here that exits 130 with one line too, as a Ctrl-C
-does later (:data:`rotorstab.cli.EXIT_INTERRUPTED`). This module imports nothing heavy:
+does later (:data:`rotorstab.cli.edge.EXIT_INTERRUPTED`). This module imports nothing heavy:
 the window it cannot cover is the interpreter's own start.
 """
 

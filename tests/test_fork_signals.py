@@ -122,12 +122,13 @@ def test_clearing_the_note_of_a_ctrl_c_handled_inside_exec():
 
 @pytest.mark.parametrize("argv", [["--version"], ["sweep", "no-such-case.yaml"], ["bogus"]])
 def test_every_way_out_of_the_cli_clears_it(monkeypatch, argv):
-    from rotorstab import cli
+    from rotorstab.cli import edge
 
     calls = []
-    monkeypatch.setattr(cli, "forget_handled_interrupt", lambda: calls.append(1))
+    # main() lives in rotorstab.cli.edge and looks the name up there.
+    monkeypatch.setattr(edge, "forget_handled_interrupt", lambda: calls.append(1))
     with pytest.raises(SystemExit):
-        cli.main(argv)
+        edge.main(argv)
     assert calls == [1]
 
 

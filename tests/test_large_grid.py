@@ -12,8 +12,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import rotorstab.cli as cli
-from rotorstab.cli import app
+from rotorstab.cli import app, sweep_command
 from rotorstab.sweep import estimate as sweep_estimate
 from rotorstab.sweep import grid as sweep_grid
 from rotorstab.sweep import runner as sweep_runner
@@ -103,7 +102,7 @@ def test_a_million_points_exactly_needs_no_confirmation(tmp_path, calls):
 
 @pytest.mark.parametrize(("answer", "starts"), [("y\n", True), ("n\n", False), ("", False)])
 def test_on_a_terminal_it_asks(big, tmp_path, calls, monkeypatch, answer, starts):
-    monkeypatch.setattr(cli, "_interactive", lambda: True)
+    monkeypatch.setattr(sweep_command, "_interactive", lambda: True)
     monkeypatch.setattr(sweep_estimate, "estimate_seconds", lambda case, workers: 7200.0)
     result = runner.invoke(app, ["sweep", str(big), "-o", str(tmp_path / "o")], input=answer)
     assert "the sweep has 1,002,001 points" in result.stderr
@@ -171,12 +170,12 @@ def test_format_duration(seconds, text):
 
 
 def test_yes_is_recorded_in_the_reproducing_command(tmp_path):
-    argv = cli._command_line(
+    argv = sweep_command._command_line(
         tmp_path / "big.yaml", out=None, workers=2, method=None, tol=None, full_mbc=None,
         quiet=False, yes=True,
     )  # fmt: skip
     assert argv[-1] == "--yes"
-    argv = cli._command_line(
+    argv = sweep_command._command_line(
         tmp_path / "big.yaml", out=None, workers=2, method=None, tol=None, full_mbc=None,
         quiet=False,
     )  # fmt: skip

@@ -1,7 +1,7 @@
 """The layering rule of docs/architecture.md, checked by reading every import.
 
 A module may import from its own layer and the layers below it only; matplotlib only
-in output/; cli.py holds no numerics (no numpy/scipy import).
+in output/; cli/ holds no numerics (no numpy/scipy import).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "rotorstab"
 
 # Lower number = lower layer. The package's own __init__/__main__ are the façade.
 # blade/ (rotating-blade structural dynamics) sits beside model/: neither imports the other.
-# launch.py, the entry point, only imports cli.py (and errors.py).
+# launch.py, the entry point, only imports cli/ (and errors.py).
 LAYERS = {
     "errors": 0, "floquet": 1, "model": 2, "blade": 2, "sweep": 3, "output": 4, "cli": 5,
     "launch": 6,
@@ -73,7 +73,7 @@ def _violations(path: Path, rel: Path) -> list[str]:
         if name.split(".")[0] == "matplotlib" and own != "output":
             problems.append(f"{rel}:{line} imports matplotlib outside output/")
         if own == "cli" and name.split(".")[0] in {"numpy", "scipy"}:
-            problems.append(f"{rel}:{line}: cli.py holds no numerics")
+            problems.append(f"{rel}:{line}: cli/ holds no numerics")
     return problems
 
 
