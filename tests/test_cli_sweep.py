@@ -23,7 +23,8 @@ from typer.testing import CliRunner
 
 from rotorstab.cli import app
 from rotorstab.sweep import runner as sweep_runner
-from rotorstab.sweep.journal import JOURNAL_NAME, LockError
+from rotorstab.sweep.folder import LockError
+from rotorstab.sweep.journal import JOURNAL_NAME
 from rotorstab.sweep.records import record_spans
 
 runner = CliRunner()

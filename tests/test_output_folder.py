@@ -21,17 +21,11 @@ from typer.testing import CliRunner
 
 import rotorstab.output
 from rotorstab.cli import app
+from rotorstab.sweep import folder as folder_module
 from rotorstab.sweep import journal as journal_module
 from rotorstab.sweep import runner as sweep_runner
-from rotorstab.sweep.journal import (
-    JOURNAL_NAME,
-    LOCK_NAME,
-    Journal,
-    JournalError,
-    LockError,
-    RunLock,
-    prepare_output_dir,
-)
+from rotorstab.sweep.folder import LOCK_NAME, LockError, RunLock, prepare_output_dir
+from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError
 from rotorstab.sweep.records import read_journal, record_spans
 
 runner = CliRunner()
@@ -118,7 +112,7 @@ def test_unwritable_or_full_folder_fails_before_work(tiny, tmp_path, monkeypatch
     def refuse(*args, **kwargs):
         raise OSError(code, os.strerror(code))
 
-    monkeypatch.setattr(journal_module, where, refuse)
+    monkeypatch.setattr(folder_module, where, refuse)  # the probe's own os calls
     monkeypatch.setattr(sweep_runner, "run_sweep", _never_called)
     out = tmp_path / "out"
     result = runner.invoke(app, ["sweep", str(tiny), "-o", str(out), "-q"])

@@ -5,7 +5,7 @@ killed write.
 * ``kill -9`` of the sweep's process (not its group): its loky workers end themselves
   (:func:`rotorstab.sweep.parentwatch.watch_parent`), so nothing keeps the terminal's
   pipes open.
-* :class:`~rotorstab.sweep.journal.RunLock` holds an ``flock``: of many runs that start
+* :class:`~rotorstab.sweep.folder.RunLock` holds an ``flock``: of many runs that start
   at once, on a fresh folder or one with a dead run's lock, exactly one wins; and two
   journals opened at once get one header.
 * A point journaled as ``failed`` / ``worker died: ...`` is computed again on resume.
@@ -34,14 +34,8 @@ from processes import LONG_CASE, alive, descendants, is_worker, parent_of, wait_
 from rotorstab.sweep import parentwatch, records
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
-from rotorstab.sweep.journal import (
-    JOURNAL_NAME,
-    LOCK_NAME,
-    JournalError,
-    LockError,
-    RunLock,
-    remove_stale_temp_files,
-)
+from rotorstab.sweep.folder import LOCK_NAME, LockError, RunLock, remove_stale_temp_files
+from rotorstab.sweep.journal import JOURNAL_NAME, JournalError
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.records import read_journal, record_spans
 from rotorstab.sweep.runner import _dead_entry, run_sweep
@@ -157,7 +151,8 @@ def test_no_watch_thread_in_the_main_process():
 CONTEST = r"""
 import json, os, sys
 from pathlib import Path
-from rotorstab.sweep.journal import Journal, LockError, RunLock
+from rotorstab.sweep.folder import LockError, RunLock
+from rotorstab.sweep.journal import Journal
 
 what, folder, n = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3])
 go_r, go_w = os.pipe()
@@ -273,7 +268,7 @@ def test_a_journal_with_a_repeated_header_is_read(tmp_path):
 HOLDER = """
 import sys, time
 from pathlib import Path
-from rotorstab.sweep.journal import RunLock
+from rotorstab.sweep.folder import RunLock
 lock = RunLock(Path(sys.argv[1]))
 lock.acquire()
 print("held", flush=True)

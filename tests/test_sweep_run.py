@@ -13,14 +13,8 @@ import pytest
 from rotorstab.sweep import forkpool
 from rotorstab.sweep import workers as workers_module
 from rotorstab.sweep.case import parse_case
-from rotorstab.sweep.journal import (
-    JOURNAL_NAME,
-    LOCK_NAME,
-    JournalError,
-    LockError,
-    RunLock,
-    build_identity,
-)
+from rotorstab.sweep.folder import LOCK_NAME, LockError, RunLock
+from rotorstab.sweep.journal import JOURNAL_NAME, JournalError, build_identity
 from rotorstab.sweep.point import PARAMETER_COLUMNS
 from rotorstab.sweep.records import read_journal, record_spans, write_journal
 from rotorstab.sweep.runner import POINT_COLUMNS, exponent_columns, run_sweep

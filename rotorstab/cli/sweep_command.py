@@ -236,7 +236,8 @@ def sweep(
     from rotorstab.sweep import runner
     from rotorstab.sweep.boundary import plane_axes
     from rotorstab.sweep.case import default_output_dir, load_case
-    from rotorstab.sweep.journal import JOURNAL_NAME, RunLock, prepare_output_dir
+    from rotorstab.sweep.folder import RunLock, prepare_output_dir
+    from rotorstab.sweep.journal import JOURNAL_NAME
 
     _check_options(workers, method, tol)
     if out is not None and not out.strip():

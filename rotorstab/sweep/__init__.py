@@ -6,7 +6,8 @@ Modules, one job each:
 * :mod:`~rotorstab.sweep.grid` — the grid points, in documented order.
 * :mod:`~rotorstab.sweep.point` — one grid point → one row (trim, system, Floquet).
 * :mod:`~rotorstab.sweep.workers` — batches on the joblib/loky pool.
-* :mod:`~rotorstab.sweep.journal` — the resumable journal and the run lock.
+* :mod:`~rotorstab.sweep.journal` — the resumable journal.
+* :mod:`~rotorstab.sweep.folder` — the output folder: its check and the run lock.
 * :mod:`~rotorstab.sweep.boundary` — refined boundaries in the p–ω_ζ plane.
 * :mod:`~rotorstab.sweep.runner` — :func:`run_sweep`, tying them together.
 """
@@ -28,8 +29,8 @@ _EXPORTS = {
     "parse_case": "case",
     "grid_points": "grid",
     "JournalError": "journal",
-    "LockError": "journal",
-    "SweepError": "journal",
+    "LockError": "folder",
+    "SweepError": "folder",
     "EXPONENT_COLUMNS": "runner",
     "POINT_COLUMNS": "runner",
     "SweepResult": "runner",
