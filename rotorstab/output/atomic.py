@@ -11,7 +11,7 @@ a folder, a block device or a socket is refused.
 The temporary file is named ``.<name>.<random>.tmp`` and, while it is being written, its
 writer holds an ``flock`` on it. A process killed mid-write (``kill -9``) cannot remove
 its file; the next sweep that takes the folder's lock does
-(:func:`rotorstab.sweep.journal.remove_stale_temp_files`), skipping any file whose flock
+(:func:`rotorstab.sweep.folder.remove_stale_temp_files`), skipping any file whose flock
 is still held.
 """
 

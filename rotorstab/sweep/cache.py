@@ -340,7 +340,7 @@ def set_aside_other_case(out_dir: Path, digest: str, cache: str) -> bool:
     another case digest, and ``"cache": <this cache's path>`` (every entry it holds was
     stored in this cache before it was journaled) is removed; anything else is left for
     :meth:`~rotorstab.sweep.journal.Journal.open_streaming` to resume or refuse. Call
-    it holding the folder's :class:`~rotorstab.sweep.journal.RunLock`.
+    it holding the folder's :class:`~rotorstab.sweep.folder.RunLock`.
 
     Returns
     -------

@@ -31,13 +31,8 @@ from rotorstab.sweep.approximate import approximation_notes
 from rotorstab.sweep.boundary import BoundaryCurve, find_boundaries, plane_axes
 from rotorstab.sweep.cache import PointCache, cache_path, cached_batches, set_aside_other_case
 from rotorstab.sweep.case import Case
-from rotorstab.sweep.journal import (
-    JOURNAL_NAME,
-    Journal,
-    JournalError,
-    RunLock,
-    prepare_output_dir,
-)
+from rotorstab.sweep.folder import RunLock, prepare_output_dir
+from rotorstab.sweep.journal import JOURNAL_NAME, Journal, JournalError
 from rotorstab.sweep.lazygrid import Grid
 from rotorstab.sweep.packed import evaluate_packed
 from rotorstab.sweep.point import (
