@@ -316,3 +316,13 @@ def test_mass_offset_flap_torsion_against_ritz(lam, e):
                     inertia_radius_flap=0.02)  # fmt: skip
     omega = frequencies(blade, rpm=lam * 30 / math.pi, count=5)[0]
     np.testing.assert_allclose(omega, _ritz_flap_torsion(lam, e, 0.1, 0.02, 0.5), rtol=1e-6)
+
+
+def test_fan_reports_each_speed():
+    blade = load_blade(CONFIGS / "hingeless-blade.yaml")
+    model = build_model(blade, 16)
+    seen = []
+    rpms = np.array([0.0, 190.0, 380.0])
+    data = fan(model, rpms, 4, progress=lambda done, total: seen.append((done, total)))
+    assert seen == [(1, 3), (2, 3), (3, 3)]
+    np.testing.assert_array_equal(data.omega, fan(model, rpms, 4).omega)

@@ -52,3 +52,19 @@ def test_a_reader_that_went_away_silences_the_progress_not_the_sweep():
     with progress_reporter(stream=_ClosedPipe()) as report:
         for done in range(0, 101, 10):
             report(done, 100)
+
+
+def test_other_units_and_no_lines_off_a_terminal():
+    stream = io.StringIO()
+    with progress_reporter(stream=stream, unit="speeds") as report:
+        report(0, 4)
+        report(4, 4)
+    assert stream.getvalue().splitlines()[0] == "rotorstab: 0/4 speeds (0%)"
+    quiet = io.StringIO()
+    with progress_reporter(stream=quiet, unit="speeds", lines=False) as report:
+        report(4, 4)
+    assert quiet.getvalue() == ""
+    terminal = _FakeTerminal()
+    with progress_reporter(stream=terminal, description="fan plot", unit="speeds") as report:
+        report(3, 3)
+    assert "fan plot" in terminal.getvalue() and "speeds" in terminal.getvalue()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -221,7 +222,12 @@ class FanData:
         return out[0], out[1]
 
 
-def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
+def fan(
+    model: BladeModel,
+    rpms: np.ndarray,
+    count: int = 6,
+    progress: Callable[[int, int], None] | None = None,
+) -> FanData:
     """Track the ``count`` lowest modes over the speeds ``rpms`` (in the given order).
 
     At each speed ``count + 4`` modes are computed and each tracked mode continues as the
@@ -234,6 +240,8 @@ def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
     model : BladeModel
     rpms : ndarray, shape (s,)
     count : int
+    progress : callable, optional
+        ``progress(done, total)`` after each speed (a fine model takes seconds a speed).
 
     Returns
     -------
@@ -245,8 +253,12 @@ def fan(model: BladeModel, rpms: np.ndarray, count: int = 6) -> FanData:
     omega = np.empty((len(rpms), count))
     types: list[list[str]] = []
     previous = None
+    speeds = []
     with single_threaded_blas():
-        speeds = [natural_modes(model, rpm, extra) for rpm in rpms]
+        for rpm in rpms:
+            speeds.append(natural_modes(model, rpm, extra))
+            if progress is not None:
+                progress(len(speeds), len(rpms))
     for i, modes in enumerate(speeds):
         if previous is None:
             order = np.arange(count)

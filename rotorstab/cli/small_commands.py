@@ -118,6 +118,7 @@ def frequencies(
         write_frequencies,
         write_rigid,
     )
+    from rotorstab.output.progress import progress_reporter
     from rotorstab.sweep.blade_file import load_blade, rpm_values
     from rotorstab.sweep.case import sanitize_name
 
@@ -132,7 +133,10 @@ def frequencies(
     boundary = read_boundary(stability_map) if stability_map is not None else None
     model = build_model(blade, elements or DEFAULT_ELEMENTS)
     typer.echo(format_modes(natural_modes(model, blade.rpm, modes), blade), nl=False)
-    data = fan(model, speeds, modes)
+    # A bar on a terminal only: a fine model takes a second a speed (2,000 elements),
+    # the default milliseconds; logs and pipes get the summary line alone.
+    with progress_reporter(description="fan plot", unit="speeds", lines=False) as progress:
+        data = fan(model, speeds, modes, progress)
     out_dir = Path(out) if out else Path("results") / sanitize_name(blade.name)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [

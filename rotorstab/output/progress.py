@@ -58,9 +58,12 @@ class _Tracker:
 class _LineReporter:
     """Plain lines every ~10 % (and at the end) for non-terminal stderr."""
 
-    def __init__(self, stream: TextIO, when_done: str | None = None, steps: int = 10) -> None:
+    def __init__(
+        self, stream: TextIO, when_done: str | None = None, steps: int = 10, unit: str = "points"
+    ) -> None:
         self.stream: TextIO | None = stream
         self.when_done = when_done
+        self.unit = unit
         self.steps = steps
         self.tracker = _Tracker()
         self.last_step = -1
@@ -72,9 +75,9 @@ class _LineReporter:
             return
         self.last_step = step
         rate = self.tracker.rate()
-        text = f"rotorstab: {done}/{total} points ({100 * done / max(total, 1):.0f}%)"
+        text = f"rotorstab: {done}/{total} {self.unit} ({100 * done / max(total, 1):.0f}%)"
         if rate:
-            text += f", {rate:.1f} pts/s"
+            text += f", {rate:.1f} pts/s" if self.unit == "points" else f", {rate:.2f}/s"
             if done < total:
                 text += f", ETA {_format_seconds((total - done) / rate)}"
         self._emit(text)
@@ -99,6 +102,8 @@ def progress_reporter(
     stream: TextIO | None = None,
     description: str = "sweep",
     when_done: str | None = None,
+    unit: str = "points",
+    lines: bool = True,
 ) -> Iterator[ProgressCallback]:
     """Context manager yielding a ``progress(done, total)`` callback.
 
@@ -113,6 +118,10 @@ def progress_reporter(
     when_done : str, optional
         What happens after the last point (e.g. "refining boundaries"), shown once all
         points are done so that a full bar that waits does not look like a hang.
+    unit : str
+        What is counted (``"points"``; ``"speeds"`` for a fan plot).
+    lines : bool
+        Where ``stream`` is not a terminal, print the plain ~10 % lines (else nothing).
 
     Yields
     ------
@@ -125,7 +134,7 @@ def progress_reporter(
         return
     isatty = getattr(stream, "isatty", None)
     if not (callable(isatty) and isatty()):
-        yield _LineReporter(stream, when_done)
+        yield _LineReporter(stream, when_done, unit=unit) if lines else lambda done, total: None
         return
 
     from rich.console import Console
@@ -149,6 +158,8 @@ def progress_reporter(
             from rich.text import Text
 
             rate = self.tracker.rate()
+            if unit != "points":
+                return Text(f"{rate:6.2f}/s" if rate else "     -/s", style="cyan")
             return Text(f"{rate:6.1f} pts/s" if rate else "     - pts/s", style="cyan")
 
     tracker = _Tracker()
@@ -156,7 +167,7 @@ def progress_reporter(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
-        TextColumn("points"),
+        TextColumn(unit),
         _RateColumn(tracker),
         TimeElapsedColumn(),
         TextColumn("ETA"),
