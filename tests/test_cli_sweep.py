@@ -324,6 +324,29 @@ def test_a_second_sigterm_during_the_shutdown_changes_nothing(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_stderr_costs_the_messages_not_the_results(tiny, tmp_path):
+    # Progress, notes and status lines go to stderr: on a full device the sweep stopped
+    # at its first progress line (no tables, exit 1) and `frequencies` exited 1 after
+    # writing every file. Both finish now, exit 0, the results complete.
+    out = tmp_path / "out"
+    blade = Path(__file__).resolve().parents[1] / "configs" / "hingeless-blade.yaml"
+    commands = [
+        ["sweep", str(tiny), "-o", str(out / "sweep")],
+        ["frequencies", str(blade), "--rpm", "0,380,3", "-o", str(out / "fan")],
+    ]
+    for command in commands:
+        with open("/dev/full", "w") as full:
+            done = subprocess.run(
+                [sys.executable, "-m", "rotorstab", *command],
+                stdout=subprocess.PIPE, stderr=full, text=True, timeout=300,
+            )  # fmt: skip
+        assert done.returncode == 0, command
+        assert "wrote" in done.stdout or command[0] == "frequencies"
+    assert (out / "sweep" / "run.json").is_file() and (out / "sweep" / "points.csv").is_file()
+    assert (out / "fan" / "frequencies.csv").is_file() and (out / "fan" / "path.png").is_file()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_a_full_stdout_fails_saying_where_the_results_are(tiny, tmp_path):
     # It said "No space left on device ... choose another --out": the folder was fine.
     out = tmp_path / "out"

@@ -7,6 +7,7 @@ and does the same for what escapes a command: usage errors, Ctrl-C and SIGTERM.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import signal
 import sys
@@ -38,6 +39,15 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def _one_line(message: str) -> str:
     return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+def _silence_stderr() -> None:
+    """Point stderr at /dev/null (a device that refused what it was given)."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stderr.fileno())
 
 
 def _fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
@@ -83,6 +93,38 @@ def _os_message(error: OSError, resume: str = "") -> str:
     return "; ".join(p for p in (f"{error.strerror or error}{where}", hint, resume) if p)
 
 
+class _BestEffortStream:
+    """stderr for the length of a command: what the device refuses is dropped.
+
+    Progress, notes and status lines tell about the run; they are not its results. With
+    stderr on a full device (``2>/dev/full``) or a pipe whose reader left, a command
+    used to stop before its tables or exit 1 after writing every file; its exit status
+    now says how the work went. Everything else is the wrapped stream's.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.lost = False
+
+    def write(self, text: str) -> int:
+        if not self.lost:
+            try:
+                return self._stream.write(text)
+            except (OSError, ValueError):
+                self.lost = True
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.lost:
+            try:
+                self._stream.flush()
+            except (OSError, ValueError):
+                self.lost = True
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``rotorstab`` script and of ``python -m rotorstab``.
 
@@ -98,6 +140,8 @@ def main(argv: list[str] | None = None) -> None:
     hook = sys.unraisablehook
     install_interrupt_handlers()
     _said.clear()
+    stderr = sys.stderr
+    sys.stderr = _BestEffortStream(stderr)
     try:
         # standalone_mode=False: usage errors reach us, to be printed as one line
         # (click's own rendering is a framed box of several lines).
@@ -134,6 +178,9 @@ def main(argv: list[str] | None = None) -> None:
                 signal.signal(signum, handler)
         sys.unraisablehook = hook
         forget_handled_interrupt()
+        lost, sys.stderr = getattr(sys.stderr, "lost", False), stderr
+        if lost:
+            _silence_stderr()  # (what it kept would fail again at the exit's flush)
     if code == 0 and interrupt_pending():
         # A Ctrl-C or SIGTERM Python dropped after the last checkpoint (as unraisable):
         # the command is done, but it was asked to stop; it says so.

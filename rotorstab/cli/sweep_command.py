@@ -312,9 +312,6 @@ def sweep(
     seconds = (_dt.datetime.now(_dt.UTC) - started).total_seconds()
     try:
         typer.echo(_summary(result, files, seconds))
-        if not quiet:
-            for note in getattr(result, "notes", []):
-                typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
     except BrokenPipeError:
         # The reader left (`| head`); the files are written, so the run succeeded.
         # Python's own flush at exit would fail again: point both streams at /dev/null.
@@ -331,6 +328,14 @@ def sweep(
             )
         _silence_output()
         raise typer.Exit(EXIT_OS_ERROR) from None
+    if not quiet:
+        try:
+            for note in getattr(result, "notes", []):
+                typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
+        except OSError:
+            # stderr refused (`2>/dev/full`, a closed pipe): the files and the summary
+            # are out, only the notes are lost; not a failed run (it used to exit 1).
+            _silence_output()
     _exit_on_failed_expectations(result)  # the case's expect: section (at the end)
 
 

@@ -89,9 +89,10 @@ class _LineReporter:
             return
         try:
             print(text, file=self.stream, flush=True)
-        except (BrokenPipeError, ValueError):
-            # The reader went away (`2>&1 | head`) or the stream was closed: the sweep
-            # goes on, silently, rather than dying for a progress line.
+        except (OSError, ValueError):
+            # The reader went away (`2>&1 | head`), the stream was closed or its device
+            # is full (`2>/dev/full`): the sweep goes on, silently, rather than dying
+            # for a progress line (it used to stop before its tables, exit 1).
             self.stream = None
 
 
