@@ -47,7 +47,10 @@ def _silence_stderr() -> None:
 
     with contextlib.suppress(OSError, ValueError):
         devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stderr.fileno())
+        try:
+            os.dup2(devnull, sys.stderr.fileno())
+        finally:
+            os.close(devnull)
 
 
 def _fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
