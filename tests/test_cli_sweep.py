@@ -11,6 +11,7 @@ import csv
 import json
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -344,6 +345,38 @@ def test_a_full_stderr_costs_the_messages_not_the_results(tiny, tmp_path):
         assert "wrote" in done.stdout or command[0] == "frequencies"
     assert (out / "sweep" / "run.json").is_file() and (out / "sweep" / "points.csv").is_file()
     assert (out / "fan" / "frequencies.csv").is_file() and (out / "fan" / "path.png").is_file()
+
+
+def test_a_closed_stderr_costs_the_messages_not_the_results(tiny, tmp_path):
+    # `2>&-`: Python starts with sys.stderr None; the first progress line raised
+    # AttributeError and the sweep exited 1 without its tables.
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "rotorstab", "sweep", str(tiny), "-o", str(out)]
+    done = subprocess.run(
+        " ".join(map(shlex.quote, command)) + " 2>&-", shell=True, stdout=subprocess.PIPE,
+        text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0 and "wrote" in done.stdout
+    assert (out / "run.json").is_file() and (out / "points.csv").is_file()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_stdout_loses_a_table_not_the_files_nor_the_truth(tmp_path):
+    # `frequencies` printed its table before writing its files (all lost) and blamed
+    # the folder ("free disk space or choose another --out").
+    blade = Path(__file__).resolve().parents[1] / "configs" / "hingeless-blade.yaml"
+    out = tmp_path / "fan"
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", "rotorstab", "frequencies", str(blade), "--rpm", "0,380,3",
+             "-o", str(out)],
+            stdout=full, stderr=subprocess.PIPE, text=True, timeout=300,
+        )  # fmt: skip
+    assert done.returncode == 1
+    assert done.stderr.strip().endswith(
+        "rotorstab: error: cannot write to standard output (No space left on device)"
+    )
+    assert (out / "frequencies.csv").is_file() and (out / "path.png").is_file()
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")

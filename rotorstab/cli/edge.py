@@ -68,6 +68,9 @@ def _errors_at_the_edge(command: F) -> F:
         except RotorstabError as error:
             _fail(str(error) or type(error).__name__)
         except OSError as error:
+            if getattr(error, "stdout", False):
+                _fail(f"cannot write to standard output ({error.strerror or error})",
+                      EXIT_OS_ERROR)  # fmt: skip
             _fail(_os_message(error), EXIT_OS_ERROR)
 
     return wrapper  # type: ignore[return-value]
@@ -107,13 +110,13 @@ class _BestEffortStream:
 
     def __init__(self, stream: Any) -> None:
         self._stream = stream
-        self.lost = False
+        self.lost = stream is None  # closed at the start (``2>&-``): Python gives None
 
     def write(self, text: str) -> int:
         if not self.lost:
             try:
                 return self._stream.write(text)
-            except (OSError, ValueError):
+            except (OSError, ValueError, AttributeError):
                 self.lost = True
         return len(text)
 
@@ -121,8 +124,40 @@ class _BestEffortStream:
         if not self.lost:
             try:
                 self._stream.flush()
-            except (OSError, ValueError):
+            except (OSError, ValueError, AttributeError):
                 self.lost = True
+
+    def isatty(self) -> bool:
+        return not self.lost and bool(self._stream.isatty())
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+class _MarkedStdout:
+    """stdout for the length of a command: a write it refuses raises marked as stdout's.
+
+    The error is the same OSError (a reader that left is still a BrokenPipeError); the
+    mark, ``error.stdout = True``, lets the edge say that standard output refused,
+    instead of blaming the output folder ("choose another --out").
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except OSError as error:
+            error.stdout = True  # type: ignore[attr-defined]
+            raise
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except OSError as error:
+            error.stdout = True  # type: ignore[attr-defined]
+            raise
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._stream, name)
@@ -143,8 +178,10 @@ def main(argv: list[str] | None = None) -> None:
     hook = sys.unraisablehook
     install_interrupt_handlers()
     _said.clear()
-    stderr = sys.stderr
+    stderr, stdout = sys.stderr, sys.stdout
     sys.stderr = _BestEffortStream(stderr)
+    if stdout is not None:
+        sys.stdout = _MarkedStdout(stdout)
     try:
         # standalone_mode=False: usage errors reach us, to be printed as one line
         # (click's own rendering is a framed box of several lines).
@@ -181,8 +218,8 @@ def main(argv: list[str] | None = None) -> None:
                 signal.signal(signum, handler)
         sys.unraisablehook = hook
         forget_handled_interrupt()
-        lost, sys.stderr = getattr(sys.stderr, "lost", False), stderr
-        if lost:
+        lost, sys.stderr, sys.stdout = getattr(sys.stderr, "lost", False), stderr, stdout
+        if lost and stderr is not None:
             _silence_stderr()  # (what it kept would fail again at the exit's flush)
     if code == 0 and interrupt_pending():
         # A Ctrl-C or SIGTERM Python dropped after the last checkpoint (as unraisable):

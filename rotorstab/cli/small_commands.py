@@ -132,7 +132,7 @@ def frequencies(
         stability_map = stability_map / "boundary.csv"
     boundary = read_boundary(stability_map) if stability_map is not None else None
     model = build_model(blade, elements or DEFAULT_ELEMENTS)
-    typer.echo(format_modes(natural_modes(model, blade.rpm, modes), blade), nl=False)
+    nominal = natural_modes(model, blade.rpm, modes)
     # A bar on a terminal only: a fine model takes a second a speed (2,000 elements),
     # the default milliseconds; logs and pipes get the summary line alone.
     with progress_reporter(description="fan plot", unit="speeds", lines=False) as progress:
@@ -145,6 +145,9 @@ def frequencies(
         write_rigid(out_dir / "rigid.csv", data, blade),
         plot_path(out_dir / "path.png", data, blade, boundary),
     ]
+    # The table after the files: a stdout that refuses it (a full device) loses the
+    # table, not the results.
+    typer.echo(format_modes(nominal, blade), nl=False)
     typer.echo(f"rotorstab frequencies: {len(speeds)} speeds; wrote {out_dir}/: "
                + ", ".join(f.name for f in files), err=True)  # fmt: skip
 
