@@ -172,8 +172,12 @@ def _lowest(mass, stiffness, shift: float, count: int) -> tuple[np.ndarray, np.n
     n = mass.shape[0]
     if scipy.sparse.issparse(mass):
         # Shift-invert Lanczos about -s: the eigenvalues nearest it are the lowest.
+        # A fixed start vector: ARPACK's own is random, and the frequencies of a fine,
+        # ill-conditioned model differed from run to run (S-5 at 2,000 elements: 41.08356,
+        # 41.08405, 41.08392 Hz in three runs).
+        start = np.random.default_rng(0).standard_normal(n)
         lam, shapes = scipy.sparse.linalg.eigsh(
-            stiffness.tocsc(), k=count, M=mass, sigma=-shift, which="LM"
+            stiffness.tocsc(), k=count, M=mass, sigma=-shift, which="LM", v0=start
         )
         order = np.argsort(lam)
         lam, shapes = lam[order], shapes[:, order]
