@@ -247,14 +247,14 @@ def test_fine_sparse_model_shift_sits_among_the_wanted_modes():
     # grew with the mesh (1e-6 of the mean K_ii/M_ii: 1.7e9 rad²/s² here, against ω₁²
     # ≈ 1e3) made it take seconds a speed, minutes at 2,000 elements. The shift must
     # stay on the wanted modes' scale and the frequencies be those of a fine dense model.
-    from rotorstab.blade.modes import _shift
+    from rotorstab.blade.modes import _coarse_eigenvalues, _shift
 
     blade = load_blade(CONFIGS / "hingeless-blade.yaml")
     model = build_model(blade, 1024)
     assert __import__("scipy.sparse").sparse.issparse(model.mass)
     omega = blade.rpm * math.pi / 30.0
     fine = natural_modes(model, blade.rpm, 10)
-    shift = _shift(model, model.stiffness(omega), omega, 10)
+    shift = _shift(model, model.stiffness(omega), omega, _coarse_eigenvalues(model, omega, 10))
     assert 2 * omega**2 < shift < fine.omega[-1] ** 2
     # 128 elements are within 5e-9 of 320 (docs/blade.md, convergence table).
     dense = natural_modes(build_model(blade, 128), blade.rpm, 10)
@@ -326,3 +326,34 @@ def test_fan_reports_each_speed():
     data = fan(model, rpms, 4, progress=lambda done, total: seen.append((done, total)))
     assert seen == [(1, 3), (2, 3), (3, 3)]
     np.testing.assert_array_equal(data.omega, fan(model, rpms, 4).omega)
+
+
+STIFF_HINGED = """
+name: stiff-hinged
+radius: 1.0
+root: 0.05
+rpm: 114.59
+root_condition: hinged
+stations:
+  r: [0.0, 1.0]
+  mass: [1.0, 1.0]
+  ei_flap: [1.44e10, 1.44e10]
+  ei_lag: [1.44e10, 1.44e10]
+"""
+
+
+def test_a_fine_mesh_lost_to_rounding_is_an_error_not_a_wrong_table(tmp_path):
+    # EI = 10¹⁰ m Ω² R⁴ on a hinge at e = 0.05: the rigid flap mode has p² = 1 + 3e/(2(1 - e))
+    # exactly. 64 elements (dense) keep it; at 1,000 (sparse) the solver's shapes are
+    # rounding and p came out 1.232: now a ConvergenceError that says what to do.
+    from rotorstab.errors import ConvergenceError
+
+    path = tmp_path / "stiff-hinged.yaml"
+    path.write_text(STIFF_HINGED)
+    blade = load_blade(path)
+    omega = blade.rpm * math.pi / 30.0
+    exact = math.sqrt(1.0 + 3.0 * 0.05 / (2.0 * 0.95))
+    modes = natural_modes(build_model(blade), blade.rpm, 4)
+    assert modes.omega[modes.first("flap")] / omega == pytest.approx(exact, rel=1e-7)
+    with pytest.raises(ConvergenceError, match="use fewer elements"):
+        natural_modes(build_model(blade, 1000), blade.rpm, 4)

@@ -98,7 +98,9 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
     # entries (a hinged blade with EI = 10⁸ m Ω² R⁴ got p² = 0.91 instead of 1.375);
     # inverted, they are the best conditioned. s > 0 keeps K + s M positive where K has
     # rigid-body modes; 2 Ω² covers the centrifugal softening of lag, axial and torsion.
-    shift = _shift(model, stiffness, omega, count)
+    sparse = scipy.sparse.issparse(model.mass)
+    rough = _coarse_eigenvalues(model, omega, count) if sparse else None
+    shift = _shift(model, stiffness, omega, rough)
     lam = shapes = None
     for _ in range(4):
         try:
@@ -122,6 +124,8 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
             f"{model.blade.source}: at {rpm:g} rpm the blade diverges (ω² = {lam[0]:.3g} "
             "rad²/s² < 0): its stiffness is below the centrifugal softening"
         )
+    if rough is not None:
+        _check_bound(model, rpm, lam, rough)
     energy = model.field_energy(shapes, omega, np.maximum(lam, 0.0))
     return Modes(rpm=float(rpm), omega=np.sqrt(np.maximum(lam, 0.0)), shapes=shapes, energy=energy)
 
@@ -132,39 +136,83 @@ COARSE_ELEMENTS = 16
 COARSE_SHIFT_FRACTION = 0.1
 
 
-def _shift(
-    model: BladeModel, stiffness: Any, omega: float, count: int, *, coarse: bool = True
-) -> float:
-    """The shift s of ``K q = ω² M q`` at ``omega`` (rad/s) for the ``count`` lowest modes.
+#: A sparse model's ω² may exceed the coarse model's by this fraction (rounding) before
+#: the solution counts as lost to rounding.
+BOUND_SLACK = 1e-6
+#: ... and a nearly rigid mode's ω² may differ from it by this fraction either way.
+RIGID_SLACK = 1e-4
 
-    ``stiffness`` is ``model.stiffness(omega)``; ``coarse=False`` keeps the dense
-    models' shift (the coarse model's own, also when it is sparse).
+
+def _coarse_eigenvalues(model: BladeModel, omega: float, count: int) -> np.ndarray | None:
+    """The ``count`` lowest ω² (ascending) of a :data:`COARSE_ELEMENTS`-element model.
+
+    Of the same blade at ``omega`` (rad/s), solved densely; None if that fails. A
+    conforming finite element's ω² bound the exact ones from above and fall as the
+    mesh is refined, so these bound a fine model's too.
+    """
+    rough_model = build_model(model.blade, COARSE_ELEMENTS)
+    rough_stiffness = rough_model.stiffness(omega)
+    try:
+        rough, _ = _lowest(
+            rough_model.mass, rough_stiffness, _dense_shift(rough_model, rough_stiffness, omega),
+            min(count, rough_model.mass.shape[0]),
+        )  # fmt: skip
+    except (np.linalg.LinAlgError, RuntimeError):
+        return None
+    return np.sort(rough)
+
+
+def _dense_shift(model: BladeModel, stiffness: Any, omega: float) -> float:
+    """``2 Ω² + 1e-6 mean(K_ii / M_ii)``: a dense model's shift (see :func:`_shift`)."""
+    diag = stiffness.diagonal() / model.mass.diagonal()
+    return 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
+
+
+def _shift(model: BladeModel, stiffness: Any, omega: float, rough: np.ndarray | None) -> float:
+    """The shift s of ``K q = ω² M q`` at ``omega`` (rad/s).
+
+    ``stiffness`` is ``model.stiffness(omega)``; ``rough`` the coarse model's ω² of a
+    sparse model (:func:`_coarse_eigenvalues`), None for a dense one.
 
     Dense models: ``2 Ω² + 1e-6 mean(K_ii / M_ii)``, far above the lowest ω² but harmless
     to a direct solver. That term grows as h⁻⁴ with the mesh, and a Lanczos solver
     converges with the spread of μ = 1/(ω² + s) over the wanted modes: at 1,024
     elements (s ≈ 1.7e9 rad²/s² against ω₁² ≈ 1e3) ARPACK took 3 s a speed, at 2,000
     elements 400 s. Sparse models therefore take ``2 Ω²`` plus a tenth of the highest
-    wanted ω² of a :data:`COARSE_ELEMENTS`-element model of the same blade (an upper
-    bound of the fine one's, a few milliseconds): 0.25 s at 1,024 elements and 1.3 s at
-    2,000, the frequencies unchanged to 1e-9 (rounding of the fine model).
+    wanted ω² of the coarse model (a few milliseconds): 0.25 s at 1,024 elements and
+    1.3 s at 2,000.
     """
-    diag = stiffness.diagonal() / model.mass.diagonal()
-    shift = 2 * omega**2 + 1e-6 * float(np.mean(np.abs(diag)))
-    if not (coarse and scipy.sparse.issparse(model.mass)):
-        return shift
-    rough_model = build_model(model.blade, COARSE_ELEMENTS)
-    rough_stiffness = rough_model.stiffness(omega)
-    rough_shift = _shift(rough_model, rough_stiffness, omega, count, coarse=False)
-    try:
-        rough, _ = _lowest(
-            rough_model.mass, rough_stiffness, rough_shift,
-            min(count, rough_model.mass.shape[0]),
-        )  # fmt: skip
-    except (np.linalg.LinAlgError, RuntimeError):
-        return shift  # no positive shift there either: natural_modes retries larger ones
-    top = float(np.max(rough))
+    shift = _dense_shift(model, stiffness, omega)
+    top = float(np.max(rough)) if rough is not None and len(rough) else 0.0
     return 2 * omega**2 + COARSE_SHIFT_FRACTION * top if top > 0 else shift
+
+
+def _check_bound(model: BladeModel, rpm: float, lam: np.ndarray, rough: np.ndarray) -> None:
+    """Raise ConvergenceError where a sparse model's ω² exceed the coarse bound.
+
+    Fine meshes of blades whose stiffness spans many decades (a stiff hinged blade:
+    rigid modes at ω² ≈ Ω², elastic ones at 10¹⁰ Ω²) leave the sparse solver's shapes to
+    rounding, and their frequencies rise above what 16 elements give (EI = 10¹⁰ m Ω² R⁴,
+    1,000 elements: p = 1.232 instead of 1.0387): an error, not a wrong table.
+    """
+    k = min(len(lam), len(rough))
+    top = float(np.max(rough[:k], initial=0.0))
+    strained = rough[:k] > 1e-12 * top
+    change = np.where(strained, (lam[:k] - rough[:k]) / np.where(strained, rough[:k], 1.0), 0.0)
+    # Modes 10⁶ times below the highest wanted one are those of a nearly rigid blade:
+    # any mesh has them to about that ratio, so they may not fall far below it either.
+    rigid = strained & (rough[:k] < 1e-6 * top)
+    excess = np.where(rigid, np.abs(change) * (BOUND_SLACK / RIGID_SLACK), change)
+    worst = int(np.argmax(excess)) if k else 0
+    if k and excess[worst] > BOUND_SLACK:
+        elements = len(model.nodes) - 1
+        raise ConvergenceError(
+            f"{model.blade.source}: at {rpm:g} rpm and {elements} elements mode {worst + 1}'s "
+            f"ω² came out {change[worst]:+.2g} (relative) from that of a "
+            f"{COARSE_ELEMENTS}-element model, which bounds it: the stiffness spans too "
+            "many decades for double precision at this mesh; use fewer elements (up to "
+            "about 180 are solved densely)"
+        )
 
 
 def _lowest(mass, stiffness, shift: float, count: int) -> tuple[np.ndarray, np.ndarray]:
