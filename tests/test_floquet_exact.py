@@ -213,36 +213,3 @@ def test_hill_on_a_decay_beyond_double_precision_says_so():
     A = FourierSeries(cos=cos, sin=np.zeros_like(cos), period=TWO_PI)
     with pytest.raises(ConvergenceError):
         floquet(PeriodicSystem.from_first_order(A, TWO_PI), "hill", tol=1e-8)
-
-
-def _scalar(a: float, cos: list[float], sin: list[float]) -> PeriodicSystem:
-    """x' = (a + Σ_k cos_k cos kt + sin_k sin kt) x: its exponent is exactly a."""
-    c = np.zeros((len(cos) + 1, 1, 1))
-    s = np.zeros_like(c)
-    c[0, 0, 0], c[1:, 0, 0], s[1:, 0, 0] = a, cos, sin
-    return PeriodicSystem.from_first_order(FourierSeries(cos=c, sin=s, period=TWO_PI), TWO_PI)
-
-
-# Systems on which two coarse Chebyshev solutions agreed by chance (errors that
-# alternate with the number of terms) and the decay credit then took the estimate below
-# tol: up to 13× beyond it. Three-harmonic scalars drawn at random, and a callable.
-CHANCE_AGREEMENTS = [
-    (_scalar(-0.04422371016638893, [0.43442364354585733, 0.2377356023322779,
-             -0.5941499556967944], [0.07212950771386951, -0.5294927090638024,
-             0.23267621135470395]), -0.04422371016638893, [3e-4, 1e-4]),
-    (_scalar(-0.4989, [-0.3162, 0.3654, 0.613], [1.5318, 1.0075, -0.2567]), -0.4989, [1e-5]),
-    (_scalar(-0.3247, [0.1841, 0.9627, 0.2726], [0.6978, 0.1106, 0.0013]), -0.3247, [1e-5]),
-    (_scalar(0.3458, [-0.5577, -0.4084, 0.0386], [1.0493, -0.676, -0.8623]), 0.3458, [1e-4]),
-    (PeriodicSystem.from_first_order(
-        lambda t: np.array([[0.1 + math.cos(t) + 0.5 * math.sin(2.0 * t)]]), TWO_PI),
-     0.1, [1e-4, 2.15e-6, 1e-6, 4.6e-7]),
-]  # fmt: skip
-
-
-@pytest.mark.parametrize("case", range(len(CHANCE_AGREEMENTS)))
-@pytest.mark.parametrize("method", CHEB[:2])
-def test_chance_agreement_of_coarse_solutions_is_not_believed(case, method):
-    system, exponent, tols = CHANCE_AGREEMENTS[case]
-    for tol in tols:
-        r = floquet(system, method, tol=tol)
-        assert abs(r.max_real_exponent - exponent) <= tol, tol

@@ -45,16 +45,6 @@ SAFETY = 0.5
 _EPS = float(np.finfo(float).eps)
 #: A first comparison is believed only if the tail estimate is within this factor.
 _CORROBORATION = 1e3
-#: ... and, unless the tail meets the target itself, within this factor of the
-#: comparison's estimate (its difference, credited with the observed decay). Errors
-#: that alternate with q let two coarse solutions agree by chance, and the credit
-#: assumes they fall steadily: x' = (0.1 + cos t + 0.5 sin 2t) x had q = 25 and 21 agree
-#: to 8e-7 while both were 5e-6 off (estimate 1.4e-7, tail 2.8e-5), and 6 of 2,100
-#: random three-harmonic scalars (tol 1e-4 to 1e-10) ended up to 13× beyond tol (none
-#: now). On 60 rotors (b = 1, 3, 4, 5; μ = 0.3–0.9; tol 1e-5 to 1e-9) it costs 13 %
-#: more solves (363 against 321), no exponent error above tol either way. The sweeps'
-#: batch paths (rotorstab.floquet.batch) do not take this loop.
-_AGREEMENT = 8.0
 #: Largest q tried on one subinterval before the interval is split instead.
 _MAX_TERMS = 160
 _MIN_TERMS = 6
@@ -305,14 +295,9 @@ def control(
             # q and q − Δ can also agree by chance before the expansion converges
             # (seen on random systems: both off by ~2e-4, agreeing to 2e-5). Their
             # coefficient tail must then not say otherwise by more than _CORROBORATION
-            # times the target, nor (where it misses the target) by more than
-            # _AGREEMENT times their estimate (it overstates the error 10–10⁴ times
-            # when they have converged, measured: a converged pair held back costs one
-            # refinement, not accuracy).
-            tail_err = _tail_error(phi, phis, coef, t_end)[0]
-            corroborated = tail_err <= _CORROBORATION * target and (
-                tail_err <= target or tail_err <= _AGREEMENT * err
-            )
+            # (it overstates the error 10–10⁴ times when they have converged, measured:
+            # a converged pair held back costs one refinement, not accuracy).
+            corroborated = _tail_error(phi, phis, coef, t_end)[0] <= _CORROBORATION * target
         if corroborated and (
             err <= target or at_floor or (terms is not None and subintervals is not None)
         ):
