@@ -40,6 +40,7 @@ frequencies).
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -62,6 +63,8 @@ _U, _V, _W, _PHI = 0, 2, 4, 6
 _PER_NODE = 8
 #: Largest number of unknowns solved with dense matrices; more go sparse (ARPACK).
 DENSE_LIMIT = 1500
+#: Elements of the coarse model that bounds a sparse model's ω² (:attr:`BladeModel.coarse`).
+COARSE_ELEMENTS = 16
 _GAUSS = np.polynomial.legendre.leggauss(6)
 
 
@@ -107,6 +110,15 @@ class BladeModel:
     def stiffness(self, omega: float) -> np.ndarray:
         """K at rotor speed ``omega`` (rad/s), shape (n, n)."""
         return self.k0 + omega**2 * self.k2
+
+    @functools.cached_property
+    def coarse(self) -> BladeModel:
+        """A :data:`COARSE_ELEMENTS`-element model of the same blade, built once.
+
+        Its ω² bound this model's from above: a sparse model's shift and its check
+        are taken from them (:mod:`rotorstab.blade.modes`), at every speed of a fan.
+        """
+        return build_model(self.blade, COARSE_ELEMENTS)
 
     def _term_energies(self, shapes: np.ndarray, omega: float):
         full = np.zeros((self.index.max() + 1, shapes.shape[1]))

@@ -12,7 +12,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from scipy.optimize import linear_sum_assignment
 
-from rotorstab.blade.fe import BladeModel, build_model
+from rotorstab.blade.fe import COARSE_ELEMENTS, BladeModel
 from rotorstab.errors import ConfigError, ConvergenceError
 from rotorstab.floquet import single_threaded_blas
 
@@ -130,8 +130,6 @@ def natural_modes(model: BladeModel, rpm: float, count: int = 6) -> Modes:
     return Modes(rpm=float(rpm), omega=np.sqrt(np.maximum(lam, 0.0)), shapes=shapes, energy=energy)
 
 
-#: Elements of the coarse model whose eigenvalues set a fine sparse model's shift.
-COARSE_ELEMENTS = 16
 #: The shift of a sparse model, as a fraction of the coarse model's highest wanted ω².
 COARSE_SHIFT_FRACTION = 0.1
 
@@ -150,7 +148,7 @@ def _coarse_eigenvalues(model: BladeModel, omega: float, count: int) -> np.ndarr
     conforming finite element's ω² bound the exact ones from above and fall as the
     mesh is refined, so these bound a fine model's too.
     """
-    rough_model = build_model(model.blade, COARSE_ELEMENTS)
+    rough_model = model.coarse
     rough_stiffness = rough_model.stiffness(omega)
     try:
         rough, _ = _lowest(
@@ -182,9 +180,10 @@ def _shift(model: BladeModel, stiffness: Any, omega: float, rough: np.ndarray | 
     wanted ω² of the coarse model (a few milliseconds): 0.25 s at 1,024 elements and
     1.3 s at 2,000.
     """
-    shift = _dense_shift(model, stiffness, omega)
     top = float(np.max(rough)) if rough is not None and len(rough) else 0.0
-    return 2 * omega**2 + COARSE_SHIFT_FRACTION * top if top > 0 else shift
+    if top > 0:
+        return 2 * omega**2 + COARSE_SHIFT_FRACTION * top
+    return _dense_shift(model, stiffness, omega)
 
 
 def _check_bound(model: BladeModel, rpm: float, lam: np.ndarray, rough: np.ndarray) -> None:
