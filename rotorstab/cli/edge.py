@@ -41,14 +41,20 @@ def _one_line(message: str) -> str:
     return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
-def _silence_stderr() -> None:
-    """Point stderr at /dev/null (a device that refused what it was given)."""
+def _silence(*streams: Any) -> None:
+    """Point each stream's descriptor at /dev/null: Python's flush at exit must not fail again.
+
+    For streams that refused what they were given (a full device, a reader that left);
+    a stream without a descriptor (closed at the start, ``2>&-``) is left alone.
+    """
     import os
 
-    with contextlib.suppress(OSError, ValueError):
+    with contextlib.suppress(OSError):
         devnull = os.open(os.devnull, os.O_WRONLY)
         try:
-            os.dup2(devnull, sys.stderr.fileno())
+            for stream in streams:
+                with contextlib.suppress(OSError, ValueError, AttributeError):
+                    os.dup2(devnull, stream.fileno())
         finally:
             os.close(devnull)
 
@@ -220,7 +226,7 @@ def main(argv: list[str] | None = None) -> None:
         forget_handled_interrupt()
         lost, sys.stderr, sys.stdout = getattr(sys.stderr, "lost", False), stderr, stdout
         if lost and stderr is not None:
-            _silence_stderr()  # (what it kept would fail again at the exit's flush)
+            _silence(stderr)  # (what it kept would fail again at the exit's flush)
     if code == 0 and interrupt_pending():
         # A Ctrl-C or SIGTERM Python dropped after the last checkpoint (as unraisable):
         # the command is done, but it was asked to stop; it says so.

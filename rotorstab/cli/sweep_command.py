@@ -24,6 +24,7 @@ from rotorstab.cli.edge import (
     _one_line,
     _os_message,
     _say_interrupted,
+    _silence,
 )
 from rotorstab.cli.options import _check_backend, _check_options
 from rotorstab.cli.typer_app import FLAG, METHOD_NAMES, HelpFlag, app
@@ -315,7 +316,7 @@ def sweep(
     except BrokenPipeError:
         # The reader left (`| head`); the files are written, so the run succeeded.
         # Python's own flush at exit would fail again: point both streams at /dev/null.
-        _silence_output()
+        _silence(sys.stdout, sys.stderr)
     except OSError as error:
         # stdout itself refused (a full device): the files are written, but the summary
         # is lost, so the command fails, saying where the results are (not the folder's
@@ -326,27 +327,12 @@ def sweep(
                 f"({error.strerror or error}); the results are in {out_dir}/",
                 err=True,
             )
-        _silence_output()
+        _silence(sys.stdout, sys.stderr)
         raise typer.Exit(EXIT_OS_ERROR) from None
-    if not quiet:
-        try:
-            for note in getattr(result, "notes", []):
-                typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
-        except OSError:
-            # stderr refused (`2>/dev/full`, a closed pipe): the files and the summary
-            # are out, only the notes are lost; not a failed run (it used to exit 1).
-            _silence_output()
+    if not quiet:  # (stderr is best effort: edge.main)
+        for note in getattr(result, "notes", []):
+            typer.echo(f"rotorstab: note: {_one_line(note)}", err=True)
     _exit_on_failed_expectations(result)  # the case's expect: section (at the end)
-
-
-def _silence_output() -> None:
-    """Point stdout and stderr at /dev/null: Python's flush at exit must not fail again."""
-    import os
-
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):
-            os.dup2(devnull, stream.fileno())
 
 
 def _exit_on_failed_expectations(result: Any) -> None:
